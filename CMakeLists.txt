@@ -1,0 +1,28 @@
+cmake_minimum_required(VERSION 3.20)
+project(marv VERSION 0.1.0 LANGUAGES C)
+
+# The firmware core is plain C99; a C11 build of the same sources is part of the test matrix.
+set(MARV_C_STANDARD 99 CACHE STRING "C standard for the firmware core (99 or 11)")
+set_property(CACHE MARV_C_STANDARD PROPERTY STRINGS 99 11)
+option(MARV_WERROR "Treat warnings as errors" ON)
+
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(MarvWarnings)
+
+# Host-only parts (simulator, LCM, tests, tools) are skipped when cross-compiling.
+if(CMAKE_CROSSCOMPILING)
+  set(MARV_HOST OFF)
+else()
+  set(MARV_HOST ON)
+endif()
+
+add_subdirectory(firmware)
+
+if(MARV_HOST)
+  enable_testing()
+  include(MarvLcm)          # finds LCM 1.5 from the project-local .venv
+  add_subdirectory(lcm_types)
+  add_subdirectory(sim_host)
+  add_subdirectory(tests)
+endif()

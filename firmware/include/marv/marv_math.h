@@ -1,0 +1,82 @@
+/**
+ * @file marv_math.h
+ * @brief The math shim: every transcendental function and every guarded operation of the core.
+ *
+ * All core modules do their math through these functions only, so that a fixed-point build can
+ * later replace this one file. Guards: division by a value whose magnitude is below
+ * MARV_EPS returns the caller's fallback; sqrt of a negative value returns 0; atan2(0,0)
+ * returns 0.
+ */
+#ifndef MARV_MATH_H
+#define MARV_MATH_H
+
+#include <math.h>
+
+#include "marv_types.h"
+
+/** Smallest magnitude accepted as a divisor. */
+#define MARV_EPS MARV_R(1e-6)
+
+static inline marv_real marv_sin(marv_real x) { return sinf(x); }
+static inline marv_real marv_cos(marv_real x) { return cosf(x); }
+static inline marv_real marv_tanh(marv_real x) { return tanhf(x); }
+static inline marv_real marv_fabs(marv_real x) { return fabsf(x); }
+
+/** Non-zero when x is neither NaN nor infinite. */
+static inline int marv_isfinite(marv_real x) { return isfinite(x) ? 1 : 0; }
+
+/** sqrt guarded: a negative (or NaN) argument gives 0. */
+static inline marv_real marv_sqrt(marv_real x) { return (x > MARV_R(0.0)) ? sqrtf(x) : MARV_R(0.0); }
+
+/** atan2 guarded: (0,0) and non-finite arguments give 0. */
+static inline marv_real marv_atan2(marv_real y, marv_real x)
+{
+    if (!marv_isfinite(y) || !marv_isfinite(x) || (y == MARV_R(0.0) && x == MARV_R(0.0))) {
+        return MARV_R(0.0);
+    }
+    return atan2f(y, x);
+}
+
+/** num/den, or `fallback` when |den| < MARV_EPS or the quotient is not finite. */
+static inline marv_real marv_div(marv_real num, marv_real den, marv_real fallback)
+{
+    marv_real q;
+    if (!(marv_fabs(den) >= MARV_EPS)) {
+        return fallback;
+    }
+    q = num / den;
+    return marv_isfinite(q) ? q : fallback;
+}
+
+static inline marv_real marv_min(marv_real a, marv_real b) { return (a < b) ? a : b; }
+static inline marv_real marv_max(marv_real a, marv_real b) { return (a > b) ? a : b; }
+
+/** Clamp x to [lo, hi]; NaN gives lo. */
+static inline marv_real marv_clamp(marv_real x, marv_real lo, marv_real hi)
+{
+    if (!(x >= lo)) {
+        return lo;
+    }
+    return (x > hi) ? hi : x;
+}
+
+/** Wrap an angle to (-pi, pi]. Non-finite input gives 0. */
+static inline marv_real marv_wrap_angle(marv_real a)
+{
+    if (!marv_isfinite(a)) {
+        return MARV_R(0.0);
+    }
+    if (a > MARV_PI || a <= -MARV_PI) {
+        a = fmodf(a + MARV_PI, MARV_TWO_PI);
+        if (a < MARV_R(0.0)) {
+            a += MARV_TWO_PI;
+        }
+        a -= MARV_PI;
+        if (a <= -MARV_PI) {
+            a = MARV_PI;
+        }
+    }
+    return a;
+}
+
+#endif /* MARV_MATH_H */

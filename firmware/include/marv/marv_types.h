@@ -1,0 +1,43 @@
+/**
+ * @file marv_types.h
+ * @brief The one scalar type, shared constants and the error-code convention of the marv core.
+ *
+ * Conventions used by every module of the core (see docs/controller.md):
+ *  - All state lives in structs the caller owns; no module has globals or uses the heap.
+ *  - Time is passed in explicitly as `uint32_t` milliseconds (wrap-around safe differences).
+ *  - Lengths in metres, angles in radians, angular rates in rad/s, unless a name says `_deg`.
+ *  - Angles are wrapped to (-pi, pi].
+ *  - Functions that can fail return `int`: 0 (MARV_OK) on success, a negative code otherwise.
+ *    Each module owns a range of codes so that a code names the module and the parameter:
+ *      chain -100..-199, path -200..-299, kinematic/dynamic/gains -300..-399,
+ *      estimator -400..-499, supervisor -500..-599, controller -600..-699, protocol -700..-799.
+ */
+#ifndef MARV_TYPES_H
+#define MARV_TYPES_H
+
+#include <stdint.h>
+
+/** The one scalar type of the core. float32 now; a fixed-point build goes through marv_math.h. */
+typedef float marv_real;
+
+/** Literal of the scalar type: MARV_R(0.5) is 0.5f. */
+#define MARV_R(x) ((marv_real)(x##f))
+
+#define MARV_PI MARV_R(3.14159265358979323846)
+#define MARV_TWO_PI MARV_R(6.28318530717958647692)
+#define MARV_HALF_PI MARV_R(1.57079632679489661923)
+#define MARV_DEG2RAD MARV_R(0.01745329251994329577)
+#define MARV_RAD2DEG MARV_R(57.2957795130823208768)
+
+/** Compile-time maximum number of passive trailers (the paper uses 2). */
+#ifndef MARV_MAX_TRAILERS
+#define MARV_MAX_TRAILERS 4
+#endif
+
+/** Generic codes shared by all modules. */
+#define MARV_OK 0
+#define MARV_E_NULL (-1)    /**< a required pointer argument was NULL */
+#define MARV_E_NONFINITE (-2) /**< an input was NaN or infinite */
+#define MARV_E_RANGE (-3)   /**< an input was outside its documented range */
+
+#endif /* MARV_TYPES_H */

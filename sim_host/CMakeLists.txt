@@ -1,0 +1,1 @@
+# Placeholder: the plant simulator is added by the simulator work.
