@@ -7,6 +7,7 @@ foreach(src ${MARV_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE marv_core PkgConfig::CHECK m)
+  target_compile_definitions(${name} PRIVATE _DEFAULT_SOURCE) # M_PI in tests
   set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
   marv_host_warnings(${name})
   add_test(NAME unit.${name} COMMAND ${name})
