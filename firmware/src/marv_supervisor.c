@@ -119,7 +119,7 @@ static uint32_t check_inputs(const marv_supervisor *s, uint32_t now_ms, const ma
     } else if (marv_fabs(in->u0) > s->p.u_plausible_mps || marv_fabs(in->w0) > s->p.w_plausible_rps) {
         f |= MARV_FAULT_RANGE;
     }
-    for (i = 0; i < in->n_trailers; ++i) {
+    for (i = 1; i <= in->n_trailers; ++i) {
         const marv_real g = in->gamma[i];
         const marv_real gd = in->gamma_dot[i];
         if (!marv_isfinite(g) || !marv_isfinite(gd)) {

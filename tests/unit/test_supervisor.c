@@ -18,7 +18,7 @@ static marv_supervisor_inputs healthy(uint32_t now)
     marv_supervisor_inputs in;
     int i;
     in.n_trailers = 2;
-    for (i = 0; i < MARV_MAX_TRAILERS; ++i) {
+    for (i = 0; i <= MARV_MAX_TRAILERS; ++i) {
         in.gamma[i] = 0.1f;
         in.gamma_dot[i] = 0.0f;
     }
@@ -77,7 +77,7 @@ START_TEST(test_jackknife_trips_and_latches)
 {
     marv_supervisor s = following();
     marv_supervisor_inputs in = healthy(500u);
-    in.gamma[1] = (float)(M_PI / 2.0); /* exactly at the 90 deg limit: "at or beyond" */
+    in.gamma[2] = (float)(M_PI / 2.0); /* exactly at the 90 deg limit: "at or beyond" */
     ck_assert_uint_eq(marv_supervisor_check(&s, 500u, &in), MARV_FAULT_JACKKNIFE);
     ck_assert_int_eq(s.mode, MARV_MODE_FAULT);
     ck_assert(!marv_supervisor_enabled(&s));
@@ -97,7 +97,7 @@ START_TEST(test_jackknife_negative_side)
 {
     marv_supervisor s = following();
     marv_supervisor_inputs in = healthy(0u);
-    in.gamma[0] = -1.6f; /* -91.7 deg */
+    in.gamma[1] = -1.6f; /* -91.7 deg */
     ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), MARV_FAULT_JACKKNIFE);
 }
 END_TEST
@@ -108,15 +108,15 @@ START_TEST(test_jackknife_predicted)
     marv_supervisor s = following();
     marv_supervisor_inputs in = healthy(0u);
     const float d = (float)(M_PI / 180.0);
-    in.gamma[0] = 80.0f * d;
-    in.gamma_dot[0] = 150.0f * d;
+    in.gamma[1] = 80.0f * d;
+    in.gamma_dot[1] = 150.0f * d;
     ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), MARV_FAULT_JACKKNIFE_PREDICTED);
     /* closing at the same rate is no danger */
     s = following();
-    in.gamma_dot[0] = -150.0f * d;
+    in.gamma_dot[1] = -150.0f * d;
     ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), 0u);
     /* 80 deg opening at 50 deg/s reaches 85 deg: below the limit */
-    in.gamma_dot[0] = 50.0f * d;
+    in.gamma_dot[1] = 50.0f * d;
     ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), 0u);
 }
 END_TEST
@@ -155,7 +155,7 @@ START_TEST(test_nonfinite_and_range)
 {
     marv_supervisor s = following();
     marv_supervisor_inputs in = healthy(0u);
-    in.gamma[1] = NAN;
+    in.gamma[2] = NAN;
     ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), MARV_FAULT_NONFINITE);
     s = following();
     in = healthy(0u);
@@ -167,7 +167,7 @@ START_TEST(test_nonfinite_and_range)
     ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), MARV_FAULT_RANGE);
     s = following();
     in = healthy(0u);
-    in.gamma[0] = 4.0f; /* not a wrapped angle */
+    in.gamma[1] = 4.0f; /* not a wrapped angle */
     ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), MARV_FAULT_RANGE);
     s = following();
     in = healthy(0u);

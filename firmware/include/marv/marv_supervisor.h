@@ -87,8 +87,8 @@ typedef struct {
 /** What the supervisor looks at in one step. Times in ms of the same clock as `now_ms`. */
 typedef struct {
     int n_trailers;
-    marv_real gamma[MARV_MAX_TRAILERS];     /**< hitch angles gamma_1..gamma_N at [0..N-1] */
-    marv_real gamma_dot[MARV_MAX_TRAILERS]; /**< their rates, rad/s */
+    marv_real gamma[MARV_MAX_TRAILERS + 1];     /**< hitch angles gamma[1..N]; [0] ignored */
+    marv_real gamma_dot[MARV_MAX_TRAILERS + 1]; /**< their rates gamma_dot[1..N], rad/s */
     marv_real u0, w0;                       /**< measured tractor velocities */
     uint32_t wheel_time_ms;                 /**< time of the newest wheel odometry sample */
     uint32_t hitch_time_ms;                 /**< time of the newest hitch sample */

@@ -1,0 +1,394 @@
+/* The complete controller step. See marv_controller.h for the order of operations. */
+#include "marv/marv_controller.h"
+
+#include <stddef.h>
+#include <string.h>
+
+#include "marv/marv_math.h"
+
+int marv_controller_default_config(marv_controller_config *cfg)
+{
+    int rc;
+    if (cfg == NULL) {
+        return MARV_E_NULL;
+    }
+    memset(cfg, 0, sizeof(*cfg));
+    rc = marv_chain_default_params(&cfg->chain);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    rc = marv_path_init_lemniscate(&cfg->path, MARV_R(2.0));
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    marv_path_tracker_default_config(&cfg->tracker);
+    cfg->speed_mps = MARV_R(-0.35);
+    rc = marv_dyn_default_params(&cfg->dyn);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    cfg->use_dynamic = 1;
+    rc = marv_gains_default_params(&cfg->gains, cfg->chain.n_trailers);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    cfg->gains.method = MARV_GAINS_PAPER;
+    marv_supervisor_default_params(&cfg->sup);
+    marv_estimator_default_params(&cfg->est);
+    cfg->est.n_hitches = (uint32_t)cfg->chain.n_trailers;
+    cfg->est.wheel_radius_m = cfg->chain.wheel_radius_m;
+    cfg->est.track_width_m = cfg->chain.track_m;
+    cfg->period_ms = 100u;
+    return MARV_OK;
+}
+
+/* Safe output: zero command, drive disabled, mode/faults copied from the supervisor. */
+static void safe_output(const marv_controller *c, marv_controller_outputs *out)
+{
+    memset(out, 0, sizeof(*out));
+    if (c != NULL) {
+        out->mode = c->sup.mode;
+        out->faults = c->sup.faults;
+        out->gains = c->gains.g;
+        out->est = c->est.st;
+    } else {
+        out->mode = MARV_MODE_FAULT;
+        out->faults = MARV_FAULT_INTERNAL;
+    }
+}
+
+static int validate_config(const marv_controller_config *cfg)
+{
+    int rc;
+    marv_real period_s;
+    rc = marv_chain_validate(&cfg->chain);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    if (cfg->path.type == MARV_PATH_NONE) {
+        return MARV_CTRL_E_PATH;
+    }
+    if (!marv_isfinite(cfg->speed_mps) || cfg->speed_mps == MARV_R(0.0) ||
+        marv_fabs(cfg->speed_mps) > MARV_R(2.0)) {
+        return MARV_CTRL_E_SPEED;
+    }
+    if (cfg->use_dynamic != 0 && cfg->use_dynamic != 1) {
+        return MARV_CTRL_E_USE_DYN;
+    }
+    rc = marv_dyn_validate(&cfg->dyn);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    rc = marv_gains_validate(&cfg->gains);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    rc = marv_estimator_check_params(&cfg->est);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    if (cfg->period_ms == 0u || cfg->sup.period_ms != cfg->period_ms) {
+        return MARV_CTRL_E_PERIOD;
+    }
+    period_s = (marv_real)cfg->period_ms * MARV_R(0.001);
+    if (marv_fabs(cfg->dyn.dt - period_s) > MARV_R(1e-6)) {
+        return MARV_CTRL_E_PERIOD;
+    }
+    if (cfg->gains.n_trailers != cfg->chain.n_trailers ||
+        cfg->est.n_hitches != (uint32_t)cfg->chain.n_trailers) {
+        return MARV_CTRL_E_N;
+    }
+    return MARV_OK;
+}
+
+int marv_controller_init(marv_controller *c, const marv_controller_config *cfg, uint32_t now_ms,
+                         const marv_pose *tractor, const marv_real gamma[],
+                         const uint32_t init_ticks[2], const uint32_t init_hitch[])
+{
+    int rc, i;
+    if (c == NULL || cfg == NULL || tractor == NULL) {
+        return MARV_E_NULL;
+    }
+    memset(c, 0, sizeof(*c));
+    rc = validate_config(cfg);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    if (!marv_isfinite(tractor->x) || !marv_isfinite(tractor->y) || !marv_isfinite(tractor->psi)) {
+        return MARV_CTRL_E_START;
+    }
+    if (gamma != NULL) {
+        for (i = 1; i <= cfg->chain.n_trailers; ++i) {
+            if (!marv_isfinite(gamma[i])) {
+                return MARV_CTRL_E_START;
+            }
+        }
+    }
+    c->cfg = *cfg;
+    if (init_ticks != NULL && init_hitch != NULL) {
+        c->last_ticks[0] = init_ticks[0];
+        c->last_ticks[1] = init_ticks[1];
+        for (i = 1; i <= cfg->chain.n_trailers; ++i) {
+            c->last_hitch[i] = init_hitch[i];
+        }
+        rc = marv_estimator_init(&c->est, &cfg->est, now_ms, tractor->x, tractor->y, tractor->psi,
+                                 init_ticks[0], init_ticks[1], &init_hitch[1]);
+    } else {
+        rc = marv_estimator_init_ideal(&c->est, &cfg->est, now_ms, tractor->x, tractor->y,
+                                       tractor->psi, gamma != NULL ? &gamma[1] : NULL);
+    }
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    rc = marv_dyn_init(&c->dyn, &cfg->dyn);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    rc = marv_gains_init(&c->gains, &cfg->gains);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    rc = marv_supervisor_init(&c->sup, &cfg->sup);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    /* The control point is at the rear (alpha = pi) when reversing; ahead (alpha = 0) forwards. */
+    c->kin.K1 = cfg->gains.K1;
+    c->kin.K2 = cfg->gains.K2;
+    c->kin.b = cfg->chain.b;
+    c->kin.alpha = (cfg->speed_mps < MARV_R(0.0)) ? MARV_PI : MARV_R(0.0);
+    rc = marv_kin_validate(&c->kin);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    c->ready = 1;
+    return MARV_OK;
+}
+
+int marv_controller_start(marv_controller *c)
+{
+    if (c == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!c->ready) {
+        return MARV_CTRL_E_NOT_INIT;
+    }
+    return marv_supervisor_start(&c->sup);
+}
+
+void marv_controller_request_stop(marv_controller *c)
+{
+    if (c != NULL && c->ready) {
+        marv_supervisor_request_stop(&c->sup);
+    }
+}
+
+/* Step 1: feed the estimator. Returns MARV_OK or the estimator's code. */
+static int update_estimate(marv_controller *c, uint32_t now_ms, const marv_controller_inputs *in)
+{
+    int rc = MARV_OK;
+    if (in->ideal) {
+        if (!marv_isfinite(in->u0) || !marv_isfinite(in->w0)) {
+            return MARV_E_NONFINITE;
+        }
+        rc = marv_estimator_set_ideal(&c->est, now_ms, in->x0, in->y0, in->psi0, &in->gamma[1]);
+        if (rc == MARV_OK) {
+            /* The ideal sensor measures the velocities exactly (the paper's simulation). */
+            c->est.st.u0 = in->u0;
+            c->est.st.omega0 = in->w0;
+            c->est.st.psi_dot[0] = in->w0;
+            c->have_wheel = c->have_hitch = 1;
+            c->wheel_time_ms = c->hitch_time_ms = now_ms;
+        }
+        return rc;
+    }
+    if (in->have_wheel || in->have_hitch) {
+        /* The estimator takes both together; a missing half repeats the last known counts. */
+        int i;
+        if (in->have_wheel) {
+            c->last_ticks[0] = in->left_ticks;
+            c->last_ticks[1] = in->right_ticks;
+        }
+        if (in->have_hitch) {
+            for (i = 1; i <= c->cfg.chain.n_trailers; ++i) {
+                c->last_hitch[i] = in->hitch_counts[i];
+            }
+        }
+        rc = marv_estimator_update(&c->est, now_ms, c->last_ticks[0], c->last_ticks[1],
+                                   &c->last_hitch[1]);
+        if (rc == MARV_OK) {
+            if (in->have_wheel) {
+                c->have_wheel = 1;
+                c->wheel_time_ms = in->wheel_time_ms;
+            }
+            if (in->have_hitch) {
+                c->have_hitch = 1;
+                c->hitch_time_ms = in->hitch_time_ms;
+            }
+        }
+    }
+    return rc;
+}
+
+int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_controller_inputs *in,
+                         marv_controller_outputs *out)
+{
+    marv_supervisor_inputs si;
+    const marv_est_state *st;
+    marv_chain_poses poses;
+    marv_path_result pr;
+    marv_kin_input ki;
+    marv_kin_output ko;
+    marv_dyn_output dyo;
+    marv_gain_set gs;
+    marv_real u_cmd, w_cmd, u0k, w0k, vmag;
+    uint32_t faults;
+    int rc, i, n;
+    marv_pose tractor;
+
+    if (out == NULL) {
+        return MARV_E_NULL;
+    }
+    if (c == NULL || in == NULL) {
+        safe_output(NULL, out);
+        return MARV_E_NULL;
+    }
+    if (!c->ready) {
+        safe_output(NULL, out);
+        return MARV_CTRL_E_NOT_INIT;
+    }
+    n = c->cfg.chain.n_trailers;
+
+    /* 1. estimate */
+    rc = update_estimate(c, now_ms, in);
+    if (rc != MARV_OK) {
+        marv_supervisor_trip(&c->sup, rc == MARV_E_NONFINITE ? MARV_FAULT_NONFINITE
+                                                              : MARV_FAULT_ESTIMATOR);
+        safe_output(c, out);
+        return rc;
+    }
+    st = marv_estimator_state(&c->est);
+
+    /* 2. supervise */
+    si.n_trailers = n;
+    si.gamma[0] = si.gamma_dot[0] = MARV_R(0.0);
+    for (i = 1; i <= n; ++i) {
+        si.gamma[i] = st->gamma[i];
+        si.gamma_dot[i] = st->psi_dot[i - 1] - st->psi_dot[i];
+    }
+    si.u0 = st->u0;
+    si.w0 = st->omega0;
+    si.wheel_time_ms = c->wheel_time_ms;
+    si.hitch_time_ms = c->hitch_time_ms;
+    si.have_wheel = c->have_wheel;
+    si.have_hitch = c->have_hitch;
+    faults = marv_supervisor_check(&c->sup, now_ms, &si);
+
+    safe_output(c, out);
+    if (faults != MARV_FAULT_NONE || !marv_supervisor_enabled(&c->sup)) {
+        marv_dyn_reset(&c->dyn);
+        c->last_w0_cmd = MARV_R(0.0);
+        return faults != MARV_FAULT_NONE ? MARV_E_RANGE : MARV_OK;
+    }
+
+    /* 3. geometry and path (also while STOPPING, for logging) */
+    tractor.x = st->x;
+    tractor.y = st->y;
+    tractor.psi = st->psi[0];
+    rc = marv_chain_poses_from_tractor(&c->cfg.chain, &tractor, st->gamma, c->kin.alpha, &poses);
+    if (rc == MARV_OK) {
+        if (!c->tracking) {
+            rc = marv_path_tracker_init(&c->tracker, &c->cfg.path, &c->cfg.tracker, poses.xc,
+                                        poses.yc, &pr);
+            c->tracking = (rc == MARV_OK);
+        } else {
+            rc = marv_path_track(&c->tracker, &c->cfg.path, poses.xc, poses.yc, &pr);
+        }
+    }
+    if (rc != MARV_OK) {
+        marv_supervisor_trip(&c->sup, MARV_FAULT_INTERNAL);
+        safe_output(c, out);
+        return rc;
+    }
+    out->xc = poses.xc;
+    out->yc = poses.yc;
+    out->xd = pr.pt.x;
+    out->yd = pr.pt.y;
+    out->path_t = pr.t;
+    out->cross_track_m = pr.cross_track;
+    out->progress_m = pr.progress;
+
+    if (!marv_supervisor_following(&c->sup)) {
+        /* STOPPING: zero command with the drive enabled until the tractor stands still. */
+        out->enable = 1;
+        marv_dyn_reset(&c->dyn);
+        c->last_w0_cmd = MARV_R(0.0);
+        return MARV_OK;
+    }
+
+    /* 4. gain adjustment, eqs (26)-(28), from the last command and the measured heading rates */
+    rc = marv_gains_update(&c->gains, c->last_w0_cmd, st->psi_dot, &gs);
+    if (rc != MARV_OK) {
+        marv_supervisor_trip(&c->sup, MARV_FAULT_NONFINITE);
+        safe_output(c, out);
+        return rc;
+    }
+    c->kin.K1 = gs.K1;
+    c->kin.K2 = gs.K2;
+
+    /* 5. kinematic law at the control point, eqs (15)-(20); desired velocity |v| * T */
+    vmag = marv_fabs(c->cfg.speed_mps);
+    ki.xc = poses.xc;
+    ki.yc = poses.yc;
+    ki.psi_N = poses.elem[n].psi;
+    ki.xd = pr.pt.x;
+    ki.yd = pr.pt.y;
+    ki.xd_dot = vmag * pr.pt.tx;
+    ki.yd_dot = vmag * pr.pt.ty;
+    if (pr.end != 0) {
+        ki.xd_dot = ki.yd_dot = MARV_R(0.0); /* end of an open path: hold the end point */
+    }
+    rc = marv_kin_law(&c->kin, &ki, &ko);
+    if (rc == MARV_OK) {
+        /* eqs (8)-(11): hand the last trailer's reference down the chain to the tractor */
+        rc = marv_kin_to_tractor(&c->cfg.chain, st->gamma, ko.u_N_ref, ko.w_N_ref, &u0k, &w0k,
+                                 NULL);
+    }
+    if (rc == MARV_OK) {
+        if (c->cfg.use_dynamic) {
+            /* eqs (21)-(25) */
+            rc = marv_dyn_step(&c->dyn, u0k, w0k, st->u0, st->omega0, gs.ku, gs.kw, &dyo);
+            u_cmd = dyo.u0_ref;
+            w_cmd = dyo.w0_ref;
+        } else {
+            u_cmd = u0k;
+            w_cmd = w0k;
+        }
+    }
+    if (rc != MARV_OK || !marv_isfinite(u_cmd) || !marv_isfinite(w_cmd)) {
+        marv_supervisor_trip(&c->sup, MARV_FAULT_INTERNAL);
+        safe_output(c, out);
+        return rc != MARV_OK ? rc : MARV_E_NONFINITE;
+    }
+
+    /* 6. saturation and wheel speeds */
+    out->saturated = marv_supervisor_saturate(&c->sup, &u_cmd, &w_cmd);
+    rc = marv_chain_diff_to_wheels(&c->cfg.chain, u_cmd, w_cmd, &out->v_left_mps,
+                                   &out->v_right_mps);
+    if (rc != MARV_OK) {
+        marv_supervisor_trip(&c->sup, MARV_FAULT_INTERNAL);
+        safe_output(c, out);
+        return rc;
+    }
+    c->last_w0_cmd = w_cmd;
+    out->enable = 1;
+    out->u0_cmd = u_cmd;
+    out->w0_cmd = w_cmd;
+    out->u0_ref_k = u0k;
+    out->w0_ref_k = w0k;
+    out->uN_ref = ko.u_N_ref;
+    out->wN_ref = ko.w_N_ref;
+    out->gains = gs;
+    out->gains_active = c->gains.active;
+    return MARV_OK;
+}

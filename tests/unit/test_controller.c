@@ -1,0 +1,397 @@
+/* Closed-loop and interface tests of the complete controller (marv_controller).
+ *
+ * The plant here is the test's own double-precision model, written from the paper and not from
+ * the firmware: eq. (12) for the tractor dynamics with eq. (13) parameters, unicycle kinematics,
+ * and the off-axle trailer kinematics gamma_i' = w_{i-1} - w_i with
+ * w_i = (u_{i-1} sin g_i - w_{i-1} Lh_{i-1} cos g_i) / L_i, u_i = u_{i-1} cos g_i + w_{i-1} Lh sin g_i.
+ */
+#include <check.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "marv/marv_controller.h"
+
+#define N_TR 2
+static const double TH[6] = {0.23882, 0.23938, 0.0038418, 0.9435, -0.007849, 0.92249};
+static const double LEN[3] = {0.0, 0.455, 0.455}; /* L1, L2 */
+static const double LH[2] = {0.30, 0.28};         /* L0, L1_0 */
+static const double B = 0.20;
+
+typedef struct {
+    double x0, y0, psi0, u0, w0, g[N_TR + 1];
+    uint32_t now; /* controller clock, ms */
+} plant;
+
+static void plant_deriv(const plant *s, double uref, double wref, plant *d)
+{
+    double u = s->u0, w = s->w0;
+    int i;
+    memset(d, 0, sizeof(*d));
+    d->x0 = u * cos(s->psi0);
+    d->y0 = u * sin(s->psi0);
+    d->psi0 = w;
+    d->u0 = TH[2] / TH[0] * w * w - TH[3] / TH[0] * u + uref / TH[0];
+    d->w0 = -TH[4] / TH[1] * u * w - TH[5] / TH[1] * w + wref / TH[1];
+    for (i = 1; i <= N_TR; ++i) {
+        double gi = s->g[i];
+        double wi = (u * sin(gi) - w * LH[i - 1] * cos(gi)) / LEN[i];
+        double ui = u * cos(gi) + w * LH[i - 1] * sin(gi);
+        d->g[i] = w - wi;
+        u = ui;
+        w = wi;
+    }
+}
+
+static void plant_step(plant *s, double uref, double wref, double dt)
+{
+    plant d;
+    int i;
+    plant_deriv(s, uref, wref, &d);
+    s->x0 += dt * d.x0;
+    s->y0 += dt * d.y0;
+    s->psi0 += dt * d.psi0;
+    s->u0 += dt * d.u0;
+    s->w0 += dt * d.w0;
+    for (i = 1; i <= N_TR; ++i) {
+        s->g[i] += dt * d.g[i];
+    }
+}
+
+/* Rear control point of the plant (eqs 1-4). */
+static void plant_control_point(const plant *s, double *xc, double *yc, double *psiN)
+{
+    double x = s->x0, y = s->y0, psi = s->psi0;
+    int i;
+    for (i = 1; i <= N_TR; ++i) {
+        double pi_ = psi - s->g[i];
+        x = x - LH[i - 1] * cos(psi) - LEN[i] * cos(pi_);
+        y = y - LH[i - 1] * sin(psi) - LEN[i] * sin(pi_);
+        psi = pi_;
+    }
+    *xc = x - B * cos(psi);
+    *yc = y - B * sin(psi);
+    *psiN = psi;
+}
+
+static void ideal_inputs(const plant *s, marv_controller_inputs *in)
+{
+    int i;
+    memset(in, 0, sizeof(*in));
+    in->ideal = 1;
+    in->x0 = (float)s->x0;
+    in->y0 = (float)s->y0;
+    in->psi0 = (float)s->psi0;
+    in->u0 = (float)s->u0;
+    in->w0 = (float)s->w0;
+    for (i = 1; i <= N_TR; ++i) {
+        in->gamma[i] = (float)s->g[i];
+    }
+}
+
+/* Runs `seconds` of closed loop at 10 Hz with a 1 ms plant; returns max |gamma| seen. */
+static double run(marv_controller *c, plant *s, double seconds, marv_controller_outputs *last)
+{
+    double gmax = 0.0;
+    int k, j, i;
+    const int steps = (int)(seconds * 10.0 + 0.5);
+    for (k = 0; k < steps; ++k) {
+        marv_controller_inputs in;
+        ideal_inputs(s, &in);
+        s->now += 100u;
+        marv_controller_step(c, s->now, &in, last);
+        for (j = 0; j < 100; ++j) {
+            double u = last->enable ? last->u0_cmd : 0.0;
+            double w = last->enable ? last->w0_cmd : 0.0;
+            plant_step(s, u, w, 0.001);
+        }
+        for (i = 1; i <= N_TR; ++i) {
+            if (fabs(s->g[i]) > gmax) {
+                gmax = fabs(s->g[i]);
+            }
+        }
+    }
+    return gmax;
+}
+
+static void start_on_line(marv_controller *c, marv_controller_config *cfg, plant *s, double offset)
+{
+    marv_pose tr;
+    float g[N_TR + 1] = {0.0f, 0.0f, 0.0f};
+    /* Line along +x through the origin; the chain faces -x (heading pi) so it reverses along +x.
+     * Tractor placed so that the control point starts at (0, offset). */
+    memset(s, 0, sizeof(*s));
+    s->psi0 = M_PI;
+    s->x0 = -(LH[0] + LEN[1] + LH[1] + LEN[2] + B);
+    s->y0 = offset;
+    ck_assert_int_eq(marv_path_init_line(&cfg->path, 0.0f, 0.0f, 1.0f, 0.0f), MARV_OK);
+    tr.x = (float)s->x0;
+    tr.y = (float)s->y0;
+    tr.psi = (float)s->psi0;
+    ck_assert_int_eq(marv_controller_init(c, cfg, 0u, &tr, g, NULL, NULL), MARV_OK);
+    ck_assert_int_eq(marv_controller_start(c), MARV_OK);
+}
+
+START_TEST(test_reverse_straight_line_converges)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    plant s;
+    double xc, yc, psiN, gmax;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    start_on_line(&c, &cfg, &s, 0.3);
+    plant_control_point(&s, &xc, &yc, &psiN);
+    ck_assert(fabs(xc) < 1e-9 && fabs(yc - 0.3) < 1e-9);
+
+    gmax = run(&c, &s, 40.0, &out);
+    plant_control_point(&s, &xc, &yc, &psiN);
+    ck_assert_int_eq(out.mode, MARV_MODE_FOLLOWING);
+    ck_assert(gmax < M_PI / 2.0);
+    /* converged onto the line, reversing: the control point advanced along +x at ~0.35 m/s */
+    ck_assert_msg(fabs(yc) < 0.01, "final cross-track %g", yc);
+    ck_assert_msg(fabs(out.cross_track_m) < 0.01f, "reported cross-track %g", out.cross_track_m);
+    ck_assert_msg(xc > 0.35 * 40.0 * 0.8, "progress %g", xc);
+    ck_assert(out.u0_cmd < 0.0f); /* the tractor reverses */
+    ck_assert(fabs(s.g[1]) < 0.02 && fabs(s.g[2]) < 0.02);
+    /* steady state on the line: gains back at nominal */
+    ck_assert_float_eq_tol(out.gains.K1, 0.8f, 1e-6f);
+    ck_assert_float_eq_tol(out.gains.ku, 4.0f, 1e-6f);
+}
+END_TEST
+
+START_TEST(test_reverse_circle_follows)
+{
+    /* Circle r = 3 m, counter-clockwise; the chain starts on it at (3, 0) facing -y so that
+     * reversing moves the control point along the tangent (+y). */
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    marv_pose tr;
+    float g[N_TR + 1] = {0.0f, 0.0f, 0.0f};
+    plant s;
+    double xc, yc, psiN, gmax, r;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    ck_assert_int_eq(marv_path_init_circle(&cfg.path, 3.0f), MARV_OK);
+    memset(&s, 0, sizeof(s));
+    s.psi0 = -M_PI / 2.0;
+    s.x0 = 3.0;
+    s.y0 = -(LH[0] + LEN[1] + LH[1] + LEN[2] + B);
+    tr.x = (float)s.x0;
+    tr.y = (float)s.y0;
+    tr.psi = (float)s.psi0;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, g, NULL, NULL), MARV_OK);
+    ck_assert_int_eq(marv_controller_start(&c), MARV_OK);
+    gmax = run(&c, &s, 60.0, &out);
+    plant_control_point(&s, &xc, &yc, &psiN);
+    r = sqrt(xc * xc + yc * yc);
+    ck_assert(gmax < M_PI / 2.0);
+    ck_assert_msg(fabs(r - 3.0) < 0.05, "radius %g", r);
+    /* arc length travelled ~ 0.35 m/s * 60 s = 21 m (well over one lap of 18.85 m) */
+    ck_assert_msg(out.progress_m > 18.0f && out.progress_m < 22.0f, "progress %g", out.progress_m);
+}
+END_TEST
+
+START_TEST(test_fixed_method_keeps_nominal_gains)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    plant s;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    cfg.gains.method = MARV_GAINS_FIXED;
+    start_on_line(&c, &cfg, &s, 1.0); /* a large offset makes a sharp turn */
+    run(&c, &s, 2.0, &out);
+    ck_assert_float_eq(out.gains.K1, 0.8f);
+    ck_assert_float_eq(out.gains.ku, 4.0f);
+    ck_assert_float_eq(out.gains.kw, 4.0f);
+}
+END_TEST
+
+START_TEST(test_stop_then_done)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    plant s;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    start_on_line(&c, &cfg, &s, 0.0);
+    run(&c, &s, 5.0, &out);
+    ck_assert(fabs(s.u0) > 0.2);
+    marv_controller_request_stop(&c);
+    run(&c, &s, 0.1, &out);
+    ck_assert_msg(out.mode == MARV_MODE_STOPPING, "mode %d faults 0x%x", out.mode, out.faults);
+    ck_assert_float_eq(out.u0_cmd, 0.0f);
+    ck_assert_float_eq(out.v_left_mps, 0.0f);
+    ck_assert_int_eq(out.enable, 1);
+    /* eq. (12) with zero command decays u0 with time constant theta1/theta4 = 0.25 s */
+    run(&c, &s, 5.0, &out);
+    ck_assert_int_eq(out.mode, MARV_MODE_DONE);
+    ck_assert_int_eq(out.enable, 0);
+}
+END_TEST
+
+START_TEST(test_jackknife_guard_stops)
+{
+    /* Start with gamma_1 = 89.5 deg, opening: the supervisor must trip and zero the command. */
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    marv_controller_inputs in;
+    plant s;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    start_on_line(&c, &cfg, &s, 0.0);
+    s.g[1] = 91.0 * M_PI / 180.0;
+    ideal_inputs(&s, &in);
+    ck_assert_int_ne(marv_controller_step(&c, 100u, &in, &out), MARV_OK);
+    ck_assert_int_eq(out.mode, MARV_MODE_FAULT);
+    ck_assert(out.faults & MARV_FAULT_JACKKNIFE);
+    ck_assert_int_eq(out.enable, 0);
+    ck_assert_float_eq(out.v_left_mps, 0.0f);
+    ck_assert_float_eq(out.v_right_mps, 0.0f);
+}
+END_TEST
+
+START_TEST(test_nonfinite_input_faults)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    marv_controller_inputs in;
+    plant s;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    start_on_line(&c, &cfg, &s, 0.0);
+    ideal_inputs(&s, &in);
+    in.w0 = NAN;
+    ck_assert_int_ne(marv_controller_step(&c, 100u, &in, &out), MARV_OK);
+    ck_assert_int_eq(out.mode, MARV_MODE_FAULT);
+    ck_assert_int_eq(out.enable, 0);
+    ck_assert(out.faults & MARV_FAULT_NONFINITE);
+}
+END_TEST
+
+START_TEST(test_stale_encoder_inputs_fault)
+{
+    /* Encoder mode: wheel data arrives, hitch data never does -> stale hitch fault. */
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    marv_controller_inputs in;
+    marv_pose tr = {0.0f, 0.0f, 0.0f};
+    uint32_t ticks[2] = {100u, 200u};
+    uint32_t hitch[N_TR + 1] = {0u, 0u, 0u};
+    uint32_t now;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, ticks, hitch), MARV_OK);
+    ck_assert_int_eq(marv_controller_start(&c), MARV_OK);
+    memset(&in, 0, sizeof(in));
+    in.have_hitch = 1;
+    in.hitch_time_ms = 0u;
+    in.have_wheel = 1;
+    for (now = 100u; now <= 300u; now += 100u) {
+        in.wheel_time_ms = now;
+        in.left_ticks = 100u;
+        in.right_ticks = 200u;
+        ck_assert_int_eq(marv_controller_step(&c, now, &in, &out), MARV_OK);
+        ck_assert_int_eq(out.mode, MARV_MODE_FOLLOWING);
+        in.have_hitch = 0;
+    }
+    in.wheel_time_ms = 400u;
+    ck_assert_int_ne(marv_controller_step(&c, 400u, &in, &out), MARV_OK);
+    ck_assert_int_eq(out.mode, MARV_MODE_FAULT);
+    ck_assert_uint_eq(out.faults, MARV_FAULT_STALE_HITCH);
+}
+END_TEST
+
+START_TEST(test_deterministic)
+{
+    marv_controller c1, c2;
+    marv_controller_config cfg;
+    marv_controller_outputs o1, o2;
+    plant s1, s2;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    start_on_line(&c1, &cfg, &s1, 0.5);
+    start_on_line(&c2, &cfg, &s2, 0.5);
+    run(&c1, &s1, 10.0, &o1);
+    run(&c2, &s2, 10.0, &o2);
+    ck_assert(memcmp(&o1.u0_cmd, &o2.u0_cmd, sizeof(float)) == 0);
+    ck_assert(memcmp(&o1.w0_cmd, &o2.w0_cmd, sizeof(float)) == 0);
+    ck_assert(s1.x0 == s2.x0 && s1.g[2] == s2.g[2]);
+}
+END_TEST
+
+START_TEST(test_invalid_config)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_pose tr = {0.0f, 0.0f, 0.0f};
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    cfg.speed_mps = 0.0f;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_CTRL_E_SPEED);
+    marv_controller_default_config(&cfg);
+    cfg.speed_mps = NAN;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_CTRL_E_SPEED);
+    marv_controller_default_config(&cfg);
+    cfg.period_ms = 50u; /* dyn.dt and sup.period_ms still 100 ms */
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_CTRL_E_PERIOD);
+    marv_controller_default_config(&cfg);
+    cfg.path.type = MARV_PATH_NONE;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_CTRL_E_PATH);
+    marv_controller_default_config(&cfg);
+    cfg.gains.n_trailers = 3;
+    cfg.gains.psi_dot_threshold[3] = 0.2f;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_CTRL_E_N);
+    marv_controller_default_config(&cfg);
+    cfg.use_dynamic = 2;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_CTRL_E_USE_DYN);
+    marv_controller_default_config(&cfg);
+    cfg.chain.Lh[0] = 0.0f; /* on-axle hitch: rejected by the chain model */
+    ck_assert_int_lt(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), -99);
+    marv_controller_default_config(&cfg);
+    tr.x = INFINITY;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_CTRL_E_START);
+    ck_assert_int_eq(marv_controller_init(NULL, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_E_NULL);
+}
+END_TEST
+
+START_TEST(test_step_before_init)
+{
+    marv_controller c;
+    marv_controller_outputs out;
+    marv_controller_inputs in;
+    memset(&c, 0, sizeof(c));
+    memset(&in, 0, sizeof(in));
+    ck_assert_int_eq(marv_controller_step(&c, 0u, &in, &out), MARV_CTRL_E_NOT_INIT);
+    ck_assert_int_eq(out.enable, 0);
+    ck_assert_int_eq(marv_controller_step(NULL, 0u, &in, &out), MARV_E_NULL);
+}
+END_TEST
+
+static Suite *controller_suite(void)
+{
+    Suite *su = suite_create("controller");
+    TCase *tc = tcase_create("closed_loop");
+    tcase_set_timeout(tc, 60);
+    tcase_add_test(tc, test_reverse_straight_line_converges);
+    tcase_add_test(tc, test_reverse_circle_follows);
+    tcase_add_test(tc, test_fixed_method_keeps_nominal_gains);
+    tcase_add_test(tc, test_stop_then_done);
+    tcase_add_test(tc, test_jackknife_guard_stops);
+    tcase_add_test(tc, test_nonfinite_input_faults);
+    tcase_add_test(tc, test_stale_encoder_inputs_fault);
+    tcase_add_test(tc, test_deterministic);
+    tcase_add_test(tc, test_invalid_config);
+    tcase_add_test(tc, test_step_before_init);
+    suite_add_tcase(su, tc);
+    return su;
+}
+
+int main(void)
+{
+    SRunner *sr = srunner_create(controller_suite());
+    int failed;
+    srunner_run_all(sr, CK_NORMAL);
+    failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
+}
