@@ -1,0 +1,414 @@
+/**
+ * @file marv_estimator.c
+ * @brief Odometry / hitch-encoder estimator (see marv_estimator.h for the contract).
+ */
+#include "marv/marv_estimator.h"
+
+#include <stddef.h>
+#include <string.h>
+
+#include "marv/marv_math.h"
+
+/* Largest hitch resolution: counts stay exact in a float and in an int32. */
+#define HITCH_RES_MAX 16777216u
+
+/* sin(h)/h, with its series near 0. */
+static marv_real sinc(marv_real h)
+{
+    if (marv_fabs(h) < MARV_R(1e-3)) {
+        return MARV_R(1.0) - h * h / MARV_R(6.0);
+    }
+    return marv_div(marv_sin(h), h, MARV_R(1.0));
+}
+
+static uint32_t counter_mask(uint32_t bits)
+{
+    return (bits >= 32u) ? UINT32_MAX : ((1u << bits) - 1u);
+}
+
+void marv_estimator_default_params(marv_estimator_params *p)
+{
+    uint32_t k;
+    if (p == NULL) {
+        return;
+    }
+    memset(p, 0, sizeof(*p));
+    p->wheel_radius_m = MARV_R(0.0975);
+    p->track_width_m = MARV_R(0.33);
+    p->ticks_per_rev = 76600u; /* 500 lines x 4 (quadrature) x 38.3 (gearbox) */
+    p->counter_bits = 32u;
+    p->max_tick_step = 25000u;
+    p->n_hitches = 2u;
+    p->hitch_resolution = 4096u; /* 12-bit absolute encoder */
+    for (k = 0u; k < (uint32_t)MARV_MAX_TRAILERS; ++k) {
+        p->hitch_zero[k] = 0u;
+        p->hitch_sign[k] = 1;
+    }
+}
+
+int marv_estimator_check_params(const marv_estimator_params *p)
+{
+    uint32_t k;
+    if (p == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!marv_isfinite(p->wheel_radius_m) || !(p->wheel_radius_m > MARV_R(0.0))) {
+        return MARV_EST_E_WHEEL_RADIUS;
+    }
+    if (!marv_isfinite(p->track_width_m) || !(p->track_width_m > MARV_R(0.0))) {
+        return MARV_EST_E_TRACK_WIDTH;
+    }
+    if (p->ticks_per_rev == 0u) {
+        return MARV_EST_E_TICKS_PER_REV;
+    }
+    if (p->counter_bits < 8u || p->counter_bits > 32u) {
+        return MARV_EST_E_COUNTER_BITS;
+    }
+    if (p->max_tick_step == 0u || p->max_tick_step >= (1u << (p->counter_bits - 1u))) {
+        return MARV_EST_E_MAX_TICK_STEP;
+    }
+    if (p->n_hitches < 1u || p->n_hitches > (uint32_t)MARV_MAX_TRAILERS) {
+        return MARV_EST_E_N_HITCHES;
+    }
+    if (p->hitch_resolution < 2u || p->hitch_resolution > HITCH_RES_MAX) {
+        return MARV_EST_E_HITCH_RES;
+    }
+    for (k = 0u; k < p->n_hitches; ++k) {
+        if (p->hitch_zero[k] >= p->hitch_resolution) {
+            return MARV_EST_E_HITCH_ZERO;
+        }
+    }
+    for (k = 0u; k < p->n_hitches; ++k) {
+        if (p->hitch_sign[k] != 1 && p->hitch_sign[k] != -1) {
+            return MARV_EST_E_HITCH_SIGN;
+        }
+    }
+    return MARV_OK;
+}
+
+/* Hitch angle without checks (count < resolution, k < n_hitches). */
+static marv_real hitch_angle(const marv_estimator_params *p, uint32_t k, uint32_t count)
+{
+    const int32_t diff = (int32_t)count - (int32_t)p->hitch_zero[k];
+    const int32_t signed_diff = (p->hitch_sign[k] < 0) ? -diff : diff;
+    const marv_real per_count = MARV_TWO_PI / (marv_real)p->hitch_resolution;
+    return marv_wrap_angle((marv_real)signed_diff * per_count);
+}
+
+static int counts_check(const marv_estimator_params *p, const uint32_t *counts)
+{
+    uint32_t k;
+    for (k = 0u; k < p->n_hitches; ++k) {
+        if (counts[k] >= p->hitch_resolution) {
+            return MARV_E_RANGE;
+        }
+    }
+    return MARV_OK;
+}
+
+static int gammas_check(const marv_estimator_params *p, const marv_real *gamma)
+{
+    uint32_t k;
+    for (k = 0u; k < p->n_hitches; ++k) {
+        if (!marv_isfinite(gamma[k])) {
+            return MARV_E_NONFINITE;
+        }
+    }
+    return MARV_OK;
+}
+
+/* psi_i = wrap(psi_{i-1} - gamma_i) from the (already set) gamma[1..N] and psi[0]. */
+static void chain_headings(marv_est_state *st)
+{
+    uint32_t i;
+    for (i = 1u; i <= st->n; ++i) {
+        st->psi[i] = marv_wrap_angle(st->psi[i - 1u] - st->gamma[i]);
+    }
+}
+
+/* Signed increment of a counter modulo 2^bits (masked inputs). */
+static int64_t tick_delta(uint32_t now, uint32_t prev, uint32_t mask)
+{
+    const uint32_t d = (now - prev) & mask;
+    const uint32_t half = (mask >> 1) + 1u; /* 2^(bits-1) */
+    if (d >= half) {
+        return (int64_t)d - (int64_t)mask - 1; /* d - 2^bits */
+    }
+    return (int64_t)d;
+}
+
+static int64_t abs64(int64_t v) { return (v < 0) ? -v : v; }
+
+static int common_init(marv_estimator *est, const marv_estimator_params *prm, marv_real x,
+                       marv_real y, marv_real psi0)
+{
+    int rc;
+    if (est == NULL || prm == NULL) {
+        return MARV_E_NULL;
+    }
+    est->initialised = 0;
+    rc = marv_estimator_check_params(prm);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    if (!marv_isfinite(x) || !marv_isfinite(y) || !marv_isfinite(psi0)) {
+        return MARV_E_NONFINITE;
+    }
+    return MARV_OK;
+}
+
+/* Everything but the hitch angles and the tick reference. */
+static void common_set(marv_estimator *est, const marv_estimator_params *prm, uint32_t now_ms,
+                       marv_real x, marv_real y, marv_real psi0)
+{
+    uint32_t i;
+    memset(est, 0, sizeof(*est));
+    est->prm = *prm;
+    est->mask = counter_mask(prm->counter_bits);
+    est->m_per_tick = MARV_TWO_PI * prm->wheel_radius_m / (marv_real)prm->ticks_per_rev;
+    est->st.n = prm->n_hitches;
+    est->st.x = x;
+    est->st.y = y;
+    est->st.psi[0] = marv_wrap_angle(psi0);
+    est->st.stamp_ms = now_ms;
+    est->rate_ms = now_ms;
+    for (i = 0u; i <= (uint32_t)MARV_MAX_TRAILERS; ++i) {
+        est->st.gamma[i] = MARV_R(0.0);
+        est->st.psi_dot[i] = MARV_R(0.0);
+    }
+}
+
+static void finish_init(marv_estimator *est)
+{
+    uint32_t i;
+    chain_headings(&est->st);
+    for (i = 0u; i <= est->st.n; ++i) {
+        est->psi_ref[i] = est->st.psi[i];
+    }
+    est->initialised = 1;
+}
+
+int marv_estimator_init(marv_estimator *est, const marv_estimator_params *prm, uint32_t now_ms,
+                        marv_real x0_m, marv_real y0_m, marv_real psi0_rad,
+                        uint32_t left_ticks, uint32_t right_ticks,
+                        const uint32_t *hitch_counts)
+{
+    uint32_t k;
+    int rc = common_init(est, prm, x0_m, y0_m, psi0_rad);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    if (hitch_counts != NULL) {
+        rc = counts_check(prm, hitch_counts);
+        if (rc != MARV_OK) {
+            return rc;
+        }
+    }
+    common_set(est, prm, now_ms, x0_m, y0_m, psi0_rad);
+    est->left = left_ticks & est->mask;
+    est->right = right_ticks & est->mask;
+    if (hitch_counts != NULL) {
+        for (k = 0u; k < prm->n_hitches; ++k) {
+            est->st.gamma[k + 1u] = hitch_angle(prm, k, hitch_counts[k]);
+        }
+    }
+    finish_init(est);
+    return MARV_OK;
+}
+
+int marv_estimator_init_ideal(marv_estimator *est, const marv_estimator_params *prm,
+                              uint32_t now_ms, marv_real x_m, marv_real y_m, marv_real psi0_rad,
+                              const marv_real *gamma_rad)
+{
+    uint32_t k;
+    int rc = common_init(est, prm, x_m, y_m, psi0_rad);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    if (gamma_rad != NULL) {
+        rc = gammas_check(prm, gamma_rad);
+        if (rc != MARV_OK) {
+            return rc;
+        }
+    }
+    common_set(est, prm, now_ms, x_m, y_m, psi0_rad);
+    if (gamma_rad != NULL) {
+        for (k = 0u; k < prm->n_hitches; ++k) {
+            est->st.gamma[k + 1u] = marv_wrap_angle(gamma_rad[k]);
+        }
+    }
+    finish_init(est);
+    return MARV_OK;
+}
+
+/* 1 when now_ms lies before the last accepted update (difference >= 2^31 ms). */
+static int time_backwards(const marv_estimator *est, uint32_t now_ms)
+{
+    return (((now_ms - est->st.stamp_ms) & 0x80000000u) != 0u) ? 1 : 0;
+}
+
+/* Accumulate the step (ds, dpsi) and compute the rates when time has advanced. The pose,
+ * psi[0] and the gammas must already be set; computes the trailer headings. */
+static void step_rates(marv_estimator *est, uint32_t now_ms, marv_real ds, marv_real dpsi)
+{
+    uint32_t i;
+    const uint32_t dt_ms = now_ms - est->rate_ms;
+    marv_est_state *st = &est->st;
+    chain_headings(st);
+    est->pend_ds += ds;
+    est->pend_dpsi += dpsi;
+    if (dt_ms > 0u) {
+        const marv_real dt = (marv_real)dt_ms * MARV_R(1e-3);
+        st->u0 = marv_div(est->pend_ds, dt, st->u0);
+        st->omega0 = marv_div(est->pend_dpsi, dt, st->omega0);
+        st->psi_dot[0] = st->omega0;
+        for (i = 1u; i <= st->n; ++i) {
+            st->psi_dot[i] =
+                marv_div(marv_wrap_angle(st->psi[i] - est->psi_ref[i]), dt, st->psi_dot[i]);
+        }
+        for (i = 0u; i <= st->n; ++i) {
+            est->psi_ref[i] = st->psi[i];
+        }
+        est->pend_ds = MARV_R(0.0);
+        est->pend_dpsi = MARV_R(0.0);
+        est->rate_ms = now_ms;
+    }
+    st->stamp_ms = now_ms;
+    if (st->updates < UINT32_MAX) {
+        ++st->updates;
+    }
+}
+
+int marv_estimator_update(marv_estimator *est, uint32_t now_ms, uint32_t left_ticks,
+                          uint32_t right_ticks, const uint32_t *hitch_counts)
+{
+    uint32_t k;
+    int64_t dl;
+    int64_t dr;
+    int rc;
+    marv_real sl;
+    marv_real sr;
+    marv_real ds;
+    marv_real dpsi;
+    marv_real chord;
+    marv_real mid;
+    marv_est_state *st;
+    if (est == NULL || hitch_counts == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!est->initialised) {
+        return MARV_EST_E_NOT_INIT;
+    }
+    if (time_backwards(est, now_ms)) {
+        return MARV_EST_E_TIME;
+    }
+    rc = counts_check(&est->prm, hitch_counts);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    left_ticks &= est->mask;
+    right_ticks &= est->mask;
+    dl = tick_delta(left_ticks, est->left, est->mask);
+    dr = tick_delta(right_ticks, est->right, est->mask);
+    if (abs64(dl) > (int64_t)est->prm.max_tick_step ||
+        abs64(dr) > (int64_t)est->prm.max_tick_step) {
+        return MARV_EST_E_TICK_JUMP;
+    }
+    /* |dl|, |dr| <= max_tick_step < 2^31: exact as int32, and as float below 2^24. */
+    st = &est->st;
+    sl = (marv_real)(int32_t)dl * est->m_per_tick;
+    sr = (marv_real)(int32_t)dr * est->m_per_tick;
+    ds = MARV_R(0.5) * (sr + sl);
+    dpsi = marv_div(sr - sl, est->prm.track_width_m, MARV_R(0.0));
+    chord = ds * sinc(MARV_R(0.5) * dpsi);
+    mid = st->psi[0] + MARV_R(0.5) * dpsi;
+    st->x += chord * marv_cos(mid);
+    st->y += chord * marv_sin(mid);
+    st->psi[0] = marv_wrap_angle(st->psi[0] + dpsi);
+    for (k = 0u; k < st->n; ++k) {
+        st->gamma[k + 1u] = hitch_angle(&est->prm, k, hitch_counts[k]);
+    }
+    est->left = left_ticks;
+    est->right = right_ticks;
+    step_rates(est, now_ms, ds, dpsi);
+    return MARV_OK;
+}
+
+int marv_estimator_resync_ticks(marv_estimator *est, uint32_t left_ticks, uint32_t right_ticks)
+{
+    if (est == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!est->initialised) {
+        return MARV_EST_E_NOT_INIT;
+    }
+    est->left = left_ticks & est->mask;
+    est->right = right_ticks & est->mask;
+    return MARV_OK;
+}
+
+int marv_estimator_set_ideal(marv_estimator *est, uint32_t now_ms, marv_real x_m, marv_real y_m,
+                             marv_real psi0_rad, const marv_real *gamma_rad)
+{
+    uint32_t k;
+    int rc;
+    marv_real dpsi;
+    marv_real mid;
+    marv_real proj;
+    marv_real ds;
+    marv_est_state *st;
+    if (est == NULL || gamma_rad == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!est->initialised) {
+        return MARV_EST_E_NOT_INIT;
+    }
+    if (time_backwards(est, now_ms)) {
+        return MARV_EST_E_TIME;
+    }
+    if (!marv_isfinite(x_m) || !marv_isfinite(y_m) || !marv_isfinite(psi0_rad)) {
+        return MARV_E_NONFINITE;
+    }
+    rc = gammas_check(&est->prm, gamma_rad);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    st = &est->st;
+    /* Invert the arc step: chord along the mid heading = ds sinc(dpsi/2). */
+    dpsi = marv_wrap_angle(psi0_rad - st->psi[0]);
+    mid = st->psi[0] + MARV_R(0.5) * dpsi;
+    proj = (x_m - st->x) * marv_cos(mid) + (y_m - st->y) * marv_sin(mid);
+    ds = marv_div(proj, sinc(MARV_R(0.5) * dpsi), proj);
+    st->x = x_m;
+    st->y = y_m;
+    st->psi[0] = marv_wrap_angle(psi0_rad);
+    for (k = 0u; k < st->n; ++k) {
+        st->gamma[k + 1u] = marv_wrap_angle(gamma_rad[k]);
+    }
+    step_rates(est, now_ms, ds, dpsi);
+    return MARV_OK;
+}
+
+const marv_est_state *marv_estimator_state(const marv_estimator *est)
+{
+    if (est == NULL || !est->initialised) {
+        return NULL;
+    }
+    return &est->st;
+}
+
+int marv_estimator_hitch_angle(const marv_estimator *est, uint32_t k, uint32_t count,
+                               marv_real *gamma_rad)
+{
+    if (est == NULL || gamma_rad == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!est->initialised) {
+        return MARV_EST_E_NOT_INIT;
+    }
+    if (k >= est->prm.n_hitches || count >= est->prm.hitch_resolution) {
+        return MARV_E_RANGE;
+    }
+    *gamma_rad = hitch_angle(&est->prm, k, count);
+    return MARV_OK;
+}

@@ -1,0 +1,794 @@
+/**
+ * @file marv_path.c
+ * @brief Reference paths and the closest-point tracker (see marv_path.h for the contract).
+ */
+#include "marv/marv_path.h"
+
+#include <string.h>
+
+#include "marv/marv_math.h"
+
+/* Lemniscate local window half-width limits [rad of t]. The upper bound keeps the reach of
+ * the window plus its shifts, (1 + MARV_PATH_MAX_SHIFTS) * pi/8 = pi/2, below the pi that
+ * separates the two branches through the crossing. */
+#define LEM_H_MIN (MARV_PI / MARV_R(64.0))
+#define LEM_H_MAX (MARV_PI / MARV_R(8.0))
+/* Simpson sub-interval of the lemniscate arc length [rad of t]. */
+#define LEM_ARC_STEP (MARV_PI / MARV_R(64.0))
+/* Trapezoid points of the lemniscate lap length (spectrally accurate for periodic f). */
+#define LEM_LAP_POINTS 128u
+/* Golden-section iterations of the fallback refinement. */
+#define GOLDEN_ITERS 20
+#define GOLDEN_R MARV_R(0.61803398874989484820)
+
+/* ----------------------------------------------------------------------------------------- */
+/* Evaluation                                                                                */
+/* ----------------------------------------------------------------------------------------- */
+
+static int type_valid(marv_path_type type)
+{
+    return (type == MARV_PATH_LEMNISCATE || type == MARV_PATH_CIRCLE || type == MARV_PATH_LINE ||
+            type == MARV_PATH_POLYLINE)
+               ? 1
+               : 0;
+}
+
+/* ds/dt of the lemniscate: a / sqrt(1 + sin^2 t). */
+static marv_real lem_speed(marv_real a, marv_real t)
+{
+    const marv_real st = marv_sin(t);
+    return marv_div(a, marv_sqrt(MARV_R(1.0) + st * st), a);
+}
+
+static void lem_eval(marv_real a, marv_real t, marv_path_point *o)
+{
+    const marv_real st = marv_sin(t);
+    const marv_real ct = marv_cos(t);
+    const marv_real s2 = st * st;
+    const marv_real d = MARV_R(1.0) + s2;  /* >= 1 */
+    const marv_real sq = marv_sqrt(d);     /* >= 1 */
+    const marv_real d32 = d * sq;          /* >= 1 */
+    o->x = marv_div(a * ct, d, MARV_R(0.0));
+    o->y = marv_div(a * st * ct, d, MARV_R(0.0));
+    o->tx = marv_div(-st * (MARV_R(3.0) - s2), d32, MARV_R(0.0));
+    o->ty = marv_div(MARV_R(1.0) - MARV_R(3.0) * s2, d32, MARV_R(1.0));
+    o->ds_dt = marv_div(a, sq, a);
+    o->kappa = marv_div(MARV_R(3.0) * ct, a * sq, MARV_R(0.0));
+}
+
+static void circle_eval(marv_real r, marv_real t, marv_path_point *o)
+{
+    const marv_real st = marv_sin(t);
+    const marv_real ct = marv_cos(t);
+    o->x = r * ct;
+    o->y = r * st;
+    o->tx = -st;
+    o->ty = ct;
+    o->ds_dt = r;
+    o->kappa = marv_div(MARV_R(1.0), r, MARV_R(0.0));
+}
+
+/* Unit direction of polyline segment k (length >= MARV_PATH_MIN_SEGMENT by validation). */
+static void poly_dir(const marv_path *p, uint32_t k, marv_real *ux, marv_real *uy,
+                     marv_real *len)
+{
+    const marv_real ex = p->px[k + 1u] - p->px[k];
+    const marv_real ey = p->py[k + 1u] - p->py[k];
+    const marv_real l = marv_sqrt(ex * ex + ey * ey);
+    *ux = marv_div(ex, l, MARV_R(1.0));
+    *uy = marv_div(ey, l, MARV_R(0.0));
+    *len = l;
+}
+
+static void poly_eval(const marv_path *p, marv_real s, marv_path_point *o)
+{
+    uint32_t k = 0u;
+    marv_real ux;
+    marv_real uy;
+    marv_real len;
+    marv_real tau;
+    s = marv_clamp(s, MARV_R(0.0), p->length);
+    while (k + 2u < p->n && p->s[k + 1u] <= s) {
+        ++k;
+    }
+    poly_dir(p, k, &ux, &uy, &len);
+    tau = marv_clamp(s - p->s[k], MARV_R(0.0), len);
+    o->x = p->px[k] + tau * ux;
+    o->y = p->py[k] + tau * uy;
+    o->tx = ux;
+    o->ty = uy;
+    o->ds_dt = MARV_R(1.0);
+    o->kappa = MARV_R(0.0);
+}
+
+/* Evaluation without argument checks (path type valid, t finite). */
+static void eval_raw(const marv_path *p, marv_real t, marv_path_point *o)
+{
+    switch (p->type) {
+    case MARV_PATH_LEMNISCATE:
+        lem_eval(p->a, t, o);
+        break;
+    case MARV_PATH_CIRCLE:
+        circle_eval(p->r, t, o);
+        break;
+    case MARV_PATH_LINE:
+        o->x = p->x0 + t * p->dx;
+        o->y = p->y0 + t * p->dy;
+        o->tx = p->dx;
+        o->ty = p->dy;
+        o->ds_dt = MARV_R(1.0);
+        o->kappa = MARV_R(0.0);
+        break;
+    case MARV_PATH_POLYLINE:
+    default:
+        poly_eval(p, t, o);
+        break;
+    }
+    o->heading = marv_atan2(o->ty, o->tx);
+}
+
+int marv_path_eval(const marv_path *path, marv_real t, marv_path_point *out)
+{
+    if (path == NULL || out == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!type_valid(path->type)) {
+        return MARV_PATH_E_TYPE;
+    }
+    if (!marv_isfinite(t)) {
+        return MARV_PATH_E_NONFINITE;
+    }
+    eval_raw(path, t, out);
+    return MARV_OK;
+}
+
+marv_real marv_path_length(const marv_path *path)
+{
+    if (path == NULL || !type_valid(path->type)) {
+        return MARV_R(0.0);
+    }
+    return path->length;
+}
+
+int marv_path_is_closed(const marv_path *path)
+{
+    if (path == NULL) {
+        return 0;
+    }
+    return (path->type == MARV_PATH_LEMNISCATE || path->type == MARV_PATH_CIRCLE) ? 1 : 0;
+}
+
+/* ----------------------------------------------------------------------------------------- */
+/* Initialisation                                                                            */
+/* ----------------------------------------------------------------------------------------- */
+
+static void path_clear(marv_path *p)
+{
+    memset(p, 0, sizeof(*p));
+    p->type = MARV_PATH_NONE;
+}
+
+int marv_path_init_lemniscate(marv_path *path, marv_real a)
+{
+    uint32_t k;
+    marv_real sum = MARV_R(0.0);
+    const marv_real step = MARV_TWO_PI / (marv_real)LEM_LAP_POINTS;
+    if (path == NULL) {
+        return MARV_E_NULL;
+    }
+    path_clear(path);
+    if (!marv_isfinite(a)) {
+        return MARV_PATH_E_NONFINITE;
+    }
+    if (!(a > MARV_R(0.0))) {
+        return MARV_PATH_E_A;
+    }
+    /* Lap length: trapezoid rule on the periodic integrand (exponentially convergent). */
+    for (k = 0u; k < LEM_LAP_POINTS; ++k) {
+        sum += lem_speed(a, (marv_real)k * step);
+    }
+    path->a = a;
+    path->length = sum * step;
+    path->type = MARV_PATH_LEMNISCATE;
+    return MARV_OK;
+}
+
+int marv_path_init_circle(marv_path *path, marv_real r)
+{
+    if (path == NULL) {
+        return MARV_E_NULL;
+    }
+    path_clear(path);
+    if (!marv_isfinite(r)) {
+        return MARV_PATH_E_NONFINITE;
+    }
+    if (!(r > MARV_R(0.0))) {
+        return MARV_PATH_E_R;
+    }
+    path->r = r;
+    path->length = MARV_TWO_PI * r;
+    path->type = MARV_PATH_CIRCLE;
+    return MARV_OK;
+}
+
+int marv_path_init_line(marv_path *path, marv_real x0, marv_real y0, marv_real dx, marv_real dy)
+{
+    marv_real norm;
+    if (path == NULL) {
+        return MARV_E_NULL;
+    }
+    path_clear(path);
+    if (!marv_isfinite(x0) || !marv_isfinite(y0) || !marv_isfinite(dx) || !marv_isfinite(dy)) {
+        return MARV_PATH_E_NONFINITE;
+    }
+    norm = marv_sqrt(dx * dx + dy * dy);
+    if (!(norm >= MARV_EPS)) {
+        return MARV_PATH_E_ZERO_DIRECTION;
+    }
+    path->x0 = x0;
+    path->y0 = y0;
+    path->dx = marv_div(dx, norm, MARV_R(1.0));
+    path->dy = marv_div(dy, norm, MARV_R(0.0));
+    path->length = MARV_R(0.0);
+    path->type = MARV_PATH_LINE;
+    return MARV_OK;
+}
+
+int marv_path_init_line_heading(marv_path *path, marv_real x0, marv_real y0, marv_real heading)
+{
+    if (path == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!marv_isfinite(heading)) {
+        path_clear(path);
+        return MARV_PATH_E_NONFINITE;
+    }
+    return marv_path_init_line(path, x0, y0, marv_cos(heading), marv_sin(heading));
+}
+
+int marv_path_init_polyline(marv_path *path, const marv_real *x, const marv_real *y, size_t n)
+{
+    size_t k;
+    marv_real s = MARV_R(0.0);
+    if (path == NULL || x == NULL || y == NULL) {
+        if (path != NULL) {
+            path_clear(path);
+        }
+        return MARV_E_NULL;
+    }
+    path_clear(path);
+    if (n < 2u) {
+        return MARV_PATH_E_FEW_POINTS;
+    }
+    if (n > (size_t)MARV_PATH_MAX_POINTS) {
+        return MARV_PATH_E_MANY_POINTS;
+    }
+    for (k = 0u; k < n; ++k) {
+        if (!marv_isfinite(x[k]) || !marv_isfinite(y[k])) {
+            return MARV_PATH_E_NONFINITE;
+        }
+    }
+    for (k = 0u; k + 1u < n; ++k) {
+        const marv_real ex = x[k + 1u] - x[k];
+        const marv_real ey = y[k + 1u] - y[k];
+        const marv_real l = marv_sqrt(ex * ex + ey * ey);
+        if (!marv_isfinite(l)) {
+            return MARV_PATH_E_NONFINITE;
+        }
+        if (!(l >= MARV_PATH_MIN_SEGMENT)) {
+            return MARV_PATH_E_ZERO_SEGMENT;
+        }
+    }
+    for (k = 0u; k < n; ++k) {
+        path->px[k] = x[k];
+        path->py[k] = y[k];
+        if (k > 0u) {
+            const marv_real ex = x[k] - x[k - 1u];
+            const marv_real ey = y[k] - y[k - 1u];
+            s += marv_sqrt(ex * ex + ey * ey);
+        }
+        path->s[k] = s;
+    }
+    path->n = (uint32_t)n;
+    path->length = s;
+    path->type = MARV_PATH_POLYLINE;
+    return MARV_OK;
+}
+
+/* ----------------------------------------------------------------------------------------- */
+/* Closest point                                                                             */
+/* ----------------------------------------------------------------------------------------- */
+
+static marv_real dist2_at(const marv_path *p, marv_real t, marv_real qx, marv_real qy)
+{
+    marv_path_point e;
+    marv_real ex;
+    marv_real ey;
+    eval_raw(p, t, &e);
+    ex = qx - e.x;
+    ey = qy - e.y;
+    return ex * ex + ey * ey;
+}
+
+/* f(t) = (P(t) - q) . T(t): zero at a foot point, - before and + after a local minimum. */
+static marv_real proj_at(const marv_path *p, marv_real t, marv_real qx, marv_real qy)
+{
+    marv_path_point e;
+    eval_raw(p, t, &e);
+    return (e.x - qx) * e.tx + (e.y - qy) * e.ty;
+}
+
+/* Golden-section minimisation of the squared distance on [lo, hi]. */
+static marv_real golden(const marv_path *p, marv_real lo, marv_real hi, marv_real qx,
+                        marv_real qy)
+{
+    int i;
+    marv_real c = hi - GOLDEN_R * (hi - lo);
+    marv_real d = lo + GOLDEN_R * (hi - lo);
+    marv_real fc = dist2_at(p, c, qx, qy);
+    marv_real fd = dist2_at(p, d, qx, qy);
+    for (i = 0; i < GOLDEN_ITERS; ++i) {
+        if (fc < fd) {
+            hi = d;
+            d = c;
+            fd = fc;
+            c = hi - GOLDEN_R * (hi - lo);
+            fc = dist2_at(p, c, qx, qy);
+        } else {
+            lo = c;
+            c = d;
+            fc = fd;
+            d = lo + GOLDEN_R * (hi - lo);
+            fd = dist2_at(p, d, qx, qy);
+        }
+    }
+    return (fc < fd) ? c : d;
+}
+
+/* Safeguarded Newton on f(t) = (P - q) . T inside [lo, hi] with f(lo) <= 0 <= f(hi).
+ * f'(t) = ds/dt (1 - kappa e), e = cross-track error; bisection when f' <= 0 or the Newton
+ * step leaves the bracket. Converges to a sign change - -> +, i.e. a local minimum. */
+static marv_real newton(const marv_path *p, marv_real lo, marv_real hi, marv_real t,
+                        marv_real qx, marv_real qy)
+{
+    int i;
+    for (i = 0; i < MARV_PATH_NEWTON_ITERS; ++i) {
+        marv_path_point e;
+        marv_real f;
+        marv_real fp;
+        marv_real cte;
+        marv_real tn;
+        const marv_real mid = MARV_R(0.5) * (lo + hi);
+        eval_raw(p, t, &e);
+        f = (e.x - qx) * e.tx + (e.y - qy) * e.ty;
+        if (f == MARV_R(0.0)) {
+            break;
+        }
+        if (f < MARV_R(0.0)) {
+            lo = t;
+        } else {
+            hi = t;
+        }
+        cte = (qy - e.y) * e.tx - (qx - e.x) * e.ty;
+        fp = e.ds_dt * (MARV_R(1.0) - e.kappa * cte);
+        tn = (fp > MARV_EPS) ? (t - marv_div(f, fp, MARV_R(0.0))) : mid;
+        if (!(tn > lo && tn < hi)) {
+            tn = MARV_R(0.5) * (lo + hi);
+        }
+        if (marv_fabs(tn - t) <= MARV_R(1e-7) * (MARV_R(1.0) + marv_fabs(t))) {
+            t = tn;
+            break;
+        }
+        t = tn;
+    }
+    return t;
+}
+
+/* Refine the best sample t_best (squared distance d2_best) inside [lo, hi]. Never worse than
+ * the sample. */
+static marv_real refine(const marv_path *p, marv_real lo, marv_real hi, marv_real t_best,
+                        marv_real d2_best, marv_real qx, marv_real qy)
+{
+    marv_real t;
+    const marv_real flo = proj_at(p, lo, qx, qy);
+    const marv_real fhi = proj_at(p, hi, qx, qy);
+    if (flo <= MARV_R(0.0) && fhi >= MARV_R(0.0)) {
+        t = newton(p, lo, hi, t_best, qx, qy);
+    } else {
+        t = golden(p, lo, hi, qx, qy);
+    }
+    return (dist2_at(p, t, qx, qy) <= d2_best) ? t : t_best;
+}
+
+/* Lemniscate local window [c - h, c + h]. Returns -1 / +1 when the minimum is on the lower /
+ * upper boundary with the distance still decreasing outwards (*t_out = that boundary), else 0
+ * with the refined minimum in *t_out. */
+static int lem_window(const marv_path *p, marv_real c, marv_real h, marv_real qx, marv_real qy,
+                      marv_real *t_out)
+{
+    int j;
+    int best = 0;
+    marv_real d2_best = MARV_R(0.0);
+    const int n = MARV_PATH_LOCAL_SAMPLES;
+    const marv_real step = MARV_R(2.0) * h / (marv_real)(n - 1);
+    const marv_real t0 = c - h;
+    marv_real tb;
+    for (j = 0; j < n; ++j) {
+        const marv_real d2 = dist2_at(p, t0 + (marv_real)j * step, qx, qy);
+        if (j == 0 || d2 < d2_best) {
+            d2_best = d2;
+            best = j;
+        }
+    }
+    tb = t0 + (marv_real)best * step;
+    if (best == 0 && proj_at(p, tb, qx, qy) > MARV_R(0.0)) {
+        *t_out = tb;
+        return -1;
+    }
+    if (best == n - 1 && proj_at(p, tb, qx, qy) < MARV_R(0.0)) {
+        *t_out = tb;
+        return 1;
+    }
+    *t_out = refine(p, (best > 0) ? (tb - step) : tb, (best < n - 1) ? (tb + step) : tb, tb,
+                    d2_best, qx, qy);
+    return 0;
+}
+
+static marv_real lem_global(const marv_path *p, marv_real qx, marv_real qy)
+{
+    uint32_t k;
+    uint32_t best = 0u;
+    marv_real d2_best = MARV_R(0.0);
+    const marv_real step = MARV_TWO_PI / (marv_real)MARV_PATH_GLOBAL_SAMPLES;
+    marv_real tb;
+    for (k = 0u; k < (uint32_t)MARV_PATH_GLOBAL_SAMPLES; ++k) {
+        const marv_real d2 = dist2_at(p, -MARV_PI + (marv_real)k * step, qx, qy);
+        if (k == 0u || d2 < d2_best) {
+            d2_best = d2;
+            best = k;
+        }
+    }
+    tb = -MARV_PI + (marv_real)best * step;
+    return marv_wrap_angle(refine(p, tb - step, tb + step, tb, d2_best, qx, qy));
+}
+
+static marv_real lem_half_window(const marv_path *p, const marv_path_tracker_config *cfg,
+                                 marv_real c)
+{
+    const marv_real h = marv_div(cfg->window_s, lem_speed(p->a, c), LEM_H_MAX);
+    return marv_clamp(h, LEM_H_MIN, LEM_H_MAX);
+}
+
+/* Polyline: exact closest point on the part of the path inside [lo, hi] (arc length). Returns
+ * -1 / +1 when the minimum was clipped by the lower / upper window bound (the distance keeps
+ * decreasing beyond it), else 0. */
+static int poly_search(const marv_path *p, marv_real lo, marv_real hi, marv_real qx,
+                       marv_real qy, marv_real *s_out)
+{
+    uint32_t k;
+    int have = 0;
+    int edge = 0;
+    marv_real d2_best = MARV_R(0.0);
+    marv_real s_best = lo;
+    for (k = 0u; k + 1u < p->n; ++k) {
+        const marv_real s0 = p->s[k];
+        marv_real ux;
+        marv_real uy;
+        marv_real len;
+        marv_real a;
+        marv_real b;
+        marv_real raw;
+        marv_real tau;
+        marv_real ex;
+        marv_real ey;
+        marv_real d2;
+        int clip = 0;
+        if (p->s[k + 1u] < lo || s0 > hi) {
+            continue;
+        }
+        poly_dir(p, k, &ux, &uy, &len);
+        a = marv_max(MARV_R(0.0), lo - s0);
+        b = marv_min(len, hi - s0);
+        if (b < a) {
+            continue;
+        }
+        raw = (qx - p->px[k]) * ux + (qy - p->py[k]) * uy;
+        tau = raw;
+        if (raw < a) {
+            tau = a;
+            clip = (a > MARV_R(0.0)) ? -1 : 0;
+        } else if (raw > b) {
+            tau = b;
+            clip = (b < len) ? 1 : 0;
+        }
+        ex = qx - (p->px[k] + tau * ux);
+        ey = qy - (p->py[k] + tau * uy);
+        d2 = ex * ex + ey * ey;
+        if (!have || d2 < d2_best) {
+            have = 1;
+            d2_best = d2;
+            s_best = s0 + tau;
+            edge = clip;
+        }
+    }
+    *s_out = marv_clamp(s_best, MARV_R(0.0), p->length);
+    return edge;
+}
+
+static marv_real circle_closest(const marv_path *p, marv_real t_prev, marv_real qx,
+                                marv_real qy)
+{
+    (void)p;
+    if (qx * qx + qy * qy < MARV_EPS * MARV_EPS) {
+        return t_prev; /* every point of the circle is equidistant from the centre */
+    }
+    return marv_atan2(qy, qx);
+}
+
+/* Global search (any type). */
+static marv_real global_search(const marv_path *p, marv_real t_prev, marv_real qx, marv_real qy)
+{
+    marv_real s;
+    switch (p->type) {
+    case MARV_PATH_LEMNISCATE:
+        return lem_global(p, qx, qy);
+    case MARV_PATH_CIRCLE:
+        return circle_closest(p, t_prev, qx, qy);
+    case MARV_PATH_LINE:
+        return (qx - p->x0) * p->dx + (qy - p->y0) * p->dy;
+    case MARV_PATH_POLYLINE:
+    default:
+        (void)poly_search(p, MARV_R(0.0), p->length, qx, qy, &s);
+        return s;
+    }
+}
+
+/* Local search with window shifts; returns 0 on success, 1 when the path is lost. */
+static int local_search(const marv_path *p, const marv_path_tracker_config *cfg,
+                        marv_real t_prev, marv_real qx, marv_real qy, marv_real *t_out)
+{
+    int pass;
+    int edge = 0;
+    marv_real c = t_prev;
+    marv_real t = t_prev;
+    switch (p->type) {
+    case MARV_PATH_CIRCLE:
+        *t_out = circle_closest(p, t_prev, qx, qy);
+        return 0;
+    case MARV_PATH_LINE:
+        *t_out = (qx - p->x0) * p->dx + (qy - p->y0) * p->dy;
+        return 0;
+    case MARV_PATH_LEMNISCATE:
+        for (pass = 0; pass <= MARV_PATH_MAX_SHIFTS; ++pass) {
+            edge = lem_window(p, c, lem_half_window(p, cfg, c), qx, qy, &t);
+            if (edge == 0) {
+                break;
+            }
+            c = t;
+        }
+        *t_out = marv_wrap_angle(t);
+        return (edge != 0) ? 1 : 0;
+    case MARV_PATH_POLYLINE:
+    default:
+        for (pass = 0; pass <= MARV_PATH_MAX_SHIFTS; ++pass) {
+            edge = poly_search(p, c - cfg->window_s, c + cfg->window_s, qx, qy, &t);
+            if (edge == 0) {
+                break;
+            }
+            c = t;
+        }
+        *t_out = t;
+        return (edge != 0) ? 1 : 0;
+    }
+}
+
+/* Simpson arc length of the lemniscate from t0 over dt (|dt| <= pi). */
+static marv_real lem_arc(marv_real a, marv_real t0, marv_real dt)
+{
+    uint32_t i;
+    uint32_t m = (uint32_t)(marv_fabs(dt) / LEM_ARC_STEP) + 1u; /* pairs of sub-intervals */
+    uint32_t n;
+    marv_real h;
+    marv_real sum;
+    if (m > 64u) {
+        m = 64u;
+    }
+    n = 2u * m;
+    h = dt / (marv_real)n;
+    sum = lem_speed(a, t0) + lem_speed(a, t0 + dt);
+    for (i = 1u; i < n; ++i) {
+        const marv_real w = ((i & 1u) != 0u) ? MARV_R(4.0) : MARV_R(2.0);
+        sum += w * lem_speed(a, t0 + (marv_real)i * h);
+    }
+    return sum * h / MARV_R(3.0);
+}
+
+/* Signed arc length from t0 to t1 (the short way on closed curves). */
+static marv_real arc_between(const marv_path *p, marv_real t0, marv_real t1)
+{
+    switch (p->type) {
+    case MARV_PATH_LEMNISCATE:
+        return lem_arc(p->a, t0, marv_wrap_angle(t1 - t0));
+    case MARV_PATH_CIRCLE:
+        return p->r * marv_wrap_angle(t1 - t0);
+    case MARV_PATH_LINE:
+    case MARV_PATH_POLYLINE:
+    default:
+        return t1 - t0;
+    }
+}
+
+static void progress_add(marv_path_tracker *tr, marv_real ds)
+{
+    /* Kahan-compensated summation. */
+    const marv_real y = ds - tr->progress_c;
+    const marv_real sum = tr->progress + y;
+    tr->progress_c = (sum - tr->progress) - y;
+    tr->progress = sum;
+}
+
+static void fill_result(const marv_path *p, const marv_path_tracker *tr, marv_real qx,
+                        marv_real qy, int relocated, marv_path_result *out)
+{
+    marv_real ex;
+    marv_real ey;
+    if (out == NULL) {
+        return;
+    }
+    out->t = tr->t;
+    eval_raw(p, tr->t, &out->pt);
+    ex = qx - out->pt.x;
+    ey = qy - out->pt.y;
+    out->distance = marv_sqrt(ex * ex + ey * ey);
+    out->cross_track = ey * out->pt.tx - ex * out->pt.ty;
+    out->progress = tr->progress;
+    out->relocated = relocated;
+    out->end = 0;
+    if (p->type == MARV_PATH_POLYLINE) {
+        if (tr->t <= MARV_R(0.0)) {
+            out->end = -1;
+        } else if (tr->t >= p->length) {
+            out->end = 1;
+        }
+    }
+}
+
+static int cfg_check(const marv_path_tracker_config *cfg)
+{
+    if (!marv_isfinite(cfg->window_s) || !(cfg->window_s > MARV_R(0.0))) {
+        return MARV_PATH_E_WINDOW;
+    }
+    if (!marv_isfinite(cfg->lost_distance) || !(cfg->lost_distance > MARV_R(0.0))) {
+        return MARV_PATH_E_LOST_DISTANCE;
+    }
+    return MARV_OK;
+}
+
+void marv_path_tracker_default_config(marv_path_tracker_config *cfg)
+{
+    if (cfg == NULL) {
+        return;
+    }
+    cfg->window_s = MARV_R(0.75);
+    cfg->lost_distance = MARV_R(0.5);
+    cfg->check_period = 20u;
+}
+
+int marv_path_tracker_init(marv_path_tracker *tracker, const marv_path *path,
+                           const marv_path_tracker_config *cfg, marv_real qx, marv_real qy,
+                           marv_path_result *out)
+{
+    marv_path_tracker_config c;
+    int rc;
+    if (tracker == NULL || path == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!type_valid(path->type)) {
+        return MARV_PATH_E_TYPE;
+    }
+    if (!marv_isfinite(qx) || !marv_isfinite(qy)) {
+        return MARV_PATH_E_NONFINITE;
+    }
+    if (cfg != NULL) {
+        c = *cfg;
+    } else {
+        marv_path_tracker_default_config(&c);
+    }
+    rc = cfg_check(&c);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    memset(tracker, 0, sizeof(*tracker));
+    tracker->cfg = c;
+    tracker->type = path->type;
+    tracker->t = global_search(path, MARV_R(0.0), qx, qy);
+    tracker->progress = MARV_R(0.0);
+    tracker->progress_c = MARV_R(0.0);
+    tracker->calls_since_global = 0u;
+    tracker->n_global = 1u;
+    fill_result(path, tracker, qx, qy, 1, out);
+    return MARV_OK;
+}
+
+static int track_check(const marv_path_tracker *tracker, const marv_path *path, marv_real qx,
+                       marv_real qy)
+{
+    if (tracker == NULL || path == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!type_valid(path->type)) {
+        return MARV_PATH_E_TYPE;
+    }
+    if (tracker->type != path->type) {
+        return MARV_PATH_E_TRACKER;
+    }
+    if (!marv_isfinite(qx) || !marv_isfinite(qy)) {
+        return MARV_PATH_E_NONFINITE;
+    }
+    return MARV_OK;
+}
+
+static void commit(marv_path_tracker *tr, const marv_path *p, marv_real t)
+{
+    progress_add(tr, arc_between(p, tr->t, t));
+    tr->t = t;
+}
+
+static void note_global(marv_path_tracker *tr)
+{
+    tr->calls_since_global = 0u;
+    if (tr->n_global < UINT32_MAX) {
+        ++tr->n_global;
+    }
+}
+
+int marv_path_track(marv_path_tracker *tracker, const marv_path *path, marv_real qx,
+                    marv_real qy, marv_path_result *out)
+{
+    marv_real t;
+    int relocated = 0;
+    const int rc = track_check(tracker, path, qx, qy);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    if (tracker->calls_since_global < UINT32_MAX) {
+        ++tracker->calls_since_global;
+    }
+    if (local_search(path, &tracker->cfg, tracker->t, qx, qy, &t) != 0) {
+        /* (a) lost: the minimum is still on a window boundary after the last shift. */
+        t = global_search(path, tracker->t, qx, qy);
+        note_global(tracker);
+        relocated = 1;
+    } else if (tracker->calls_since_global >= tracker->cfg.check_period) {
+        /* (b) rare global check while far from the path. */
+        const marv_real d2_local = dist2_at(path, t, qx, qy);
+        const marv_real lost = tracker->cfg.lost_distance;
+        if (d2_local > lost * lost) {
+            const marv_real tg = global_search(path, tracker->t, qx, qy);
+            const marv_real ratio2 = MARV_PATH_RELOCATE_RATIO * MARV_PATH_RELOCATE_RATIO;
+            note_global(tracker);
+            if (dist2_at(path, tg, qx, qy) < ratio2 * d2_local) {
+                t = tg;
+                relocated = 1;
+            }
+        }
+    }
+    commit(tracker, path, t);
+    fill_result(path, tracker, qx, qy, relocated, out);
+    return MARV_OK;
+}
+
+int marv_path_tracker_relocate(marv_path_tracker *tracker, const marv_path *path, marv_real qx,
+                               marv_real qy, marv_path_result *out)
+{
+    marv_real t;
+    const int rc = track_check(tracker, path, qx, qy);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    t = global_search(path, tracker->t, qx, qy);
+    note_global(tracker);
+    commit(tracker, path, t);
+    fill_result(path, tracker, qx, qy, 1, out);
+    return MARV_OK;
+}
