@@ -1,0 +1,25 @@
+"""`tools/marv demo` stages (run in-process on the existing build tree)."""
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from marvtools import demo, lcmtypes
+
+
+def test_stage_list_is_well_formed():
+    names = [s.name for s in demo.STAGES]
+    assert len(names) == len(set(names))
+    for s in demo.STAGES:
+        assert (s.run is None) == (s.issue is not None)
+
+
+@pytest.mark.skipif(not lcmtypes.available(), reason="build tree missing: run tools/marv build")
+def test_demo_runs_and_writes_its_log(tmp_path, capsys):
+    rc = demo.main(argparse.Namespace(out=str(tmp_path)))
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert (tmp_path / "selfcheck.lcmlog").stat().st_size > 0
+    assert "planned (issue 4)" in out and "planned (issue 5)" in out
+    assert "[demo] lcm types: LCM types ok" in out

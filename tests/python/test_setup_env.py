@@ -1,0 +1,152 @@
+"""The set-up's decisions: which Debian packages to install, when to run pip."""
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+
+from marvtools import setup_env
+
+ISSUE_PACKAGES = ("build-essential cmake ninja-build pkg-config check can-utils iproute2 "
+                  "user-mode-linux default-jre-headless gcc-arm-none-eabi "
+                  "libnewlib-arm-none-eabi qemu-system-arm").split()
+
+
+def test_package_list_has_everything_the_issues_need():
+    for p in ISSUE_PACKAGES + ["libglib2.0-dev", "python3-venv", "xvfb"]:
+        assert p in setup_env.DEBIAN_PACKAGES
+    assert len(set(setup_env.DEBIAN_PACKAGES)) == len(setup_env.DEBIAN_PACKAGES)
+
+
+def test_jdk_only_when_javac_is_missing():
+    assert setup_env.JDK_PACKAGE in setup_env.wanted_packages(have_javac=False)
+    assert setup_env.JDK_PACKAGE not in setup_env.wanted_packages(have_javac=True)
+
+
+DPKG_OUTPUT = """build-essential ii 
+cmake ii 
+check rc 
+can-utils iU 
+iproute2 iiR
+libglib2.0-dev:amd64 ii 
+libglib2.0-dev:i386 un 
+xvfb it 
+qemu-system-arm un 
+"""
+
+
+def test_dpkg_status_parsing():
+    st = setup_env.parse_dpkg_status(DPKG_OUTPUT)
+    assert st["build-essential"] and st["cmake"]
+    assert not st["check"]              # only config files left
+    assert not st["can-utils"]          # unpacked, not configured
+    assert not st["iproute2"]           # reinstallation required
+    assert st["libglib2.0-dev"]         # one architecture installed is enough
+    assert st["xvfb"]                   # triggers pending: usable
+    assert not st["qemu-system-arm"]
+
+
+def test_missing_packages_from_mocked_dpkg():
+    wanted = ["build-essential", "cmake", "check", "can-utils", "iproute2", "libglib2.0-dev",
+              "xvfb", "qemu-system-arm", "user-mode-linux"]
+    # user-mode-linux is absent from the output altogether (dpkg-query knows nothing of it)
+    assert setup_env.missing_packages(wanted, DPKG_OUTPUT) == [
+        "check", "can-utils", "iproute2", "qemu-system-arm", "user-mode-linux"]
+    assert setup_env.missing_packages(["cmake"], DPKG_OUTPUT) == []
+    assert setup_env.missing_packages(["cmake"], "") == ["cmake"]
+
+
+def _fake_calls(monkeypatch):
+    calls = []
+
+    def call(cmd, *a, **k):
+        calls.append(list(cmd))
+        return 0
+
+    monkeypatch.setattr(subprocess, "call", call)
+    return calls
+
+
+def test_nothing_missing_means_no_apt(monkeypatch, capsys):
+    calls = _fake_calls(monkeypatch)
+    monkeypatch.delenv("MARV_SKIP_APT", raising=False)
+    monkeypatch.setattr(setup_env.shutil, "which", lambda name: "/usr/bin/" + name)
+    monkeypatch.setattr(setup_env, "query_dpkg",
+                        lambda pkgs: "".join(f"{p} ii \n" for p in pkgs))
+    setup_env.step_debian()
+    assert calls == []
+    assert capsys.readouterr().out.strip() == "[setup] debian packages: ok"
+
+
+def test_missing_packages_installed_with_one_update(monkeypatch, tmp_path):
+    calls = _fake_calls(monkeypatch)
+    monkeypatch.delenv("MARV_SKIP_APT", raising=False)
+    monkeypatch.setattr(setup_env, "LOG_DIR", tmp_path)
+    monkeypatch.setattr(setup_env.os, "geteuid", lambda: 0)
+    monkeypatch.setattr(setup_env.shutil, "which",
+                        lambda name: None if name == "javac" else "/usr/bin/" + name)
+    installed = {"cmake"}
+
+    def query(pkgs):
+        return "".join(f"{p} ii \n" for p in pkgs if p in installed or calls)
+
+    monkeypatch.setattr(setup_env, "query_dpkg", query)
+    setup_env.step_debian()
+    assert [c[:2] for c in calls] == [["apt-get", "update"], ["apt-get", "install"]]
+    install = calls[1]
+    assert "cmake" not in install
+    assert "xvfb" in install and setup_env.JDK_PACKAGE in install
+
+
+def test_not_root_without_sudo_says_what_to_do(monkeypatch):
+    _fake_calls(monkeypatch)
+    monkeypatch.delenv("MARV_SKIP_APT", raising=False)
+    monkeypatch.setattr(setup_env.os, "geteuid", lambda: 1000)
+    monkeypatch.setattr(setup_env.shutil, "which",
+                        lambda name: None if name in ("sudo", "javac") else "/usr/bin/" + name)
+    monkeypatch.setattr(setup_env, "query_dpkg", lambda pkgs: "")
+    with pytest.raises(setup_env.SetupError) as exc:
+        setup_env.step_debian()
+    assert exc.value.step == "debian packages"
+    assert "apt-get install -y" in exc.value.hint and "root" in exc.value.hint
+
+
+def test_skip_apt(monkeypatch, capsys):
+    calls = _fake_calls(monkeypatch)
+    monkeypatch.setenv("MARV_SKIP_APT", "1")
+    setup_env.step_debian()
+    assert calls == [] and "skipped" in capsys.readouterr().out
+
+
+def test_pip_needed_follows_the_requirements_hash(tmp_path):
+    req = tmp_path / "requirements.txt"
+    stamp = tmp_path / "stamp"
+    req.write_text("lcm==1.5.3\n")
+    assert setup_env.pip_needed(req, stamp)                # no stamp yet
+    stamp.write_text(setup_env.requirements_hash(req) + "\n")
+    assert not setup_env.pip_needed(req, stamp)            # unchanged
+    req.write_text("lcm==1.5.3\nnumpy==2.4.6\n")
+    assert setup_env.pip_needed(req, stamp)                # changed
+
+
+def test_requirements_are_all_pinned():
+    lines = [ln.split("#", 1)[0].strip()
+             for ln in setup_env.REQUIREMENTS.read_text().splitlines()]
+    reqs = [ln for ln in lines if ln]
+    assert reqs and all("==" in r for r in reqs), reqs
+    names = {r.split("==")[0].split("[")[0].lower() for r in reqs}
+    for needed in ("lcm", "pytest", "numpy", "matplotlib", "pillow", "cantools",
+                   "python-can", "dask", "distributed"):
+        assert needed in names
+    assert "lcm==1.5.3" in reqs
+    assert setup_env.count_requirements() == len(reqs)
+
+
+def test_failure_report_names_step_and_what_to_do(tmp_path, capsys):
+    log = tmp_path / "x.log"
+    log.write_text("line 1\nfatal: something broke\n")
+    setup_env.report(setup_env.SetupError("python venv", "pip failed", "check PyPI", log))
+    err = capsys.readouterr().err
+    assert "FAILED at step 'python venv': pip failed" in err
+    assert "fatal: something broke" in err
+    assert "what to do: check PyPI" in err

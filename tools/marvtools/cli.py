@@ -1,0 +1,217 @@
+"""The `tools/marv` command line: one entry point, one sub-command per job.
+
+Adding a sub-command: give it a `Command` in COMMANDS below with a handler "module:function"
+(imported only when the command runs, so `--help` stays fast and works before set-up) and
+`needs_env=True` if it needs the project's environment (Debian packages, .venv, a build). Such
+a command first runs the set-up (marvtools.setup_env.ensure) with the Python that started it,
+then re-executes itself with .venv/bin/python; the handler always runs inside the venv.
+
+MARV_NO_SETUP=1 skips the set-up and runs the handler in the current Python (for a developer
+who manages the environment by hand).
+
+Exit codes: 0 success, 1 failure of the job, 2 usage error (argparse) or a command that is
+not implemented yet.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+from marvtools import HOST_PRESETS, ROOT, VENV, __version__, venv_python
+
+ArgAdder = Callable[[argparse.ArgumentParser], None]
+
+
+@dataclass(frozen=True)
+class Command:
+    name: str
+    help: str                       # the one line shown by `tools/marv --help`
+    description: str = ""           # the longer text of `tools/marv NAME --help`
+    handler: str | None = None      # "module:function(args) -> int"; None: not implemented
+    issue: int | None = None        # the issue that brings a not-yet-implemented command
+    needs_env: bool = False         # ensure the set-up, then run inside .venv
+    add_arguments: ArgAdder | None = field(default=None, compare=False)
+
+
+def _preset_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", choices=HOST_PRESETS, default="default",
+                   help="CMake preset (CMakePresets.json) to build and use (default: default)")
+
+
+def _args_demo(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="folder for the demo's files (default: out/demo)")
+
+
+def _args_test(p: argparse.ArgumentParser) -> None:
+    _preset_arg(p)
+    p.add_argument("-R", "--ctest-regex", metavar="REGEX",
+                   help="run only the ctest tests matching REGEX (ctest -R)")
+    p.add_argument("-k", "--pytest-k", metavar="EXPR",
+                   help="run only the pytest tests matching EXPR (pytest -k)")
+    p.add_argument("--no-ctest", action="store_true", help="skip the ctest part")
+    p.add_argument("--no-pytest", action="store_true", help="skip the pytest part")
+    p.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
+                   help="parallel ctest jobs (default: number of cores)")
+
+
+def _args_setup(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--skip-apt", action="store_true",
+                   help="do not check or install Debian packages (also: MARV_SKIP_APT=1)")
+    p.add_argument("--reinstall-python", action="store_true",
+                   help="reinstall the Python packages even if tools/requirements.txt is unchanged")
+    p.add_argument("--reconfigure", action="store_true",
+                   help="run the CMake configure step again even if build/default exists")
+    p.add_argument("--no-build", action="store_true", help="stop after the CMake configure step")
+
+
+def _args_build(p: argparse.ArgumentParser) -> None:
+    _preset_arg(p)
+    p.add_argument("--reconfigure", action="store_true",
+                   help="run the CMake configure step again before building")
+    p.add_argument("-t", "--target", action="append", metavar="TARGET",
+                   help="build only TARGET (repeatable)")
+
+
+def _args_planned(p: argparse.ArgumentParser) -> None:
+    p.add_argument("args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+
+
+COMMANDS: tuple[Command, ...] = (
+    Command("demo", "the main job: run the project end to end and show the results",
+            "Set up what is missing, build, and run what the project has so far. The closed-loop\n"
+            "runs of the paper's three scenarios on the CAN bus, the plots and the summary table\n"
+            "come with issues 4 (simulator, batch runs), 5 (live runs on the bus) and 6 (plots);\n"
+            "until then demo runs the stages that exist and says which ones are still planned.\n"
+            "Files go to out/demo/ (or --out DIR).",
+            handler="marvtools.demo:main", needs_env=True, add_arguments=_args_demo),
+    Command("test", "every test (ctest: C unit, integration; pytest), one summary",
+            "Set up what is missing, build, run ctest (JUnit XML) and pytest on tests/python\n"
+            "(JUnit XML), then print the results per suite, every skip with its reason, and\n"
+            "one closing line 'N passed, N failed' (', N skipped' when there are skips).\n"
+            "Exit 0 only if nothing failed and at least one test ran.",
+            handler="marvtools.testrun:main", needs_env=True, add_arguments=_args_test),
+    Command("setup", "install what is missing (apt, .venv), configure and build",
+            "The set-up that demo, test and the other commands run by themselves:\n"
+            "  1. Debian packages with apt-get, only those that are missing (needs root or sudo)\n"
+            "  2. the virtual environment .venv/ with the pinned tools/requirements.txt\n"
+            "     (reinstalled only when that file changes)\n"
+            "  3. CMake configure of build/default (only when it is not configured yet)\n"
+            "  4. build with the 'default' preset\n"
+            "Logs of each step are in build/setup-logs/. MARV_SKIP_APT=1 skips step 1.",
+            handler="marvtools.setup_env:main", add_arguments=_args_setup),
+    Command("build", "configure if needed and build a preset (default, release, asan)",
+            "Configure the preset's build folder build/<preset> if it is not configured yet,\n"
+            "then build it with `cmake --build --preset <preset>` (the output is shown).",
+            handler="marvtools.setup_env:build_main", needs_env=True, add_arguments=_args_build),
+    # Planned: names and one-line help as the issues give them; each prints
+    # "not implemented yet (issue N)" and exits 2 until its issue fills in handler and arguments.
+    Command("sim", "one batch run of a scenario in the simulator",
+            "usage (planned): tools/marv sim SCENARIO.json [--method M] [--json OUT] "
+            "[--log OUT.lcmlog]", issue=4),
+    Command("sweep", "every case under every method, in parallel",
+            "usage (planned): tools/marv sweep CASES.json [--methods fixed,paper,...] "
+            "[--speed MPS] [--workers N] [--shard K/N] [--dask ADDRESS] --json OUT", issue=4),
+    Command("paper", "reproduce the paper's three scenarios", "usage (planned): tools/marv paper [--out DIR]", issue=4),
+    Command("run", "a live closed loop on a CAN bus, logged",
+            "usage (planned): tools/marv run [SCENARIO] [--bus auto|IFACE|uml|pty] "
+            "[--duration S] [--log FILE] [--out DIR]", issue=5),
+    Command("plot", "figures of a run from its LCM log",
+            "usage (planned): tools/marv plot LOG [--out DIR] [--format png|svg|pdf]", issue=6),
+    Command("animate", "animate the chain on its path from an LCM log",
+            "usage (planned): tools/marv animate LOG --out FILE.gif", issue=6),
+    Command("report", "an HTML/Markdown page of runs: table, figures",
+            "usage (planned): tools/marv report DIR", issue=6),
+    Command("spy", "lcm-spy with marv's message types",
+            "usage (planned): tools/marv spy [--log LOG]", issue=6),
+    Command("bench", "performance figures: speed, step cost, timing",
+            "usage (planned): tools/marv bench [--json OUT]", issue=4),
+)
+
+COMMANDS_BY_NAME = {c.name: c for c in COMMANDS}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="tools/marv",
+        description="marv: controller firmware, plant simulator and tools for a tractor "
+                    "reversing a chain of trailers.",
+        epilog="The two main commands: `tools/marv demo` and `tools/marv test`. "
+               "`tools/marv SUB --help` documents each sub-command.",
+    )
+    parser.add_argument("--version", action="version", version=f"marv {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="SUB", title="sub-commands")
+    for cmd in COMMANDS:
+        help_line = cmd.help if cmd.issue is None else f"{cmd.help} (planned, issue {cmd.issue})"
+        description = cmd.description or cmd.help
+        if cmd.issue is not None:
+            description = f"{cmd.help}.\nNot implemented yet (issue {cmd.issue}).\n{description}"
+        p = sub.add_parser(cmd.name, help=help_line, description=description,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        if cmd.add_arguments is not None:
+            cmd.add_arguments(p)
+        elif cmd.issue is not None:
+            _args_planned(p)
+    return parser
+
+
+def in_project_venv() -> bool:
+    try:
+        return os.path.samefile(sys.prefix, VENV)
+    except OSError:
+        return False
+
+
+def _reexec_in_venv(argv: Sequence[str]) -> int:
+    """Run the set-up with this (system) Python, then replace this process by the venv's."""
+    from marvtools import setup_env
+
+    rc = setup_env.ensure_or_report()
+    if rc != 0:
+        return rc
+    py = venv_python()
+    env = dict(os.environ)
+    tools = str(ROOT / "tools")
+    paths = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and p != tools]
+    env["PYTHONPATH"] = os.pathsep.join([tools, *paths])
+    env["MARV_SETUP_DONE"] = "1"
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execve(str(py), [str(py), "-m", "marvtools", *argv], env)
+    return 1  # not reached
+
+
+def _run_handler(cmd: Command, args: argparse.Namespace) -> int:
+    assert cmd.handler is not None
+    module_name, func_name = cmd.handler.split(":")
+    func = getattr(importlib.import_module(module_name), func_name)
+    rc = func(args)
+    return int(rc or 0)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    cmd = COMMANDS_BY_NAME[args.command]
+    if cmd.handler is None:
+        print(f"tools/marv {cmd.name}: not implemented yet (issue {cmd.issue})", file=sys.stderr)
+        return 2
+    if cmd.needs_env and not in_project_venv() and os.environ.get("MARV_NO_SETUP") != "1":
+        rc = _reexec_in_venv(argv)   # returns only when the set-up failed
+        if cmd.name == "test":
+            print("tools/marv test: the set-up failed, nothing was tested")
+            print("0 passed, 1 failed")
+        return rc
+    try:
+        return _run_handler(cmd, args)
+    except KeyboardInterrupt:
+        print(f"tools/marv {cmd.name}: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,165 @@
+"""`tools/marv demo`: the main job, as a list of stages.
+
+The full demo (issues 4-6) runs the paper's three scenarios in closed loop on the CAN bus,
+then draws the plots and writes the summary table. Until those exist, the stages that have no
+implementation yet are listed as planned, with their issue, and the demo runs the rest.
+
+Adding a stage: write `def stage_x(ctx: Context) -> str` (returns a one-line result, raises
+StageFailed on failure; files go under ctx.out) and put `Stage("name", stage_x)` into STAGES
+in place of the planned entry.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from marvtools import OUT, ROOT, build_dir
+
+
+class StageFailed(RuntimeError):
+    pass
+
+
+@dataclass
+class Context:
+    out: Path
+    build: Path
+    files: list[Path] = field(default_factory=list)   # files the stages wrote (for the summary)
+
+    def rel(self, p: Path) -> str:
+        try:
+            return str(p.relative_to(ROOT))
+        except ValueError:
+            return str(p)
+
+
+@dataclass(frozen=True)
+class Stage:
+    name: str
+    run: Callable[[Context], str] | None = None
+    issue: int | None = None          # for a planned stage: the issue that brings it
+    planned: str = ""                 # what the planned stage will do
+
+
+# ---------------------------------------------------------------------------------------------
+# Stages that exist
+# ---------------------------------------------------------------------------------------------
+
+# Programs later issues add; the demo reports which of them the build has.
+PROGRAMS = {
+    "marv_sim": "plant simulator (issue 4)",
+    "marv_controller": "controller's Linux port (issue 5)",
+}
+
+
+def stage_build(ctx: Context) -> str:
+    if not (ctx.build / "build.ninja").exists():
+        raise StageFailed(f"{ctx.rel(ctx.build)} is not configured (run tools/marv build)")
+    libs = [Path(lib).stem.removeprefix("lib") for lib in
+            ("firmware/libmarv_core.a", "lcm_types/libmarv_lcm_types.a")
+            if (ctx.build / lib).exists()]
+    built, missing = [], []
+    for prog, what in PROGRAMS.items():
+        if any(p.is_file() for p in ctx.build.rglob(prog)):
+            built.append(prog)
+        else:
+            missing.append(f"{prog}, the {what}")
+    text = f"{ctx.rel(ctx.build)}: built {', '.join(libs + built) or 'nothing'}"
+    if missing:
+        text += "; not there yet: " + "; ".join(missing)
+    return text
+
+
+def stage_lcm(ctx: Context) -> str:
+    """Write an LCM log with marv's types (as the runs will) and read it back."""
+    import lcm  # from .venv
+
+    from marvtools import lcmtypes
+
+    marv = lcmtypes.import_types()
+    log_path = ctx.out / "selfcheck.lcmlog"
+    log_path.unlink(missing_ok=True)
+    info = marv.run_info_t()
+    info.utime = 0
+    info.scenario_name = "selfcheck"
+    info.method = "none"
+    info.scenario_json = "{}"
+    info.source = "batch"
+    log = lcm.EventLog(str(log_path), "w", overwrite=True)
+    log.write_event(0, "MARV_RUN_INFO", info.encode())
+    n_states = 10
+    for k in range(n_states):
+        s = marv.state_t()
+        s.utime = k * 100_000
+        s.t_s = k * 0.1
+        s.n_trailers, s.n_elements = 2, 3
+        x0 = -0.035 * k  # reversing straight along -x at 0.35 m/s
+        s.x = [x0, x0 - 0.755, x0 - 1.49]
+        s.y = [0.0, 0.0, 0.0]
+        s.psi = [0.0, 0.0, 0.0]
+        s.gamma = [0.0, 0.0]
+        s.u0, s.w0 = -0.35, 0.0
+        s.wheel_left_mps = s.wheel_right_mps = -0.35
+        s.xc, s.yc = x0 - 1.69, 0.0
+        s.jackknife = False
+        log.write_event(s.utime, "MARV_STATE", s.encode())
+    log.close()
+    counts: dict[str, int] = {}
+    for ev in lcm.EventLog(str(log_path), "r"):
+        counts[ev.channel] = counts.get(ev.channel, 0) + 1
+        if ev.channel == "MARV_STATE":
+            marv.state_t.decode(ev.data)
+    if counts != {"MARV_RUN_INFO": 1, "MARV_STATE": n_states}:
+        raise StageFailed(f"read back {counts} from {ctx.rel(log_path)}")
+    ctx.files.append(log_path)
+    jar = lcmtypes.jar_path()
+    java = f", Java jar {ctx.rel(jar)}" if jar.exists() else ", no Java jar (no JDK)"
+    return (f"LCM types ok: wrote and read back {ctx.rel(log_path)} "
+            f"({1 + n_states} events){java}")
+
+
+STAGES: tuple[Stage, ...] = (
+    Stage("build", stage_build),
+    Stage("lcm types", stage_lcm),
+    Stage("paper scenarios, batch", issue=4,
+          planned="the paper's three initial configurations with and without gain adjustment"),
+    Stage("paper scenarios, live on the CAN bus", issue=5,
+          planned="marv_sim + marv_controller over vcan (or a UML guest), logged with lcm-logger"),
+    Stage("plots, summary table, report", issue=6,
+          planned="figures like the paper's Figs. 3-5 and an HTML report"),
+)
+
+
+def main(args: argparse.Namespace) -> int:
+    out = Path(args.out).resolve() if getattr(args, "out", None) else OUT / "demo"
+    out.mkdir(parents=True, exist_ok=True)
+    ctx = Context(out=out, build=build_dir("default"))
+    print(f"marv demo: files go to {ctx.rel(out)}/")
+    done = failed = 0
+    planned = []
+    for stage in STAGES:
+        if stage.run is None:
+            planned.append(stage)
+            print(f"[demo] {stage.name}: planned (issue {stage.issue}): {stage.planned}")
+            continue
+        t0 = time.monotonic()
+        try:
+            result = stage.run(ctx)
+        except StageFailed as exc:
+            failed += 1
+            print(f"[demo] {stage.name}: FAILED: {exc}")
+            continue
+        done += 1
+        print(f"[demo] {stage.name}: {result} ({time.monotonic() - t0:.1f} s)")
+    issues = ", ".join(str(s.issue) for s in planned)
+    print(f"demo: {done} stage(s) ran, {failed} failed, {len(planned)} planned"
+          + (f" (issues {issues})" if planned else ""))
+    if planned:
+        print("The closed-loop runs of the paper's scenarios are not in this version yet; "
+              "they come with issues 4 and 5.")
+    if ctx.files:
+        print(f"files in {ctx.rel(out)}/: " + ", ".join(p.name for p in ctx.files))
+    return 1 if failed else 0

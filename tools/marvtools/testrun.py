@@ -1,0 +1,286 @@
+"""`tools/marv test`: every test of the project, one summary.
+
+Steps: build the preset (default: `default`), run ctest with `--output-junit`, run pytest on
+tests/python with `--junitxml`, then read both XML files and print the results per suite,
+the failed tests, every skipped test with its reason, and one closing line exactly
+
+    N passed, N failed            (", N skipped" appended when something was skipped)
+
+Exit 0 only if nothing failed and at least one test ran. The XML files stay in
+build/<preset>/test-results/ (ctest.xml, pytest.xml) for CI tools.
+
+Conventions for tests (C and Python):
+
+* A ctest test that cannot run here because something it needs is missing (no CAN in the
+  kernel, no qemu, no display, ...) prints one line `SKIP: <reason>` and exits with code 77;
+  its CMake declaration sets `SKIP_RETURN_CODE 77`:
+
+      add_test(NAME bus.vcan_loop COMMAND ...)
+      set_tests_properties(bus.vcan_loop PROPERTIES SKIP_RETURN_CODE 77)
+
+  The reason printed in the summary is that `SKIP:` line (else the test's last output line).
+  A skip is never a pass: it is counted and shown separately.
+* ctest names are `<suite>.<name>` (unit.test_chain, sim.circle, lcm.types_c, ...): the part
+  before the first dot is the suite in the summary.
+* ctest runs tests in parallel (-j number of cores); a timing-sensitive test sets the ctest
+  property RUN_SERIAL TRUE.
+* A pytest test skips with `pytest.skip("reason")` / `@pytest.mark.skipif(..., reason=...)`.
+* pytest gets MARV_BUILD_DIR (the build folder tested), so tests find the build through
+  `marvtools.build_dir()` and the generated LCM types through `marvtools.lcmtypes`.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable
+
+from marvtools import ROOT, build_dir
+
+PASSED, FAILED, SKIPPED = "passed", "failed", "skipped"
+
+
+@dataclass
+class Case:
+    runner: str          # "ctest" or "pytest"
+    suite: str
+    name: str
+    outcome: str         # PASSED, FAILED, SKIPPED
+    reason: str = ""     # skip reason or failure message
+    time_s: float = 0.0
+
+
+@dataclass
+class Summary:
+    cases: list[Case] = field(default_factory=list)
+
+    def count(self, outcome: str) -> int:
+        return sum(1 for c in self.cases if c.outcome == outcome)
+
+    @property
+    def passed(self) -> int:
+        return self.count(PASSED)
+
+    @property
+    def failed(self) -> int:
+        return self.count(FAILED)
+
+    @property
+    def skipped(self) -> int:
+        return self.count(SKIPPED)
+
+    def closing_line(self) -> str:
+        line = f"{self.passed} passed, {self.failed} failed"
+        if self.skipped:
+            line += f", {self.skipped} skipped"
+        return line
+
+    def ok(self) -> bool:
+        return self.failed == 0 and (self.passed + self.failed) > 0
+
+
+# ---------------------------------------------------------------------------------------------
+# JUnit XML
+# ---------------------------------------------------------------------------------------------
+
+def _testcases(root: ET.Element) -> Iterable[ET.Element]:
+    return root.iter("testcase")
+
+
+def _skip_reason_from_output(text: str) -> str:
+    lines = [ln.strip() for ln in (text or "").splitlines() if ln.strip()]
+    for ln in lines:
+        if ln.upper().startswith("SKIP:"):
+            return ln[5:].strip()
+    return lines[-1] if lines else ""
+
+
+def _ctest_suite(name: str) -> str:
+    return name.split(".", 1)[0] if "." in name else "ctest"
+
+
+def _pytest_suite(classname: str, name: str) -> str:
+    """tests.python.test_cli.TestHelp -> test_cli (the module of the test)."""
+    parts = [p for p in (classname or "").split(".") if p]
+    for part in parts:
+        if part.startswith("test_") or part.endswith("_test"):
+            return part
+    return parts[-1] if parts else name
+
+
+def parse_ctest_junit(xml_text: str) -> list[Case]:
+    """Cases of ctest's --output-junit file.
+
+    ctest writes <skipped message="SKIP_RETURN_CODE=77"/> for a test that skipped itself, but
+    also <skipped message="Unable to find executable"/> for a test that could not run, which
+    ctest itself counts as failed: only the first is a skip here. Disabled tests are skips.
+    """
+    cases = []
+    root = ET.fromstring(xml_text)
+    for tc in _testcases(root):
+        name = tc.get("name", "?")
+        out = tc.findtext("system-out") or ""
+        status = tc.get("status", "")
+        failure = tc.find("failure")
+        if failure is None:
+            failure = tc.find("error")
+        skipped = tc.find("skipped")
+        time_s = float(tc.get("time") or 0.0)
+        if failure is not None:
+            msg = failure.get("message") or _skip_reason_from_output(out) or "failed"
+            cases.append(Case("ctest", _ctest_suite(name), name, FAILED, msg, time_s))
+        elif status == "disabled":
+            cases.append(Case("ctest", _ctest_suite(name), name, SKIPPED,
+                              "disabled (DISABLED property)", time_s))
+        elif skipped is not None:
+            msg = skipped.get("message") or ""
+            if msg.startswith("SKIP_RETURN_CODE") or msg.startswith("SKIP_REGULAR_EXPRESSION"):
+                reason = _skip_reason_from_output(out) or msg
+                cases.append(Case("ctest", _ctest_suite(name), name, SKIPPED, reason, time_s))
+            else:
+                reason = (msg + ": " + out.strip()) if out.strip() and out.strip() != msg \
+                    else (msg or "not run")
+                cases.append(Case("ctest", _ctest_suite(name), name, FAILED,
+                                  f"not run: {reason}", time_s))
+        elif status in ("run", "") or status == "passed":
+            cases.append(Case("ctest", _ctest_suite(name), name, PASSED, "", time_s))
+        else:
+            cases.append(Case("ctest", _ctest_suite(name), name, FAILED,
+                              f"status {status}", time_s))
+    return cases
+
+
+def parse_pytest_junit(xml_text: str) -> list[Case]:
+    """Cases of pytest's --junitxml file (errors count as failures, xfail as skips)."""
+    cases = []
+    root = ET.fromstring(xml_text)
+    for tc in _testcases(root):
+        classname = tc.get("classname", "")
+        name = tc.get("name", "?")
+        suite = _pytest_suite(classname, name)
+        full = f"{suite}::{name}"
+        time_s = float(tc.get("time") or 0.0)
+        failure = tc.find("failure")
+        if failure is None:
+            failure = tc.find("error")
+        skipped = tc.find("skipped")
+        if failure is not None:
+            msg = (failure.get("message") or "failed").splitlines()[0] if \
+                (failure.get("message") or "") else "failed"
+            cases.append(Case("pytest", suite, full, FAILED, msg, time_s))
+        elif skipped is not None:
+            msg = skipped.get("message") or (skipped.text or "").strip() or "skipped"
+            if skipped.get("type") == "pytest.xfail":
+                msg = f"expected failure: {msg}"
+            cases.append(Case("pytest", suite, full, SKIPPED, msg, time_s))
+        else:
+            cases.append(Case("pytest", suite, full, PASSED, "", time_s))
+    return cases
+
+
+def read_report(path: Path, runner: str, exit_code: int | None = None) -> list[Case]:
+    """Parse a JUnit file; a missing or unreadable one is a failure of that runner."""
+    try:
+        text = path.read_text()
+    except OSError:
+        return [Case(runner, runner, f"{runner} (no report)", FAILED,
+                     f"{runner} wrote no JUnit report {path} (exit {exit_code})")]
+    try:
+        cases = parse_ctest_junit(text) if runner == "ctest" else parse_pytest_junit(text)
+    except ET.ParseError as exc:
+        return [Case(runner, runner, f"{runner} (bad report)", FAILED,
+                     f"cannot parse {path}: {exc}")]
+    if exit_code not in (None, 0) and not any(c.outcome == FAILED for c in cases):
+        # The runner failed without any failing test in its report (e.g. ctest found no test,
+        # pytest could not collect): that is a failure too.
+        cases.append(Case(runner, runner, f"{runner} (exit {exit_code})", FAILED,
+                          f"{runner} exited with {exit_code} but reported no failing test"))
+    return cases
+
+
+def format_summary(summary: Summary) -> str:
+    lines = ["", "== results"]
+    suites: dict[tuple[str, str], list[Case]] = {}
+    for c in summary.cases:
+        suites.setdefault((c.runner, c.suite), []).append(c)
+    width = max([len(s) for _, s in suites] + [5])
+    for (runner, suite), cases in suites.items():
+        counts = []
+        for outcome in (PASSED, FAILED, SKIPPED):
+            n = sum(1 for c in cases if c.outcome == outcome)
+            if n or outcome == PASSED:
+                counts.append(f"{n} {outcome}")
+        total_s = sum(c.time_s for c in cases)
+        lines.append(f"  {runner:<6} {suite:<{width}}  {', '.join(counts)}  ({total_s:.1f} s)")
+    failed = [c for c in summary.cases if c.outcome == FAILED]
+    if failed:
+        lines.append("failed:")
+        lines += [f"  FAIL {c.runner} {c.name}: {c.reason}" for c in failed]
+    skipped = [c for c in summary.cases if c.outcome == SKIPPED]
+    if skipped:
+        lines.append("skipped:")
+        lines += [f"  SKIP {c.runner} {c.name}: {c.reason}" for c in skipped]
+    if not summary.cases or summary.passed + summary.failed == 0:
+        lines.append("no test ran")
+    lines.append(summary.closing_line())
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# Running
+# ---------------------------------------------------------------------------------------------
+
+def run_ctest(preset: str, xml: Path, regex: str | None, jobs: int) -> int:
+    cmd = ["ctest", "--preset", preset, "--output-junit", str(xml), "-j", str(jobs)]
+    if regex:
+        cmd += ["-R", regex]
+    print(f"== ctest --preset {preset}", flush=True)
+    return subprocess.call(cmd, cwd=ROOT)
+
+
+def run_pytest(preset: str, xml: Path, k: str | None) -> int:
+    cmd = [sys.executable, "-m", "pytest", "tests/python", f"--junitxml={xml}", "-q", "-rs",
+           "--tb=short"]
+    if k:
+        cmd += ["-k", k]
+    env = dict(os.environ, MARV_BUILD_DIR=str(build_dir(preset)))
+    tools = str(ROOT / "tools")
+    env["PYTHONPATH"] = os.pathsep.join([tools] + [p for p in env.get("PYTHONPATH", "")
+                                                   .split(os.pathsep) if p and p != tools])
+    print("== pytest tests/python", flush=True)
+    return subprocess.call(cmd, cwd=ROOT, env=env)
+
+
+def main(args: argparse.Namespace) -> int:
+    from marvtools import setup_env
+
+    preset = args.preset
+    try:
+        setup_env.build_if_needed(preset)
+    except setup_env.SetupError as err:
+        setup_env.report(err)
+        print("0 passed, 1 failed")
+        return 1
+    results = build_dir(preset) / "test-results"
+    results.mkdir(parents=True, exist_ok=True)
+    ctest_xml, pytest_xml = results / "ctest.xml", results / "pytest.xml"
+    for f in (ctest_xml, pytest_xml):
+        f.unlink(missing_ok=True)
+
+    summary = Summary()
+    if not args.no_ctest:
+        rc = run_ctest(preset, ctest_xml, args.ctest_regex, args.jobs or os.cpu_count() or 1)
+        summary.cases += read_report(ctest_xml, "ctest", rc)
+    if not args.no_pytest:
+        rc = run_pytest(preset, pytest_xml, args.pytest_k)
+        # pytest exit 5 = no test collected: with -k that is the user's choice, not a failure.
+        if rc == 5:
+            rc = 0
+        summary.cases += read_report(pytest_xml, "pytest", rc)
+
+    print(format_summary(summary), flush=True)
+    return 0 if summary.ok() else 1
