@@ -19,3 +19,22 @@ set_target_properties(marv_scenario_check PROPERTIES C_STANDARD 99 C_STANDARD_RE
                                                      C_EXTENSIONS OFF)
 marv_host_warnings(marv_scenario_check)
 target_compile_options(marv_scenario_check PRIVATE -Wconversion)
+
+# Batch mode: the plant and the real controller core (marv_core) in lockstep.
+add_library(marv_sim_batch STATIC src/batch.c)
+target_link_libraries(marv_sim_batch PUBLIC marv_sim marv_core)
+set_target_properties(marv_sim_batch PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+marv_host_warnings(marv_sim_batch)
+target_compile_options(marv_sim_batch PRIVATE -Wconversion)
+
+# LCM log writer (same channels and types as a live run).
+add_library(marv_sim_lcmlog STATIC src/lcmlog.c)
+target_link_libraries(marv_sim_lcmlog PUBLIC marv_sim_batch marv_lcm_types)
+set_target_properties(marv_sim_lcmlog PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+marv_host_warnings(marv_sim_lcmlog)
+
+# The program is called marv_sim; its CMake target is marv_sim_exe (marv_sim is the library).
+add_executable(marv_sim_exe src/sim_main.c)
+set_target_properties(marv_sim_exe PROPERTIES OUTPUT_NAME marv_sim C_STANDARD 99 C_EXTENSIONS OFF)
+target_link_libraries(marv_sim_exe PRIVATE marv_sim_lcmlog)
+marv_host_warnings(marv_sim_exe)

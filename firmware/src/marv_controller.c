@@ -241,7 +241,7 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
     marv_kin_output ko;
     marv_dyn_output dyo;
     marv_gain_set gs;
-    marv_real u_cmd, w_cmd, u0k, w0k, vmag;
+    marv_real u_cmd, w_cmd, u0k, w0k, speed;
     uint32_t faults;
     int rc, i, n;
     marv_pose tractor;
@@ -336,15 +336,15 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
     c->kin.K1 = gs.K1;
     c->kin.K2 = gs.K2;
 
-    /* 5. kinematic law at the control point, eqs (15)-(20); desired velocity |v| * T */
-    vmag = marv_fabs(c->cfg.speed_mps);
+    /* 5. kinematic law at the control point, eqs (15)-(20); desired velocity = speed * T */
+    speed = c->cfg.speed_mps;
     ki.xc = poses.xc;
     ki.yc = poses.yc;
     ki.psi_N = poses.elem[n].psi;
     ki.xd = pr.pt.x;
     ki.yd = pr.pt.y;
-    ki.xd_dot = vmag * pr.pt.tx;
-    ki.yd_dot = vmag * pr.pt.ty;
+    ki.xd_dot = speed * pr.pt.tx;
+    ki.yd_dot = speed * pr.pt.ty;
     if (pr.end != 0) {
         ki.xd_dot = ki.yd_dot = MARV_R(0.0); /* end of an open path: hold the end point */
     }

@@ -15,9 +15,10 @@
  *  2. the supervisor checks stale/non-finite/out-of-range inputs and the jackknife guard;
  *  3. in FOLLOWING: the chain model gives the control point (x_c, y_c) and psi_N (eqs 1-6);
  *     the path tracker gives the closest path point (x_d, y_d) and the unit tangent T;
- *     the desired point velocity is |speed| * T (the control point always travels the path in
- *     the direction of increasing parameter; speed < 0 means the vehicle reverses, alpha = pi,
- *     and the rear control point leads; speed > 0 drives forward with alpha = 0);
+ *     the desired point velocity is speed * T (T the unit tangent towards increasing path
+ *     parameter; speed < 0, the paper's -0.35 m/s, makes the control point travel towards
+ *     decreasing parameter with the vehicle reversing, alpha = pi, the rear control point
+ *     leading; speed > 0 drives forward with alpha = 0, the point b ahead of the last axle);
  *  4. the gain adjustment (eqs 26-28) updates K1, ku, kw from the previous step's final
  *     omega0 command and this step's heading rates;
  *  5. the kinematic law gives (u_N, omega_N)_ref, handed down the chain (eqs 8-11) to

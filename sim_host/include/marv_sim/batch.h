@@ -1,0 +1,103 @@
+/**
+ * @file batch.h
+ * @brief Batch mode: the plant and the real controller core stepped in lockstep, no bus, no
+ *        sleeping. The fast path for the paper reproduction and sweeps.
+ *
+ * One run: the plant starts from the scenario's initial chain; the controller (marv_core, the
+ * same code as on the robot) is initialised with the true start pose, started, and stepped at
+ * the control period (10 Hz) with the sensor model's measurements; its command is held
+ * constant over the plant's RK4 steps until the next control step. The run ends at
+ * `duration_s` or at the first jackknife (|gamma_i| >= jackknife_deg at any RK4 step).
+ *
+ * Metrics (the result contract of `tools/marv sim`, see docs/simulator.md):
+ *  - jackknife, jackknife_time_s, max_abs_gamma_deg per hitch (over every RK4 step);
+ *  - cross-track error: distance from the TRUE control point to the closest path point
+ *    (sampled at every control step, by a path tracker separate from the controller's);
+ *    rms over the second half of the run (t >= sim_time_s / 2), and its final value;
+ *  - progress_m: signed arc length travelled by the closest point;
+ *  - sim_time_s: simulated time reached.
+ */
+#ifndef MARV_SIM_BATCH_H
+#define MARV_SIM_BATCH_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "marv/marv_controller.h"
+#include "marv_sim/plant.h"
+#include "marv_sim/scenario.h"
+#include "marv_sim/sensors.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define MARV_SIM_BATCH_E_CONFIG (-1201) /**< the scenario does not map to a valid controller */
+#define MARV_SIM_BATCH_E_PLANT (-1202)  /**< plant or sensor initialisation/step failed */
+
+/** Result of one run (all the contract fields plus diagnostics). */
+typedef struct {
+    char name[MARV_SIM_SCENARIO_NAME_MAX];
+    const char *method;                       /**< method name as in scenario files */
+    int n_trailers;
+    int jackknife;
+    double jackknife_time_s;                  /**< valid when jackknife */
+    double max_abs_gamma_deg[MARV_SIM_MAX_ELEMENTS]; /**< [0..N-1] = hitch 1..N */
+    double rms_cross_track_m;
+    double final_cross_track_m;
+    double max_cross_track_m;
+    double progress_m;
+    double sim_time_s;
+    /* diagnostics */
+    int final_mode;                           /**< marv_mode at the end */
+    uint32_t faults;                          /**< supervisor fault bits latched at the end */
+    double fault_time_s;                      /**< first time the controller was in FAULT, or -1 */
+    uint32_t control_steps;
+    uint32_t saturated_steps;                 /**< steps where the controller saturated */
+    uint32_t gain_active_steps;               /**< steps where the gain adjustment acted */
+    double min_K1, min_ku, min_kw;            /**< smallest gains used */
+    double mean_abs_u0_mps;                   /**< mean |u0| (a measure of the speed kept) */
+} marv_sim_result;
+
+/** One control step as seen by an observer (for logging). */
+typedef struct {
+    double t_s;
+    const marv_controller_outputs *ctrl;
+    double u_drive, w_drive;                  /**< what the drive applied after its own limits */
+} marv_sim_step_info;
+
+/** Optional observer of a run (e.g. the LCM log writer). Any callback may be NULL. */
+typedef struct {
+    void *ctx;
+    /** Called once before the first step. */
+    void (*on_start)(void *ctx, const marv_sim_scenario *sc);
+    /** Plant state at every `state_period_s` (and at t = 0 and the last instant). */
+    void (*on_state)(void *ctx, const marv_sim_plant_output *o);
+    /** After every control step. */
+    void (*on_control)(void *ctx, const marv_sim_step_info *s);
+    double state_period_s;                    /**< default 0.02 s (50 Hz) when <= 0 */
+} marv_sim_observer;
+
+/**
+ * Maps a scenario to the controller's configuration (path, vehicle, speed, gains and method,
+ * saturation, limits, estimator resolution). Returns MARV_OK or a negative code with a
+ * message in `err`.
+ */
+int marv_sim_controller_config(const marv_sim_scenario *sc, marv_controller_config *cfg,
+                               char *err, size_t errlen);
+
+/** Runs one scenario. `obs` may be NULL. Returns MARV_OK or a negative code (message in err). */
+int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs,
+                       marv_sim_result *res, char *err, size_t errlen);
+
+/** The one-line summary printed by `marv_sim batch` and `tools/marv run`. */
+int marv_sim_result_summary(const marv_sim_result *r, char *buf, size_t n);
+
+/** The result as one JSON object (the contract fields first). Returns snprintf's value. */
+int marv_sim_result_json(const marv_sim_result *r, char *buf, size_t n);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* MARV_SIM_BATCH_H */

@@ -1,0 +1,479 @@
+/* Batch mode: plant + controller core in lockstep. See marv_sim/batch.h. */
+#include "marv_sim/batch.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static int fail(char *err, size_t errlen, int code, const char *msg)
+{
+    if (err != NULL && errlen > 0) {
+        snprintf(err, errlen, "%s", msg);
+    }
+    return code;
+}
+
+static float f(double x) { return (float)x; }
+
+static int path_from_spec(const marv_sim_path_spec *ps, marv_path *path)
+{
+    float px[MARV_SIM_POLYLINE_MAX], py[MARV_SIM_POLYLINE_MAX];
+    int i;
+    switch (ps->type) {
+    case MARV_SIM_PATH_LEMNISCATE:
+        return marv_path_init_lemniscate(path, f(ps->a_m));
+    case MARV_SIM_PATH_CIRCLE:
+        return marv_path_init_circle(path, f(ps->r_m));
+    case MARV_SIM_PATH_LINE:
+        return marv_path_init_line_heading(path, f(ps->x0_m), f(ps->y0_m),
+                                           f(ps->heading_deg * MARV_SIM_DEG2RAD));
+    case MARV_SIM_PATH_POLYLINE:
+        for (i = 0; i < ps->n_points && i < MARV_SIM_POLYLINE_MAX; ++i) {
+            px[i] = f(ps->points[i][0]);
+            py[i] = f(ps->points[i][1]);
+        }
+        return marv_path_init_polyline(path, px, py, (size_t)ps->n_points);
+    }
+    return MARV_E_RANGE;
+}
+
+int marv_sim_controller_config(const marv_sim_scenario *sc, marv_controller_config *cfg,
+                               char *err, size_t errlen)
+{
+    const marv_sim_method_info *mi;
+    char msg[160];
+    int rc, i, n;
+    uint32_t period_ms;
+
+    if (sc == NULL || cfg == NULL) {
+        return fail(err, errlen, MARV_E_NULL, "internal: NULL argument");
+    }
+    rc = marv_controller_default_config(cfg);
+    if (rc != MARV_OK) {
+        return fail(err, errlen, rc, "internal: default controller configuration failed");
+    }
+    n = sc->vehicle.n_trailers;
+    /* vehicle geometry: the controller knows the true geometry (only theta may mismatch) */
+    cfg->chain.n_trailers = n;
+    for (i = 1; i <= n; ++i) {
+        cfg->chain.L[i] = f(sc->vehicle.L[i]);
+    }
+    for (i = 0; i < n; ++i) {
+        cfg->chain.Lh[i] = f(sc->vehicle.Lh[i]);
+    }
+    cfg->chain.b = f(sc->vehicle.b_m);
+    cfg->chain.track_m = f(sc->vehicle.track_m);
+    cfg->chain.wheel_radius_m = f(sc->vehicle.wheel_radius_m);
+
+    rc = path_from_spec(&sc->path, &cfg->path);
+    if (rc != MARV_OK) {
+        snprintf(msg, sizeof(msg), "path: rejected by the controller's path module (code %d)", rc);
+        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, msg);
+    }
+    cfg->speed_mps = f(sc->speed_mps);
+
+    period_ms = (uint32_t)lround(sc->control_dt_s * 1000.0);
+    if (period_ms == 0u || fabs((double)period_ms - sc->control_dt_s * 1000.0) > 1e-6) {
+        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG,
+                    "sim.control_dt_s: must be a whole number of milliseconds");
+    }
+    cfg->period_ms = period_ms;
+    cfg->sup.period_ms = period_ms;
+    cfg->dyn.dt = (float)period_ms * 0.001f;
+
+    /* gains and method; the controller keeps the identified theta of eq. (13) */
+    rc = marv_gains_default_params(&cfg->gains, n);
+    if (rc != MARV_OK) {
+        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, "internal: gain defaults failed");
+    }
+    mi = marv_sim_method_info_get(sc->method);
+    if (mi == NULL) {
+        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, "method: unknown");
+    }
+    cfg->gains.method = mi->adjusts_gains ? MARV_GAINS_PAPER : MARV_GAINS_FIXED;
+    cfg->gains.unit = sc->gains.gain_unit == MARV_SIM_GAIN_UNIT_RAD ? MARV_GAINS_UNIT_RAD
+                                                                     : MARV_GAINS_UNIT_DEG;
+    cfg->gains.sign = sc->gains.gain_sign == MARV_SIM_GAIN_SIGN_POSITIVE ? MARV_GAINS_SIGN_POSITIVE
+                                                                          : MARV_GAINS_SIGN_ABS;
+    cfg->gains.update = sc->gains.gain_update == MARV_SIM_GAIN_UPDATE_COMPOUND
+                            ? MARV_GAINS_UPDATE_COMPOUND
+                            : MARV_GAINS_UPDATE_NOMINAL;
+    cfg->gains.K1 = f(sc->gains.K1);
+    cfg->gains.K2 = f(sc->gains.K2);
+    cfg->gains.ku = f(sc->gains.ku);
+    cfg->gains.kw = f(sc->gains.kw);
+    cfg->gains.lambda_K1 = f(sc->gains.lambda_K1);
+    cfg->gains.lambda_ku = f(sc->gains.lambda_ku);
+    cfg->gains.lambda_kw = f(sc->gains.lambda_kw);
+    cfg->dyn.ku = cfg->gains.ku;
+    cfg->dyn.kw = cfg->gains.kw;
+
+    /* supervisor: the scenario's jackknife limit and command limits */
+    cfg->sup.jackknife_limit_rad = f(sc->jackknife_deg * MARV_SIM_DEG2RAD);
+    cfg->sup.saturation = sc->saturation == MARV_SIM_SAT_CURVATURE ? MARV_SAT_CURVATURE
+                                                                    : MARV_SAT_OFF;
+    cfg->sup.u_max_mps = sc->u_limit_enabled ? f(sc->u_limit_mps) : 100.0f;
+    cfg->sup.w_max_rps = sc->w_limit_enabled ? f(sc->w_limit_dps * MARV_SIM_DEG2RAD) : 100.0f;
+
+    /* estimator: the sensors' resolution; hitch zero offsets calibrated from the scenario */
+    marv_estimator_default_params(&cfg->est);
+    cfg->est.n_hitches = (uint32_t)n;
+    cfg->est.wheel_radius_m = cfg->chain.wheel_radius_m;
+    cfg->est.track_width_m = cfg->chain.track_m;
+    cfg->est.ticks_per_rev = sc->wheel_ticks_per_rev;
+    cfg->est.hitch_resolution = sc->hitch_counts_per_rev;
+    for (i = 0; i < n; ++i) {
+        double z = sc->hitch_offset_deg[i + 1] / 360.0 * (double)sc->hitch_counts_per_rev;
+        long zi = lround(z) % (long)sc->hitch_counts_per_rev;
+        if (zi < 0) {
+            zi += (long)sc->hitch_counts_per_rev;
+        }
+        cfg->est.hitch_zero[i] = (uint32_t)zi;
+    }
+    /* the plausibility limit of one tick increment: twice the fastest wheel over a period */
+    {
+        double per_period = 2.0 * 2.0 * (double)period_ms * 0.001 /
+                            (2.0 * MARV_SIM_PI * sc->vehicle.wheel_radius_m) *
+                            (double)sc->wheel_ticks_per_rev;
+        if (per_period < 1000.0) {
+            per_period = 1000.0;
+        }
+        if (per_period > 1.0e9) {
+            per_period = 1.0e9;
+        }
+        cfg->est.max_tick_step = (uint32_t)per_period;
+    }
+    return MARV_OK;
+}
+
+static void fill_inputs(const marv_sim_measurement *m, const marv_sim_plant *pl, uint32_t now_ms,
+                        marv_controller_inputs *in)
+{
+    int i;
+    memset(in, 0, sizeof(*in));
+    if (m->mode == MARV_SIM_SENSORS_IDEAL) {
+        in->ideal = 1;
+        in->x0 = f(pl->s.x0);
+        in->y0 = f(pl->s.y0);
+        in->psi0 = f(pl->s.psi0);
+        in->u0 = f(pl->s.u0);
+        in->w0 = f(pl->s.w0);
+        for (i = 1; i <= pl->p.n_trailers; ++i) {
+            in->gamma[i] = f(pl->s.gamma[i]);
+        }
+        return;
+    }
+    in->have_wheel = 1;
+    in->wheel_time_ms = now_ms;
+    in->left_ticks = m->wheel_ticks[0];
+    in->right_ticks = m->wheel_ticks[1];
+    in->have_hitch = 1;
+    in->hitch_time_ms = now_ms;
+    for (i = 1; i <= pl->p.n_trailers; ++i) {
+        in->hitch_counts[i] = m->hitch_count[i];
+    }
+}
+
+int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs,
+                       marv_sim_result *res, char *err, size_t errlen)
+{
+    static const marv_sim_observer no_obs = {NULL, NULL, NULL, NULL, 0.0};
+    marv_sim_plant pl;
+    marv_sim_plant_params pp;
+    marv_sim_sensor_params sp;
+    marv_sim_sensors sens;
+    marv_sim_measurement meas;
+    marv_sim_plant_output po;
+    marv_controller_config cfg;
+    marv_controller ctrl;
+    marv_controller_outputs out;
+    marv_controller_inputs in;
+    marv_path_tracker trk;
+    marv_path_result pr;
+    marv_pose tractor;
+    float gamma0[MARV_MAX_TRAILERS + 1];
+    uint32_t ticks0[2], hitch0[MARV_MAX_TRAILERS + 1];
+    double sum_sq = 0.0, sum_abs_u = 0.0, state_period, next_state, rk4_dt, dt_c;
+    long n_sq = 0, k, n_steps, sub, n_sub;
+    int rc, i, n;
+    char msg[200];
+
+    if (sc == NULL || res == NULL) {
+        return fail(err, errlen, MARV_E_NULL, "internal: NULL argument");
+    }
+    if (obs == NULL) {
+        obs = &no_obs;
+    }
+    memset(res, 0, sizeof(*res));
+    snprintf(res->name, sizeof(res->name), "%s", sc->name);
+    res->method = marv_sim_method_info_get(sc->method) != NULL
+                      ? marv_sim_method_info_get(sc->method)->name
+                      : "unknown";
+    n = sc->vehicle.n_trailers;
+    res->n_trailers = n;
+    res->fault_time_s = -1.0;
+    res->min_K1 = res->min_ku = res->min_kw = INFINITY;
+
+    rc = marv_sim_controller_config(sc, &cfg, err, errlen);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    if (marv_sim_scenario_plant_params(sc, &pp) != MARV_SIM_OK || marv_sim_plant_init(&pl, &pp) != 0 ||
+        marv_sim_scenario_apply_initial(sc, &pl) != MARV_SIM_OK) {
+        return fail(err, errlen, MARV_SIM_BATCH_E_PLANT, "plant: initialisation failed");
+    }
+    if (marv_sim_scenario_sensor_params(sc, &sp) != MARV_SIM_OK ||
+        marv_sim_sensors_init(&sens, &sp) != MARV_SIM_OK ||
+        marv_sim_sensors_sample(&sens, &pl, &meas) != MARV_SIM_OK) {
+        return fail(err, errlen, MARV_SIM_BATCH_E_PLANT, "sensors: initialisation failed");
+    }
+
+    /* the controller starts from the known start pose (the scenario's) */
+    tractor.x = f(pl.s.x0);
+    tractor.y = f(pl.s.y0);
+    tractor.psi = f(pl.s.psi0);
+    gamma0[0] = 0.0f;
+    hitch0[0] = 0u;
+    for (i = 1; i <= n; ++i) {
+        gamma0[i] = f(pl.s.gamma[i]);
+        hitch0[i] = meas.hitch_count[i];
+    }
+    ticks0[0] = meas.wheel_ticks[0];
+    ticks0[1] = meas.wheel_ticks[1];
+    if (sc->sensors == MARV_SIM_SENSORS_IDEAL) {
+        rc = marv_controller_init(&ctrl, &cfg, 0u, &tractor, gamma0, NULL, NULL);
+    } else {
+        rc = marv_controller_init(&ctrl, &cfg, 0u, &tractor, gamma0, ticks0, hitch0);
+    }
+    if (rc == MARV_OK) {
+        rc = marv_controller_start(&ctrl);
+    }
+    if (rc != MARV_OK) {
+        snprintf(msg, sizeof(msg), "controller: initialisation rejected the scenario (code %d)", rc);
+        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, msg);
+    }
+
+    /* an independent tracker of the TRUE control point for the metrics */
+    marv_sim_plant_get_output(&pl, &po);
+    rc = marv_path_tracker_init(&trk, &cfg.path, &cfg.tracker, f(po.xc), f(po.yc), &pr);
+    if (rc != MARV_OK) {
+        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, "path: tracker initialisation failed");
+    }
+    for (i = 1; i <= n; ++i) {
+        res->max_abs_gamma_deg[i - 1] = fabs(po.gamma[i]) * MARV_SIM_RAD2DEG;
+    }
+
+    dt_c = (double)cfg.period_ms * 0.001;
+    rk4_dt = sc->rk4_dt_s;
+    n_sub = lround(dt_c / rk4_dt);
+    if (n_sub < 1) {
+        n_sub = 1;
+    }
+    n_steps = (long)ceil(sc->duration_s / dt_c - 1e-9);
+    state_period = obs->state_period_s > 0.0 ? obs->state_period_s : 0.02;
+    next_state = 0.0;
+
+    if (obs->on_start != NULL) {
+        obs->on_start(obs->ctx, sc);
+    }
+    for (k = 0; k < n_steps; ++k) {
+        const uint32_t now_ms = (uint32_t)((uint64_t)k * cfg.period_ms);
+        double u, w;
+        marv_sim_step_info si;
+
+        /* metrics at the control instant, from the true control point */
+        marv_sim_plant_get_output(&pl, &po);
+        if (marv_path_track(&trk, &cfg.path, f(po.xc), f(po.yc), &pr) == MARV_OK) {
+            res->final_cross_track_m = pr.distance;
+            res->progress_m = pr.progress;
+            if (pr.distance > res->max_cross_track_m) {
+                res->max_cross_track_m = pr.distance;
+            }
+            if (pl.t >= 0.5 * sc->duration_s - 1e-9) {
+                sum_sq += (double)pr.distance * (double)pr.distance;
+                n_sq++;
+            }
+        }
+        if (pl.t + 1e-9 >= next_state) {
+            if (obs->on_state != NULL) {
+                obs->on_state(obs->ctx, &po);
+            }
+            next_state += state_period;
+        }
+
+        /* controller step with the sensor model's measurement */
+        if (marv_sim_sensors_sample(&sens, &pl, &meas) != MARV_SIM_OK) {
+            return fail(err, errlen, MARV_SIM_BATCH_E_PLANT, "sensors: sampling failed");
+        }
+        fill_inputs(&meas, &pl, now_ms, &in);
+        (void)marv_controller_step(&ctrl, now_ms, &in, &out);
+        res->control_steps++;
+        if (out.mode == MARV_MODE_FAULT && res->fault_time_s < 0.0) {
+            res->fault_time_s = pl.t;
+        }
+        if (out.saturated) {
+            res->saturated_steps++;
+        }
+        if (out.gains_active) {
+            res->gain_active_steps++;
+        }
+        if (out.mode == MARV_MODE_FOLLOWING) {
+            if (out.gains.K1 < res->min_K1) res->min_K1 = out.gains.K1;
+            if (out.gains.ku < res->min_ku) res->min_ku = out.gains.ku;
+            if (out.gains.kw < res->min_kw) res->min_kw = out.gains.kw;
+        }
+        u = out.enable ? (double)out.u0_cmd : 0.0;
+        w = out.enable ? (double)out.w0_cmd : 0.0;
+        if (obs->on_control != NULL) {
+            marv_sim_plant_saturate(&pl.p, u, w, &si.u_drive, &si.w_drive);
+            si.t_s = pl.t;
+            si.ctrl = &out;
+            obs->on_control(obs->ctx, &si);
+        }
+
+        /* the plant over one control period, command held, RK4 steps one by one */
+        for (sub = 0; sub < n_sub; ++sub) {
+            rc = marv_sim_plant_step(&pl, u, w, rk4_dt);
+            if (rc != MARV_SIM_OK) {
+                snprintf(msg, sizeof(msg), "plant: %s at t = %.3f s", marv_sim_strerror(rc), pl.t);
+                return fail(err, errlen, MARV_SIM_BATCH_E_PLANT, msg);
+            }
+            sum_abs_u += fabs(pl.s.u0);
+            for (i = 1; i <= n; ++i) {
+                double g = fabs(pl.s.gamma[i]) * MARV_SIM_RAD2DEG;
+                if (g > res->max_abs_gamma_deg[i - 1]) {
+                    res->max_abs_gamma_deg[i - 1] = g;
+                }
+            }
+            if (pl.jackknifed) {
+                break;
+            }
+            if (pl.t + 1e-9 >= next_state && sub + 1 < n_sub) {
+                if (obs->on_state != NULL) {
+                    marv_sim_plant_get_output(&pl, &po);
+                    obs->on_state(obs->ctx, &po);
+                }
+                next_state += state_period;
+            }
+        }
+        if (pl.jackknifed) {
+            break;
+        }
+    }
+    /* the final instant */
+    marv_sim_plant_get_output(&pl, &po);
+    if (marv_path_track(&trk, &cfg.path, f(po.xc), f(po.yc), &pr) == MARV_OK) {
+        res->final_cross_track_m = pr.distance;
+        res->progress_m = pr.progress;
+        if (pr.distance > res->max_cross_track_m) {
+            res->max_cross_track_m = pr.distance;
+        }
+    }
+    if (obs->on_state != NULL) {
+        obs->on_state(obs->ctx, &po);
+    }
+    res->jackknife = pl.jackknifed;
+    res->jackknife_time_s = pl.jackknifed ? pl.jackknife_time : 0.0;
+    res->sim_time_s = pl.jackknifed ? pl.jackknife_time : pl.t;
+    res->rms_cross_track_m = n_sq > 0 ? sqrt(sum_sq / (double)n_sq) : res->final_cross_track_m;
+    res->final_mode = (int)out.mode;
+    res->faults = out.faults;
+    if (res->min_K1 == INFINITY) {
+        res->min_K1 = res->min_ku = res->min_kw = 0.0;
+    }
+    res->mean_abs_u0_mps = pl.t > 0.0 ? sum_abs_u * rk4_dt / pl.t : 0.0;
+    return MARV_OK;
+}
+
+int marv_sim_result_summary(const marv_sim_result *r, char *buf, size_t n)
+{
+    char g[96];
+    size_t used = 0;
+    int i;
+    g[0] = '\0';
+    for (i = 0; i < r->n_trailers && used < sizeof(g); ++i) {
+        int w = snprintf(g + used, sizeof(g) - used, "%s%.1f", i ? "/" : "", r->max_abs_gamma_deg[i]);
+        if (w < 0) {
+            break;
+        }
+        used += (size_t)w;
+    }
+    if (r->jackknife) {
+        return snprintf(buf, n,
+                        "%s [%s]: JACKKNIFE at %.1f s; max|gamma| %s deg; progress %.2f m; "
+                        "cross-track final %.3f m",
+                        r->name, r->method, r->jackknife_time_s, g, r->progress_m,
+                        r->final_cross_track_m);
+    }
+    return snprintf(buf, n,
+                    "%s [%s]: %s, %.1f s; max|gamma| %s deg; rms cross-track %.3f m "
+                    "(final %.3f m); progress %.2f m",
+                    r->name, r->method,
+                    r->final_mode == MARV_MODE_FAULT ? "STOPPED by a fault" : "no jackknife",
+                    r->sim_time_s, g, r->rms_cross_track_m, r->final_cross_track_m, r->progress_m);
+}
+
+static const char *mode_name(int m)
+{
+    switch (m) {
+    case MARV_MODE_IDLE: return "idle";
+    case MARV_MODE_FOLLOWING: return "following";
+    case MARV_MODE_STOPPING: return "stopping";
+    case MARV_MODE_DONE: return "done";
+    case MARV_MODE_FAULT: return "fault";
+    default: return "unknown";
+    }
+}
+
+/* JSON-escape a name (names are validated printable, but be safe). */
+static void json_str(char *dst, size_t n, const char *s)
+{
+    size_t o = 0;
+    for (; *s != '\0' && o + 7 < n; ++s) {
+        unsigned char c = (unsigned char)*s;
+        if (c == '"' || c == '\\') {
+            dst[o++] = '\\';
+            dst[o++] = (char)c;
+        } else if (c < 0x20) {
+            o += (size_t)snprintf(dst + o, n - o, "\\u%04x", c);
+        } else {
+            dst[o++] = (char)c;
+        }
+    }
+    dst[o] = '\0';
+}
+
+int marv_sim_result_json(const marv_sim_result *r, char *buf, size_t n)
+{
+    char name[2 * MARV_SIM_SCENARIO_NAME_MAX + 8], g[160], jt[32];
+    size_t used = 0;
+    int i;
+    json_str(name, sizeof(name), r->name);
+    g[0] = '\0';
+    for (i = 0; i < r->n_trailers && used < sizeof(g); ++i) {
+        int w = snprintf(g + used, sizeof(g) - used, "%s%.4f", i ? ", " : "", r->max_abs_gamma_deg[i]);
+        if (w < 0) {
+            break;
+        }
+        used += (size_t)w;
+    }
+    if (r->jackknife) {
+        snprintf(jt, sizeof(jt), "%.3f", r->jackknife_time_s);
+    } else {
+        snprintf(jt, sizeof(jt), "null");
+    }
+    return snprintf(
+        buf, n,
+        "{\"name\": \"%s\", \"method\": \"%s\", \"jackknife\": %s, \"jackknife_time_s\": %s, "
+        "\"max_abs_gamma_deg\": [%s], \"rms_cross_track_m\": %.6f, \"final_cross_track_m\": %.6f, "
+        "\"progress_m\": %.4f, \"sim_time_s\": %.3f, "
+        "\"max_cross_track_m\": %.6f, \"final_mode\": \"%s\", \"faults\": %u, "
+        "\"fault_time_s\": %s%.3f, \"control_steps\": %u, \"saturated_steps\": %u, "
+        "\"gain_active_steps\": %u, \"min_K1\": %.5f, \"min_ku\": %.5f, \"min_kw\": %.5f, "
+        "\"mean_abs_u0_mps\": %.5f}",
+        name, r->method, r->jackknife ? "true" : "false", jt, g, r->rms_cross_track_m,
+        r->final_cross_track_m, r->progress_m, r->sim_time_s, r->max_cross_track_m,
+        mode_name(r->final_mode), (unsigned)r->faults, "", r->fault_time_s,
+        (unsigned)r->control_steps, (unsigned)r->saturated_steps, (unsigned)r->gain_active_steps,
+        r->min_K1, r->min_ku, r->min_kw, r->mean_abs_u0_mps);
+}

@@ -1,0 +1,241 @@
+/* marv_sim: the plant simulator. `marv_sim batch` runs scenarios in lockstep with the
+ * controller core (no bus); see `marv_sim --help`. */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "marv_sim/batch.h"
+#include "marv_sim/lcmlog.h"
+
+static const char usage[] =
+    "usage: marv_sim batch SCENARIO.json [options]\n"
+    "\n"
+    "Runs every case of SCENARIO.json (one scenario or {\"cases\": [...]}) with the controller\n"
+    "core in lockstep with the plant (RK4, 10 Hz control), prints one summary line per case.\n"
+    "\n"
+    "options:\n"
+    "  --case NAME      run only the case called NAME\n"
+    "  --index I        run only case number I (0-based)\n"
+    "  --method M       override every case's gain-adjustment method (fixed, paper, ...)\n"
+    "  --speed MPS      override every case's speed_mps\n"
+    "  --json OUT       write the results: one object for one case, else {\"cases\": [...]}\n"
+    "  --jsonl          print each result as one JSON line on stdout instead of the summary\n"
+    "  --log OUT        write an LCM log of the run (one case only)\n"
+    "  --quiet          no summary lines\n"
+    "exit: 0 ok, 1 a run failed, 2 bad usage or an invalid scenario\n";
+
+typedef struct {
+    const char *file, *case_name, *method, *json, *log;
+    long index;
+    int have_speed, jsonl, quiet;
+    double speed;
+} options;
+
+static int parse_args(int argc, char **argv, options *o)
+{
+    int i;
+    memset(o, 0, sizeof(*o));
+    o->index = -1;
+    if (argc < 2 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0) {
+        fputs(usage, argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 1;
+    }
+    if (strcmp(argv[1], "batch") != 0) {
+        fprintf(stderr, "marv_sim: unknown command '%s' (only 'batch'; live mode comes with the bus)\n%s",
+                argv[1], usage);
+        return 2;
+    }
+    for (i = 2; i < argc; ++i) {
+        const char *a = argv[i];
+        const int has_val = i + 1 < argc;
+        char *end = NULL;
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            fputs(usage, stdout);
+            return 1;
+        } else if (strcmp(a, "--jsonl") == 0) {
+            o->jsonl = 1;
+        } else if (strcmp(a, "--quiet") == 0) {
+            o->quiet = 1;
+        } else if (strcmp(a, "--case") == 0 && has_val) {
+            o->case_name = argv[++i];
+        } else if (strcmp(a, "--method") == 0 && has_val) {
+            o->method = argv[++i];
+        } else if (strcmp(a, "--json") == 0 && has_val) {
+            o->json = argv[++i];
+        } else if (strcmp(a, "--log") == 0 && has_val) {
+            o->log = argv[++i];
+        } else if (strcmp(a, "--index") == 0 && has_val) {
+            errno = 0;
+            o->index = strtol(argv[++i], &end, 10);
+            if (errno != 0 || end == argv[i] || *end != '\0' || o->index < 0) {
+                fprintf(stderr, "marv_sim: --index: not a non-negative integer: '%s'\n", argv[i]);
+                return 2;
+            }
+        } else if (strcmp(a, "--speed") == 0 && has_val) {
+            errno = 0;
+            o->speed = strtod(argv[++i], &end);
+            if (errno != 0 || end == argv[i] || *end != '\0') {
+                fprintf(stderr, "marv_sim: --speed: not a number: '%s'\n", argv[i]);
+                return 2;
+            }
+            o->have_speed = 1;
+        } else if (a[0] == '-') {
+            fprintf(stderr, "marv_sim: unknown option or missing value: '%s'\n%s", a, usage);
+            return 2;
+        } else if (o->file == NULL) {
+            o->file = a;
+        } else {
+            fprintf(stderr, "marv_sim: more than one scenario file given ('%s')\n", a);
+            return 2;
+        }
+    }
+    if (o->file == NULL) {
+        fprintf(stderr, "marv_sim: no scenario file given\n%s", usage);
+        return 2;
+    }
+    return 0;
+}
+
+/* Applies the command-line overrides to one case; returns 0 or 2 with a message. */
+static int apply_overrides(const options *o, marv_sim_scenario *sc)
+{
+    char err[512];
+    if (o->method != NULL) {
+        const marv_sim_method_info *mi = marv_sim_method_find(o->method);
+        if (mi == NULL) {
+            size_t n, k;
+            const marv_sim_method_info *t = marv_sim_method_table(&n);
+            fprintf(stderr, "marv_sim: --method: unknown method '%s' (one of:", o->method);
+            for (k = 0; k < n; ++k) {
+                fprintf(stderr, " %s", t[k].name);
+            }
+            fprintf(stderr, ")\n");
+            return 2;
+        }
+        sc->method = mi->id;
+        sc->gains.gain_unit = mi->unit;
+        sc->gains.gain_sign = mi->sign;
+        sc->gains.gain_update = mi->update;
+    }
+    if (o->have_speed) {
+        sc->speed_mps = o->speed;
+    }
+    if (marv_sim_scenario_validate(sc, "", err, sizeof(err)) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    if (sc->speed_mps == 0.0) {
+        fprintf(stderr, "scenario error: %s: speed_mps: must not be 0 for a path-following run\n",
+                sc->name);
+        return 2;
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    options o;
+    marv_sim_scenario_set set;
+    char err[1024], line[1024];
+    static char json[4096];
+    FILE *jf = NULL;
+    size_t i, selected = 0;
+    int rc, exit_code = 0;
+
+    rc = parse_args(argc, argv, &o);
+    if (rc != 0) {
+        return rc == 1 ? 0 : rc;
+    }
+    rc = marv_sim_scenario_load_file(o.file, &set, err, sizeof(err));
+    if (rc != 0) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    for (i = 0; i < set.count; ++i) {
+        int take = (o.index < 0 || (size_t)o.index == i) &&
+                   (o.case_name == NULL || strcmp(o.case_name, set.cases[i].name) == 0);
+        if (take) {
+            selected++;
+        }
+    }
+    if (selected == 0) {
+        fprintf(stderr, "marv_sim: no case selected in %s (%zu cases)\n", o.file, set.count);
+        marv_sim_scenario_set_free(&set);
+        return 2;
+    }
+    if (o.log != NULL && selected != 1) {
+        fprintf(stderr, "marv_sim: --log needs exactly one case (select with --case or --index)\n");
+        marv_sim_scenario_set_free(&set);
+        return 2;
+    }
+    if (o.json != NULL) {
+        jf = fopen(o.json, "w");
+        if (jf == NULL) {
+            fprintf(stderr, "marv_sim: cannot write %s: %s\n", o.json, strerror(errno));
+            marv_sim_scenario_set_free(&set);
+            return 2;
+        }
+        if (selected > 1) {
+            fputs("{\"cases\": [\n", jf);
+        }
+    }
+    {
+        size_t written = 0;
+        for (i = 0; i < set.count; ++i) {
+            marv_sim_scenario *sc = &set.cases[i];
+            marv_sim_result res;
+            marv_sim_observer obs;
+            marv_sim_lcmlog *log = NULL;
+            if (!((o.index < 0 || (size_t)o.index == i) &&
+                  (o.case_name == NULL || strcmp(o.case_name, sc->name) == 0))) {
+                continue;
+            }
+            if (apply_overrides(&o, sc) != 0) {
+                exit_code = 2;
+                break;
+            }
+            if (o.log != NULL) {
+                log = marv_sim_lcmlog_open(o.log, err, sizeof(err));
+                if (log == NULL) {
+                    fprintf(stderr, "marv_sim: %s\n", err);
+                    exit_code = 2;
+                    break;
+                }
+                marv_sim_lcmlog_observer(log, &obs);
+            }
+            rc = marv_sim_batch_run(sc, log != NULL ? &obs : NULL, &res, err, sizeof(err));
+            if (log != NULL && marv_sim_lcmlog_close(log) < 0) {
+                fprintf(stderr, "marv_sim: writing the log %s failed\n", o.log);
+                exit_code = 1;
+            }
+            if (rc != 0) {
+                fprintf(stderr, "marv_sim: %s: %s\n", sc->name, err);
+                exit_code = rc == MARV_SIM_BATCH_E_CONFIG ? 2 : 1;
+                break;
+            }
+            marv_sim_result_json(&res, json, sizeof(json));
+            if (o.jsonl) {
+                printf("%s\n", json);
+                fflush(stdout);
+            } else if (!o.quiet) {
+                marv_sim_result_summary(&res, line, sizeof(line));
+                printf("%s\n", line);
+            }
+            if (jf != NULL) {
+                fprintf(jf, "%s%s", written ? ",\n" : "", json);
+            }
+            written++;
+        }
+    }
+    if (jf != NULL) {
+        fputs(selected > 1 ? "\n]}\n" : "\n", jf);
+        if (fclose(jf) != 0) {
+            fprintf(stderr, "marv_sim: writing %s failed\n", o.json);
+            exit_code = exit_code ? exit_code : 1;
+        }
+    }
+    marv_sim_scenario_set_free(&set);
+    return exit_code;
+}
