@@ -38,3 +38,9 @@ add_executable(marv_sim_exe src/sim_main.c)
 set_target_properties(marv_sim_exe PROPERTIES OUTPUT_NAME marv_sim C_STANDARD 99 C_EXTENSIONS OFF)
 target_link_libraries(marv_sim_exe PRIVATE marv_sim_lcmlog)
 marv_host_warnings(marv_sim_exe)
+
+# Performance figures (tools/marv bench builds the release preset and runs this).
+add_executable(marv_bench src/bench_main.c)
+set_target_properties(marv_bench PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+target_link_libraries(marv_bench PRIVATE marv_sim_batch)
+marv_host_warnings(marv_bench)

@@ -77,6 +77,14 @@ def _args_build(p: argparse.ArgumentParser) -> None:
                    help="build only TARGET (repeatable)")
 
 
+def _simrun_args(p: argparse.ArgumentParser, adder: str) -> None:
+    getattr(importlib.import_module("marvtools.simrun"), adder)(p)
+
+
+def _module_args(p: argparse.ArgumentParser, module: str) -> None:
+    importlib.import_module(module).add_arguments(p)
+
+
 def _args_planned(p: argparse.ArgumentParser) -> None:
     p.add_argument("args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
 
@@ -111,12 +119,25 @@ COMMANDS: tuple[Command, ...] = (
     # Planned: names and one-line help as the issues give them; each prints
     # "not implemented yet (issue N)" and exits 2 until its issue fills in handler and arguments.
     Command("sim", "one batch run of a scenario in the simulator",
-            "usage (planned): tools/marv sim SCENARIO.json [--method M] [--json OUT] "
-            "[--log OUT.lcmlog]", issue=4),
+            "Run SCENARIO.json (one scenario, or every case of {\"cases\": [...]}) in batch mode:\n"
+            "the plant and the real controller core in lockstep, no bus. Prints one summary line\n"
+            "per case; --json writes the result (the contract of docs/simulator.md), --log an LCM\n"
+            "log with the same channels and types as a live run. Exit 2 on an invalid scenario.",
+            handler="marvtools.simrun:sim_main", needs_env=True,
+            add_arguments=lambda p: _simrun_args(p, "add_sim_arguments")),
     Command("sweep", "every case under every method, in parallel",
-            "usage (planned): tools/marv sweep CASES.json [--methods fixed,paper,...] "
-            "[--speed MPS] [--workers N] [--shard K/N] [--dask ADDRESS] --json OUT", issue=4),
-    Command("paper", "reproduce the paper's three scenarios", "usage (planned): tools/marv paper [--out DIR]", issue=4),
+            "Run every case of CASES.json under every method of --methods in parallel processes\n"
+            "(default: all cores), print a table per method (jackknife-free rate, median and\n"
+            "95th-percentile max |gamma|, median rms cross-track) and write\n"
+            "{\"cases\": [...], \"summary\": {...}} to --json. --shard K/N runs one slice;\n"
+            "--merge combines shard outputs; --dask ADDRESS runs on a Dask cluster.",
+            handler="marvtools.simrun:sweep_main", needs_env=True,
+            add_arguments=lambda p: _simrun_args(p, "add_sweep_arguments")),
+    Command("paper", "reproduce the paper's three scenarios",
+            "Run scenarios/paper_{a,b,c}.json with gain adjustment (paper) and without (fixed);\n"
+            "write DIR/paper.json, DIR/paper.md, the logs and figures (default DIR: out/paper).",
+            handler="marvtools.paper:main", needs_env=True,
+            add_arguments=lambda p: _module_args(p, "marvtools.paper")),
     Command("run", "a live closed loop on a CAN bus, logged",
             "usage (planned): tools/marv run [SCENARIO] [--bus auto|IFACE|uml|pty] "
             "[--duration S] [--log FILE] [--out DIR]", issue=5),
@@ -129,7 +150,11 @@ COMMANDS: tuple[Command, ...] = (
     Command("spy", "lcm-spy with marv's message types",
             "usage (planned): tools/marv spy [--log LOG]", issue=6),
     Command("bench", "performance figures: speed, step cost, timing",
-            "usage (planned): tools/marv bench [--json OUT]", issue=4),
+            "Measure and print (and with --json write) the performance figures: batch real-time\n"
+            "factor at 1 kHz RK4, controller step cost, a 1,000-case sweep's wall time and the\n"
+            "peak memory per worker, and the microcontroller budgets where the tooling exists.",
+            handler="marvtools.bench:main", needs_env=True,
+            add_arguments=lambda p: _module_args(p, "marvtools.bench")),
 )
 
 COMMANDS_BY_NAME = {c.name: c for c in COMMANDS}
