@@ -75,6 +75,9 @@ static int validate_config(const marv_controller_config *cfg)
     if (cfg->use_dynamic != 0 && cfg->use_dynamic != 1) {
         return MARV_CTRL_E_USE_DYN;
     }
+    if (cfg->gain_input != MARV_GAIN_INPUT_KINEMATIC && cfg->gain_input != MARV_GAIN_INPUT_COMMAND) {
+        return MARV_CTRL_E_GAIN_INPUT;
+    }
     rc = marv_dyn_validate(&cfg->dyn);
     if (rc != MARV_OK) {
         return rc;
@@ -326,7 +329,8 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
         return MARV_OK;
     }
 
-    /* 4. gain adjustment, eqs (26)-(28), from the last command and the measured heading rates */
+    /* 4. gain adjustment, eqs (26)-(28), from the previous step's omega0ref and the measured
+     *    heading rates */
     rc = marv_gains_update(&c->gains, c->last_w0_cmd, st->psi_dot, &gs);
     if (rc != MARV_OK) {
         marv_supervisor_trip(&c->sup, MARV_FAULT_NONFINITE);
@@ -380,7 +384,8 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
         safe_output(c, out);
         return rc;
     }
-    c->last_w0_cmd = w_cmd;
+    /* the omega0ref that feeds eqs (26)-(28) at the next step (see gain_input) */
+    c->last_w0_cmd = (c->cfg.gain_input == MARV_GAIN_INPUT_COMMAND) ? w_cmd : w0k;
     out->enable = 1;
     out->u0_cmd = u_cmd;
     out->w0_cmd = w_cmd;

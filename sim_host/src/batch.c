@@ -98,6 +98,8 @@ int marv_sim_controller_config(const marv_sim_scenario *sc, marv_controller_conf
     cfg->gains.update = sc->gains.gain_update == MARV_SIM_GAIN_UPDATE_COMPOUND
                             ? MARV_GAINS_UPDATE_COMPOUND
                             : MARV_GAINS_UPDATE_NOMINAL;
+    cfg->gain_input = sc->gains.gain_input == MARV_SIM_GAIN_INPUT_COMMAND ? MARV_GAIN_INPUT_COMMAND
+                                                                          : MARV_GAIN_INPUT_KINEMATIC;
     cfg->gains.K1 = f(sc->gains.K1);
     cfg->gains.K2 = f(sc->gains.K2);
     cfg->gains.ku = f(sc->gains.ku);

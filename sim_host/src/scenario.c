@@ -73,6 +73,7 @@ static const char *const saturation_names[] = {"drive", "curvature"};
 static const char *const unit_names[] = {"deg", "rad"};
 static const char *const sign_names[] = {"abs", "positive"};
 static const char *const update_names[] = {"nominal", "compound"};
+static const char *const input_names[] = {"kinematic", "command"};
 
 #define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
 
@@ -670,7 +671,8 @@ static int parse_initial(ctx *c, const marv_json_value *v, int n, marv_sim_scena
 static int parse_gains(ctx *c, const marv_json_value *v, marv_sim_scenario *sc)
 {
     static const char *const keys[] = {"K1", "K2", "ku", "kw", "lambda_K1", "lambda_ku",
-                                       "lambda_kw", "gain_unit", "gain_sign", "gain_update"};
+                                       "lambda_kw", "gain_unit", "gain_sign", "gain_update",
+                                       "gain_input"};
     marv_sim_gains *g = &sc->gains;
     int e = 0, rc;
     if (need_object(c, v) != 0 || check_keys(c, v, keys, COUNT_OF(keys)) != 0) {
@@ -703,6 +705,13 @@ static int parse_gains(ctx *c, const marv_json_value *v, marv_sim_scenario *sc)
     }
     if (rc > 0) {
         g->gain_update = (marv_sim_gain_update)e;
+    }
+    rc = get_enum(c, v, "gain_input", input_names, COUNT_OF(input_names), &e);
+    if (rc < 0) {
+        return -1;
+    }
+    if (rc > 0) {
+        g->gain_input = (marv_sim_gain_input)e;
     }
     return 0;
 }
@@ -1114,6 +1123,9 @@ static int validate_ctx(ctx *c, const marv_sim_scenario *sc)
     }
     if ((unsigned)sc->gains.gain_update >= COUNT_OF(update_names)) {
         return vfail(c, "gains.gain_update", "invalid value");
+    }
+    if ((unsigned)sc->gains.gain_input >= COUNT_OF(input_names)) {
+        return vfail(c, "gains.gain_input", "invalid value");
     }
     if ((mi->pinned & MARV_SIM_PIN_UNIT) != 0u && sc->gains.gain_unit != mi->unit) {
         return vfail(c, "gains.gain_unit", "method \"%s\" requires \"%s\"", mi->name,
@@ -1557,14 +1569,17 @@ char *marv_sim_scenario_to_json(const marv_sim_scenario *sc)
     wkey_num(&w, "lambda_K1", sc->gains.lambda_K1, 1);
     wkey_num(&w, "lambda_ku", sc->gains.lambda_ku, 1);
     wkey_num(&w, "lambda_kw", sc->gains.lambda_kw, 1);
-    wput(&w, ",\"gain_unit\":\"%s\",\"gain_sign\":\"%s\",\"gain_update\":\"%s\"}",
+    wput(&w, ",\"gain_unit\":\"%s\",\"gain_sign\":\"%s\",\"gain_update\":\"%s\","
+             "\"gain_input\":\"%s\"}",
          (unsigned)sc->gains.gain_unit < COUNT_OF(unit_names) ? unit_names[sc->gains.gain_unit]
                                                               : "unknown",
          (unsigned)sc->gains.gain_sign < COUNT_OF(sign_names) ? sign_names[sc->gains.gain_sign]
                                                               : "unknown",
          (unsigned)sc->gains.gain_update < COUNT_OF(update_names)
              ? update_names[sc->gains.gain_update]
-             : "unknown");
+             : "unknown",
+         (unsigned)sc->gains.gain_input < COUNT_OF(input_names) ? input_names[sc->gains.gain_input]
+                                                                : "unknown");
     wput(&w, ",\"sim\":{");
     wkey_num(&w, "rk4_dt_s", sc->rk4_dt_s, 0);
     wkey_num(&w, "control_dt_s", sc->control_dt_s, 1);

@@ -8,7 +8,7 @@ foreach(src ${MARV_SIM_TESTS})
   set(target sim_${name})
   add_executable(${target} ${src})
   set_target_properties(${target} PROPERTIES OUTPUT_NAME ${name} C_STANDARD 99 C_EXTENSIONS OFF)
-  target_link_libraries(${target} PRIVATE marv_sim PkgConfig::CHECK m)
+  target_link_libraries(${target} PRIVATE marv_sim_batch PkgConfig::CHECK m)
   target_compile_definitions(${target} PRIVATE
     MARV_SCENARIO_CHECK_EXE="$<TARGET_FILE:marv_scenario_check>"
     MARV_SIM_TEST_TMPDIR="${CMAKE_CURRENT_BINARY_DIR}")

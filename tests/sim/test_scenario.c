@@ -329,7 +329,7 @@ START_TEST(test_canonical_round_trip)
             "\"theta\":[0.23882,0.23938,0.0038418,0.9435,-0.007849,0.92249]},"
             "\"gains\":{\"K1\":0.8,\"K2\":0.8,\"ku\":4,\"kw\":4,\"lambda_K1\":0.015,"
             "\"lambda_ku\":0.2,\"lambda_kw\":0.1,\"gain_unit\":\"deg\",\"gain_sign\":\"abs\","
-            "\"gain_update\":\"nominal\"},\"sim\":{\"rk4_dt_s\":0.001,\"control_dt_s\":0.1},"
+            "\"gain_update\":\"nominal\",\"gain_input\":\"kinematic\"},\"sim\":{\"rk4_dt_s\":0.001,\"control_dt_s\":0.1},"
             "\"saturation\":\"drive\",\"jackknife_deg\":90,\"noise\":{\"hitch_counts_std\":0},"
             "\"encoders\":{\"wheel_ticks_per_rev\":76600,\"hitch_counts_per_rev\":4096,"
             "\"hitch_offset_deg\":[0,0]}}");

@@ -118,13 +118,14 @@ static void start_on_line(marv_controller *c, marv_controller_config *cfg, plant
 {
     marv_pose tr;
     float g[N_TR + 1] = {0.0f, 0.0f, 0.0f};
-    /* Line along +x through the origin; the chain faces -x (heading pi) so it reverses along +x.
+    /* Line through the origin with direction -x (T = -x); speed -0.35 makes the control point
+     * travel along speed * T = +x, and the chain faces -x (heading pi) so it reverses.
      * Tractor placed so that the control point starts at (0, offset). */
     memset(s, 0, sizeof(*s));
     s->psi0 = M_PI;
     s->x0 = -(LH[0] + LEN[1] + LH[1] + LEN[2] + B);
     s->y0 = offset;
-    ck_assert_int_eq(marv_path_init_line(&cfg->path, 0.0f, 0.0f, 1.0f, 0.0f), MARV_OK);
+    ck_assert_int_eq(marv_path_init_line(&cfg->path, 0.0f, 0.0f, -1.0f, 0.0f), MARV_OK);
     tr.x = (float)s->x0;
     tr.y = (float)s->y0;
     tr.psi = (float)s->psi0;
@@ -162,8 +163,8 @@ END_TEST
 
 START_TEST(test_reverse_circle_follows)
 {
-    /* Circle r = 3 m, counter-clockwise; the chain starts on it at (3, 0) facing -y so that
-     * reversing moves the control point along the tangent (+y). */
+    /* Circle r = 3 m, counter-clockwise (T = +y at (3, 0)); speed -0.35 makes the control point
+     * travel clockwise (-y at (3, 0)); the chain starts on it facing +y so that it reverses. */
     marv_controller c;
     marv_controller_config cfg;
     marv_controller_outputs out;
@@ -174,9 +175,9 @@ START_TEST(test_reverse_circle_follows)
     ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
     ck_assert_int_eq(marv_path_init_circle(&cfg.path, 3.0f), MARV_OK);
     memset(&s, 0, sizeof(s));
-    s.psi0 = -M_PI / 2.0;
+    s.psi0 = M_PI / 2.0;
     s.x0 = 3.0;
-    s.y0 = -(LH[0] + LEN[1] + LH[1] + LEN[2] + B);
+    s.y0 = LH[0] + LEN[1] + LH[1] + LEN[2] + B;
     tr.x = (float)s.x0;
     tr.y = (float)s.y0;
     tr.psi = (float)s.psi0;
@@ -187,8 +188,9 @@ START_TEST(test_reverse_circle_follows)
     r = sqrt(xc * xc + yc * yc);
     ck_assert(gmax < M_PI / 2.0);
     ck_assert_msg(fabs(r - 3.0) < 0.05, "radius %g", r);
-    /* arc length travelled ~ 0.35 m/s * 60 s = 21 m (well over one lap of 18.85 m) */
-    ck_assert_msg(out.progress_m > 18.0f && out.progress_m < 22.0f, "progress %g", out.progress_m);
+    /* arc length travelled ~ 0.35 m/s * 60 s = 21 m (over one lap of 18.85 m), towards
+     * decreasing parameter: negative progress */
+    ck_assert_msg(out.progress_m < -18.0f && out.progress_m > -22.0f, "progress %g", out.progress_m);
 }
 END_TEST
 
@@ -344,6 +346,10 @@ START_TEST(test_invalid_config)
     marv_controller_default_config(&cfg);
     cfg.use_dynamic = 2;
     ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_CTRL_E_USE_DYN);
+    marv_controller_default_config(&cfg);
+    cfg.gain_input = (marv_gain_input)3;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL),
+                     MARV_CTRL_E_GAIN_INPUT);
     marv_controller_default_config(&cfg);
     cfg.chain.Lh[0] = 0.0f; /* on-axle hitch: rejected by the chain model */
     ck_assert_int_lt(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), -99);

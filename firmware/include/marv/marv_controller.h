@@ -19,8 +19,8 @@
  *     parameter; speed < 0, the paper's -0.35 m/s, makes the control point travel towards
  *     decreasing parameter with the vehicle reversing, alpha = pi, the rear control point
  *     leading; speed > 0 drives forward with alpha = 0, the point b ahead of the last axle);
- *  4. the gain adjustment (eqs 26-28) updates K1, ku, kw from the previous step's final
- *     omega0 command and this step's heading rates;
+ *  4. the gain adjustment (eqs 26-28) updates K1, ku, kw from the previous step's omega0ref
+ *     (the kinematic reference by default, see marv_gain_input) and this step's heading rates;
  *  5. the kinematic law gives (u_N, omega_N)_ref, handed down the chain (eqs 8-11) to
  *     (u0, omega0)_ref^k; the dynamic compensator (eqs 21-25) turns it into the command
  *     (u0, omega0)_ref (or passes it through when `use_dynamic` is 0);
@@ -51,6 +51,16 @@
 #define MARV_CTRL_E_START (-605)    /**< start pose not finite */
 #define MARV_CTRL_E_NOT_INIT (-606) /**< step before a successful init */
 #define MARV_CTRL_E_USE_DYN (-607)  /**< use_dynamic neither 0 nor 1 */
+#define MARV_CTRL_E_GAIN_INPUT (-608) /**< gain_input not a marv_gain_input */
+
+/** Which omega0ref feeds the gain adjustment, eqs (26)-(28) (the paper does not say). */
+typedef enum {
+    /** omega0ref^k, the kinematic reference handed to the tractor by eqs (8)-(11) (default):
+     *  the rotation the manoeuvre demands, free of the compensator's derivative spikes */
+    MARV_GAIN_INPUT_KINEMATIC = 0,
+    /** omega0ref, the final command after the dynamic compensator (eq 21) and saturation */
+    MARV_GAIN_INPUT_COMMAND = 1
+} marv_gain_input;
 
 typedef struct {
     marv_chain_params chain;
@@ -60,6 +70,7 @@ typedef struct {
     marv_dyn_params dyn;              /**< dyn.dt must equal period_ms / 1000 */
     int use_dynamic;                  /**< 1: dynamic compensator on (paper); 0: off */
     marv_gains_params gains;          /**< nominal K1, K2, ku, kw and the adjustment method */
+    marv_gain_input gain_input;       /**< which omega0ref feeds eqs (26)-(28) */
     marv_supervisor_params sup;       /**< sup.period_ms must equal period_ms */
     marv_estimator_params est;
     uint32_t period_ms;               /**< control period (paper: 100 ms) */
@@ -106,7 +117,7 @@ typedef struct {
     marv_gains gains;
     marv_supervisor sup;
     marv_kin_params kin;
-    marv_real last_w0_cmd;            /**< the previous step's final omega0 command */
+    marv_real last_w0_cmd;            /**< the previous step's omega0ref for eqs (26)-(28) */
     int have_wheel, have_hitch;
     uint32_t wheel_time_ms, hitch_time_ms;
     uint32_t last_ticks[2];           /**< newest wheel counters (left, right) */

@@ -28,7 +28,7 @@
  *                   theta1, theta2 > 0
  *   gains           {"K1":0.8,"K2":0.8,"ku":4,"kw":4,"lambda_K1":0.015,"lambda_ku":0.2,
  *                    "lambda_kw":0.1, "gain_unit":"deg"|"rad", "gain_sign":"abs"|"positive",
- *                    "gain_update":"nominal"|"compound"}; gains > 0, lambdas >= 0; the three
+ *                    "gain_update":"nominal"|"compound", "gain_input":"kinematic"|"command"}; gains > 0, lambdas >= 0; the three
  *                   gain_* default from the method table; a value pinned by the method (e.g.
  *                   gain_unit of "paper_rad") may not be contradicted
  *   sim             {"rk4_dt_s": 0.001 in (0, 0.1], "control_dt_s": 0.1 in [rk4_dt, 10],
@@ -100,6 +100,8 @@ typedef enum {
     MARV_SIM_GAIN_UPDATE_COMPOUND
 } marv_sim_gain_update;
 typedef enum { MARV_SIM_SAT_DRIVE = 0, MARV_SIM_SAT_CURVATURE } marv_sim_saturation;
+/** Which omega0ref feeds eqs. 26-28: the kinematic reference (default) or the final command. */
+typedef enum { MARV_SIM_GAIN_INPUT_KINEMATIC = 0, MARV_SIM_GAIN_INPUT_COMMAND } marv_sim_gain_input;
 
 /** Gain adjustment methods. Add a row to the table in scenario.c (and an id here) to extend. */
 typedef enum {
@@ -140,6 +142,7 @@ typedef struct {
     marv_sim_gain_sign gain_sign;     /**< abs: |w0_ref|; positive: max(w0_ref, 0) */
     marv_sim_gain_update gain_update; /**< nominal: from the nominal gain; compound: from the
                                            previous adjusted gain */
+    marv_sim_gain_input gain_input;   /**< "kinematic" (omega0ref^k, default) | "command" */
 } marv_sim_gains;
 
 typedef struct {
