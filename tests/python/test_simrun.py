@@ -1,0 +1,191 @@
+"""Tests of the batch tools: tools/marv sim, sweep (shards, merge, dask), the random cases and
+the summary statistics, against the real marv_sim program."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from marvtools import ROOT, build_dir, simrun
+
+EXE = build_dir() / "sim_host" / "marv_sim"
+needs_sim = pytest.mark.skipif(not EXE.exists(), reason=f"{EXE} not built")
+
+MARV = [str(ROOT / "tools" / "marv")]
+ENV = dict(os.environ, MARV_NO_SETUP="1")
+
+CIRCLE = {
+    "name": "circle", "path": {"type": "circle", "r_m": 3.0}, "speed_mps": -0.35,
+    "duration_s": 30, "method": "paper",
+    "initial": {"x_m": 3.2, "y_m": 0.0, "heading_deg": 90.0, "gamma1_deg": 0.0, "gamma2_deg": 0.0},
+}
+
+
+def marv(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "marvtools", *args], capture_output=True,
+                          text=True, env=dict(ENV, PYTHONPATH=str(ROOT / "tools")), cwd=ROOT)
+
+
+def test_percentile_matches_numpy() -> None:
+    np = pytest.importorskip("numpy")
+    xs = [3.0, 1.0, 4.0, 1.5, 9.0, 2.6, 5.3]
+    for q in (0, 25, 50, 95, 100):
+        assert simrun._percentile(xs, q) == pytest.approx(float(np.percentile(xs, q)))
+
+
+def test_summarise_counts_and_statistics() -> None:
+    rs = [
+        {"method": "fixed", "jackknife": True, "max_abs_gamma_deg": [90.0, 50.0], "rms_cross_track_m": 1.0},
+        {"method": "fixed", "jackknife": False, "max_abs_gamma_deg": [30.0, 40.0], "rms_cross_track_m": 0.2},
+        {"method": "paper", "jackknife": False, "max_abs_gamma_deg": [20.0, 10.0], "rms_cross_track_m": 0.1},
+        {"method": "paper", "jackknife": False, "max_abs_gamma_deg": [60.0, 70.0], "rms_cross_track_m": 0.3},
+    ]
+    s = simrun.summarise(rs)
+    assert s["fixed"]["cases"] == 2 and s["fixed"]["jackknife_free"] == 1
+    assert s["fixed"]["jackknife_free_rate"] == 0.5
+    assert s["fixed"]["max_abs_gamma_deg_median"] == pytest.approx(65.0)   # of 90 and 40
+    assert s["fixed"]["rms_cross_track_m_median"] == pytest.approx(0.2)    # jackknifed excluded
+    assert s["paper"]["max_abs_gamma_deg_median"] == pytest.approx(45.0)   # of 20 and 70
+    assert s["paper"]["max_abs_gamma_deg_p95"] == pytest.approx(20 + 0.95 * 50)
+    table = simrun.format_table(s)
+    assert "fixed" in table and "50%" in table and "100%" in table
+
+
+def test_shards_partition_the_cases() -> None:
+    n = 23
+    parts = [simrun.shard_indices(n, (k, 4)) for k in range(1, 5)]
+    flat = sorted(i for p in parts for i in p)
+    assert flat == list(range(n))
+    assert max(len(p) for p in parts) - min(len(p) for p in parts) <= 1
+    with pytest.raises(Exception):
+        simrun.parse_shard("0/3")
+    with pytest.raises(Exception):
+        simrun.parse_shard("4/3")
+    assert simrun.parse_shard("2/3") == (2, 3)
+
+
+def test_random_cases_respect_the_bounds() -> None:
+    doc = simrun.random_cases(200, seed=5, max_offset=1.0, max_heading_dev_deg=60.0)
+    assert doc == simrun.random_cases(200, seed=5, max_offset=1.0, max_heading_dev_deg=60.0)
+    a = 2.0
+    ts = [i * 2 * math.pi / 4000 for i in range(4000)]
+    pts = [simrun.lemniscate(a, t) for t in ts]
+    for c in doc["cases"]:
+        x, y = c["initial"]["x_m"], c["initial"]["y_m"]
+        # distance to the path within 1 m (dense sampling)
+        d, k = min((math.hypot(x - p[0], y - p[1]), i) for i, p in enumerate(pts))
+        assert d <= 1.0 + 1e-6
+    # tangent of the lemniscate is a unit vector and matches a finite difference
+    x0, y0, tx, ty = simrun.lemniscate(a, 0.7)
+    x1, y1, _, _ = simrun.lemniscate(a, 0.7 + 1e-6)
+    n = math.hypot(x1 - x0, y1 - y0)
+    assert (tx, ty) == pytest.approx(((x1 - x0) / n, (y1 - y0) / n), abs=1e-5)
+
+
+@needs_sim
+def test_sim_runs_and_writes_result_and_log(tmp_path: Path) -> None:
+    f = tmp_path / "circle.json"
+    f.write_text(json.dumps(CIRCLE))
+    out, log = tmp_path / "r.json", tmp_path / "r.lcmlog"
+    r = marv("sim", str(f), "--json", str(out), "--log", str(log))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("circle [paper]: no jackknife")
+    res = json.loads(out.read_text())
+    for key in simrun.RESULT_KEYS:
+        assert key in res
+    assert res["jackknife"] is False and res["jackknife_time_s"] is None
+    assert len(res["max_abs_gamma_deg"]) == 2
+    assert res["sim_time_s"] == pytest.approx(30.0)
+    assert log.stat().st_size > 10000
+
+
+@needs_sim
+def test_sim_method_override(tmp_path: Path) -> None:
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps(CIRCLE))
+    r = simrun.run_case(str(f), 0, "fixed")
+    assert r["method"] == "fixed" and r["gain_active_steps"] == 0
+    bad = marv("sim", str(f), "--method", "nonsense")
+    assert bad.returncode == 2 and "unknown method" in bad.stderr
+
+
+@pytest.mark.parametrize("doc,needle", [
+    ({**CIRCLE, "colour": "red"}, "colour: unknown key"),
+    ({**CIRCLE, "duration_s": -1}, "duration_s"),
+    ({k: v for k, v in CIRCLE.items() if k != "path"}, "path"),
+    ({**CIRCLE, "speed_mps": "fast"}, "speed_mps"),
+])
+@needs_sim
+def test_sim_rejects_broken_scenarios(tmp_path: Path, doc: dict, needle: str) -> None:
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(doc))
+    r = marv("sim", str(f))
+    assert r.returncode == 2
+    assert needle in r.stderr and "Traceback" not in r.stderr
+
+
+@needs_sim
+def test_sim_rejects_syntax_error_and_missing_file(tmp_path: Path) -> None:
+    f = tmp_path / "bad.json"
+    f.write_text('{"name": "x",,}')
+    r = marv("sim", str(f))
+    assert r.returncode == 2 and ":1:" in r.stderr
+    r = marv("sim", str(tmp_path / "nope.json"))
+    assert r.returncode == 2 and "cannot open" in r.stderr
+
+
+@needs_sim
+def test_sweep_shards_merge_to_the_full_sweep(tmp_path: Path) -> None:
+    cases = simrun.random_cases(12, seed=3, duration=10.0)
+    f = tmp_path / "cases.json"
+    f.write_text(json.dumps(cases))
+    full = tmp_path / "full.json"
+    r = marv("sweep", str(f), "--methods", "fixed,paper", "--workers", "2", "--json", str(full))
+    assert r.returncode == 0, r.stderr
+    assert "jackknife-free" in r.stdout
+    shards = []
+    for k in (1, 2, 3):
+        s = tmp_path / f"s{k}.json"
+        r = marv("sweep", str(f), "--shard", f"{k}/3", "--json", str(s))
+        assert r.returncode == 0, r.stderr
+        shards.append(str(s))
+    merged = tmp_path / "merged.json"
+    r = marv("sweep", "--merge", *shards, "--json", str(merged))
+    assert r.returncode == 0, r.stderr
+    a, b = json.loads(full.read_text()), json.loads(merged.read_text())
+    assert len(a["cases"]) == 24
+    key = lambda r: (r["index"], r["method"])  # noqa: E731
+    assert sorted(a["cases"], key=key) == sorted(b["cases"], key=key)
+    assert a["summary"] == b["summary"]
+    # a shard output merged twice is refused
+    r = marv("sweep", "--merge", shards[0], shards[0], "--json", str(merged))
+    assert r.returncode == 2 and "twice" in r.stderr
+
+
+@needs_sim
+def test_sweep_speed_override(tmp_path: Path) -> None:
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps({"cases": [CIRCLE]}))
+    slow = simrun.run_sweep(str(f), ["fixed"], speed=-0.2, progress=False)[0]
+    fast = simrun.run_sweep(str(f), ["fixed"], speed=-0.35, progress=False)[0]
+    # progress over 30 s scales with the speed (both follow the circle)
+    assert abs(slow["progress_m"]) == pytest.approx(0.2 / 0.35 * abs(fast["progress_m"]), rel=0.1)
+
+
+@needs_sim
+def test_sweep_on_a_local_dask_cluster(tmp_path: Path) -> None:
+    distributed = pytest.importorskip("dask.distributed")
+    cases = simrun.random_cases(4, seed=9, duration=5.0)
+    f = tmp_path / "cases.json"
+    f.write_text(json.dumps(cases))
+    local = simrun.run_sweep(str(f), ["fixed", "paper"], workers=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        remote = simrun.run_sweep(str(f), ["fixed", "paper"], dask_address=cluster.scheduler_address,
+                                  progress=False)
+    assert remote == local
