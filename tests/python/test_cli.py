@@ -10,11 +10,12 @@ import pytest
 
 from marvtools import cli
 
-# The names the issues give (issue 2: demo, test; later issues: the rest), with the issue that
-# brings each not-yet-implemented one.
-IMPLEMENTED = ["demo", "test", "setup", "build"]
-PLANNED = {"sim": 4, "sweep": 4, "paper": 4, "bench": 4, "run": 5,
-           "plot": 6, "animate": 6, "report": 6, "spy": 6}
+# The names the issues give (issue 2: demo, test; later issues: the rest), with the issue
+# that brings each. A command is "planned" while it has no handler in the command table.
+ISSUE_OF = {"demo": 2, "test": 2, "setup": 2, "build": 2, "sim": 4, "sweep": 4, "paper": 4,
+            "bench": 4, "run": 5, "plot": 6, "animate": 6, "report": 6, "spy": 6}
+PLANNED = {c.name: ISSUE_OF[c.name] for c in cli.COMMANDS if c.handler is None}
+IMPLEMENTED = [n for n in ISSUE_OF if n not in PLANNED]
 
 
 def _listed_subcommands(help_text: str) -> list[str]:
@@ -71,7 +72,8 @@ def test_bad_arguments_are_usage_errors_before_any_setup(run_marv, args):
     assert "usage: tools/marv" in p.stderr
 
 
-@pytest.mark.parametrize("name,issue", sorted(PLANNED.items()))
+@pytest.mark.parametrize("name,issue", sorted(PLANNED.items()) or [pytest.param(
+    "none", 0, marks=pytest.mark.skip(reason="every sub-command is implemented"))])
 def test_planned_subcommands_say_so_and_exit_2(run_marv, name, issue):
     p = run_marv(name, "some-arg", "--some-option")
     assert p.returncode == 2
@@ -82,6 +84,7 @@ def test_planned_subcommands_say_so_and_exit_2(run_marv, name, issue):
 def test_command_table_matches_the_issues():
     names = [c.name for c in cli.COMMANDS]
     assert len(names) == len(set(names))
+    assert sorted(names) == sorted(ISSUE_OF)
     for c in cli.COMMANDS:
         assert c.help and "\n" not in c.help
         if c.name in PLANNED:
