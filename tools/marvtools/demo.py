@@ -121,11 +121,26 @@ def stage_lcm(ctx: Context) -> str:
             f"({1 + n_states} events){java}")
 
 
+def stage_paper_batch(ctx: Context) -> str:
+    """The paper's three initial configurations, with and without gain adjustment (batch)."""
+    from marvtools import paper
+    from marvtools.simrun import SimError
+
+    out = ctx.out / "paper"
+    try:
+        results = paper.run_paper(out, paper.METHODS, figures=False)
+    except SimError as e:
+        raise StageFailed(str(e)) from e
+    ctx.files += [out / "paper.json", out / "paper.md"]
+    ok = sum(1 for r in results if not r["jackknife"])
+    return (f"{len(results)} runs, {ok} without jackknife; table {ctx.rel(out / 'paper.md')}, "
+            f"logs in {ctx.rel(out / 'logs')}/")
+
+
 STAGES: tuple[Stage, ...] = (
     Stage("build", stage_build),
     Stage("lcm types", stage_lcm),
-    Stage("paper scenarios, batch", issue=4,
-          planned="the paper's three initial configurations with and without gain adjustment"),
+    Stage("paper scenarios, batch", stage_paper_batch),
     Stage("paper scenarios, live on the CAN bus", issue=5,
           planned="marv_sim + marv_controller over vcan (or a UML guest), logged with lcm-logger"),
     Stage("plots, summary table, report", issue=6,
@@ -158,8 +173,8 @@ def main(args: argparse.Namespace) -> int:
     print(f"demo: {done} stage(s) ran, {failed} failed, {len(planned)} planned"
           + (f" (issues {issues})" if planned else ""))
     if planned:
-        print("The closed-loop runs of the paper's scenarios are not in this version yet; "
-              "they come with issues 4 and 5.")
+        print("The live closed-loop runs on the CAN bus and the plots are not in this version "
+              "yet; they come with issues 5 and 6.")
     if ctx.files:
         print(f"files in {ctx.rel(out)}/: " + ", ".join(p.name for p in ctx.files))
     return 1 if failed else 0
