@@ -407,12 +407,19 @@ int marv_sim_result_summary(const marv_sim_result *r, char *buf, size_t n)
                         r->name, r->method, r->jackknife_time_s, g, r->progress_m,
                         r->final_cross_track_m);
     }
+    if (r->final_mode == MARV_MODE_FAULT) {
+        return snprintf(buf, n,
+                        "%s [%s]: no jackknife, but STOPPED by the supervisor (faults 0x%x) at "
+                        "%.1f s of %.1f s; max|gamma| %s deg; progress %.2f m; cross-track final "
+                        "%.3f m",
+                        r->name, r->method, (unsigned)r->faults, r->fault_time_s, r->sim_time_s, g,
+                        r->progress_m, r->final_cross_track_m);
+    }
     return snprintf(buf, n,
-                    "%s [%s]: %s, %.1f s; max|gamma| %s deg; rms cross-track %.3f m "
+                    "%s [%s]: no jackknife, %.1f s; max|gamma| %s deg; rms cross-track %.3f m "
                     "(final %.3f m); progress %.2f m",
-                    r->name, r->method,
-                    r->final_mode == MARV_MODE_FAULT ? "STOPPED by a fault" : "no jackknife",
-                    r->sim_time_s, g, r->rms_cross_track_m, r->final_cross_track_m, r->progress_m);
+                    r->name, r->method, r->sim_time_s, g, r->rms_cross_track_m,
+                    r->final_cross_track_m, r->progress_m);
 }
 
 static const char *mode_name(int m)

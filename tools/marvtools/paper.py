@@ -1,5 +1,5 @@
-"""`tools/marv paper`: the paper's three initial configurations (Fig. 3 a, b, c), each run with
-gain adjustment ("paper") and without ("fixed"), in batch mode.
+"""`tools/marv paper`: the paper's three initial configurations (Fig. 3 a, b, c) in two
+readings, each with gain adjustment ("paper") and without ("fixed"), in batch mode.
 
 Writes DIR/paper.json (the result contract per run), DIR/paper.md (a table), one LCM log per
 run (DIR/logs/), and figures (path and trajectories, hitch angles with the +-90 deg jackknife
@@ -17,7 +17,15 @@ from typing import Any, Sequence
 from marvtools import OUT, ROOT
 from marvtools.simrun import SimError, run_case, sim_binary, summary_line
 
-SCENARIOS = ("paper_a", "paper_b", "paper_c")
+# Two readings of the paper's Fig. 3 (docs/reproduction.md): the literal one (the chain aligned
+# and facing the direction its rear point must travel, psi_2 = -90 deg at (2, 0): it must turn
+# round) and the one that reproduces the paper's claims (the chain perpendicular to the path,
+# psi_2 = 180 deg).
+SETS = {
+    "literal": ("paper_a", "paper_b", "paper_c"),
+    "perpendicular": ("paper_a_perp", "paper_b_perp", "paper_c_perp"),
+}
+SCENARIOS = SETS["literal"] + SETS["perpendicular"]
 METHODS = ("paper", "fixed")
 
 
@@ -28,14 +36,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-figures", action="store_true", help="skip the figures and the report")
 
 
+def outcome(r: dict[str, Any]) -> str:
+    if r["jackknife"]:
+        return f"jackknife at {r['jackknife_time_s']:.1f} s"
+    if r.get("final_mode") == "fault":
+        return f"stopped by the supervisor at {r['fault_time_s']:.1f} s"
+    return "completed"
+
+
 def markdown_table(results: Sequence[dict[str, Any]]) -> str:
-    rows = ["| scenario | method | jackknife | at (s) | max abs gamma (deg) | rms cross-track (m) "
+    rows = ["| scenario | method | outcome | max abs gamma (deg) | rms cross-track (m) "
             "| final cross-track (m) | progress (m) | sim time (s) |",
-            "|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|"]
     for r in results:
         g = " / ".join(f"{x:.1f}" for x in r["max_abs_gamma_deg"])
-        jt = f"{r['jackknife_time_s']:.1f}" if r["jackknife"] else "-"
-        rows.append(f"| {r['name']} | {r['method']} | {'yes' if r['jackknife'] else 'no'} | {jt} "
+        rows.append(f"| {r['name']} | {r['method']} | {outcome(r)} "
                     f"| {g} | {r['rms_cross_track_m']:.3f} | {r['final_cross_track_m']:.3f} "
                     f"| {r['progress_m']:.2f} | {r['sim_time_s']:.1f} |")
     return "\n".join(rows) + "\n"
@@ -56,9 +71,15 @@ def run_paper(out: Path, methods: Sequence[str], figures: bool = True) -> list[d
             print(summary_line(r))
     (out / "paper.json").write_text(json.dumps({"cases": results}, indent=1) + "\n")
     md = ["# The paper's three initial configurations, batch mode", "",
-          "Scenarios: scenarios/paper_a.json (control point on the path), paper_b (inside), "
-          "paper_c (outside); each with gain adjustment (`paper`) and without (`fixed`). "
-          "See docs/reproduction.md for the setup and the analysis.", "", markdown_table(results)]
+          "a: control point on the path (2, 0); b: inside (1.5, 0); c: outside (2.5, 0); the "
+          "chain aligned. Each with gain adjustment (`paper`) and without (`fixed`). "
+          "See docs/reproduction.md for the setup and the analysis.", ""]
+    for set_name, names in SETS.items():
+        rows = [r for r in results if r["name"] in names]
+        if rows:
+            what = ("psi_2 = -90 deg: facing the direction the rear point must travel"
+                    if set_name == "literal" else "psi_2 = 180 deg: perpendicular to the path")
+            md += [f"## {set_name} ({what})", "", markdown_table(rows)]
     (out / "paper.md").write_text("\n".join(md))
     if figures:
         try:

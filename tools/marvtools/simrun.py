@@ -91,8 +91,12 @@ def summary_line(r: dict[str, Any]) -> str:
     if r["jackknife"]:
         return (f"{r['name']} [{r['method']}]: JACKKNIFE at {r['jackknife_time_s']:.1f} s; "
                 f"max|gamma| {g} deg; progress {r['progress_m']:.2f} m")
-    state = "STOPPED by a fault" if r.get("final_mode") == "fault" else "no jackknife"
-    return (f"{r['name']} [{r['method']}]: {state}, {r['sim_time_s']:.1f} s; max|gamma| {g} deg; "
+    if r.get("final_mode") == "fault":
+        return (f"{r['name']} [{r['method']}]: no jackknife, but STOPPED by the supervisor "
+                f"(faults 0x{r['faults']:x}) at {r['fault_time_s']:.1f} s of {r['sim_time_s']:.1f} s; "
+                f"max|gamma| {g} deg; progress {r['progress_m']:.2f} m; "
+                f"cross-track final {r['final_cross_track_m']:.3f} m")
+    return (f"{r['name']} [{r['method']}]: no jackknife, {r['sim_time_s']:.1f} s; max|gamma| {g} deg; "
             f"rms cross-track {r['rms_cross_track_m']:.3f} m (final {r['final_cross_track_m']:.3f} m); "
             f"progress {r['progress_m']:.2f} m")
 
@@ -156,10 +160,13 @@ def summarise(results: Iterable[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         gmax = [max(r["max_abs_gamma_deg"]) for r in rs]
         rms = [r["rms_cross_track_m"] for r in rs if not r["jackknife"]]
         ok = sum(1 for r in rs if not r["jackknife"])
+        done = sum(1 for r in rs if not r["jackknife"] and r.get("final_mode") != "fault")
         out[m] = {
             "cases": len(rs),
             "jackknife_free": ok,
             "jackknife_free_rate": ok / len(rs),
+            "completed": done,          # no jackknife and not stopped by the supervisor
+            "completed_rate": done / len(rs),
             "max_abs_gamma_deg_median": _percentile(gmax, 50),
             "max_abs_gamma_deg_p95": _percentile(gmax, 95),
             "rms_cross_track_m_median": _percentile(rms, 50) if rms else None,
@@ -168,12 +175,13 @@ def summarise(results: Iterable[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 
 
 def format_table(summary: dict[str, dict[str, Any]]) -> str:
-    head = (f"{'method':<16}{'cases':>7}{'jackknife-free':>16}{'max|g| med':>12}"
+    head = (f"{'method':<16}{'cases':>7}{'jackknife-free':>16}{'completed':>14}{'max|g| med':>12}"
             f"{'max|g| p95':>12}{'rms med (m)':>13}")
     lines = [head, "-" * len(head)]
     for m, s in summary.items():
         rms = s["rms_cross_track_m_median"]
         lines.append(f"{m:<16}{s['cases']:>7}{s['jackknife_free']:>9} ({100 * s['jackknife_free_rate']:3.0f}%)"
+                     f"{s['completed']:>7} ({100 * s['completed_rate']:3.0f}%)"
                      f"{s['max_abs_gamma_deg_median']:>12.1f}{s['max_abs_gamma_deg_p95']:>12.1f}"
                      f"{(f'{rms:.4f}' if rms is not None else 'n/a'):>13}")
     return "\n".join(lines)
