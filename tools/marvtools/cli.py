@@ -21,7 +21,7 @@ import sys
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
-from marvtools import HOST_PRESETS, ROOT, VENV, __version__, venv_python
+from marvtools import HOST_PRESETS, ROOT, VENV, __version__, inspect_args, venv_python
 
 ArgAdder = Callable[[argparse.ArgumentParser], None]
 
@@ -142,13 +142,21 @@ COMMANDS: tuple[Command, ...] = (
             "usage (planned): tools/marv run [SCENARIO] [--bus auto|IFACE|uml|pty] "
             "[--duration S] [--log FILE] [--out DIR]", issue=5),
     Command("plot", "figures of a run from its LCM log",
-            "usage (planned): tools/marv plot LOG [--out DIR] [--format png|svg|pdf]", issue=6),
+            "Figures of a run from its LCM log (paper Figs. 3-5 and more); prints the files.",
+            handler="marvtools.plot:main", needs_env=True, add_arguments=inspect_args.args_plot),
     Command("animate", "animate the chain on its path from an LCM log",
-            "usage (planned): tools/marv animate LOG --out FILE.gif", issue=6),
+            "The chain moving on its path, from an LCM log: a GIF (or MP4 with ffmpeg).",
+            handler="marvtools.animate:main", needs_env=True,
+            add_arguments=inspect_args.args_animate),
     Command("report", "an HTML/Markdown page of runs: table, figures",
-            "usage (planned): tools/marv report DIR", issue=6),
+            "One HTML page and its Markdown twin with the results table and the figures of\n"
+            "the runs in DIR (figures of DIR/*.lcmlog are made when missing).",
+            handler="marvtools.report:main", needs_env=True,
+            add_arguments=inspect_args.args_report),
     Command("spy", "lcm-spy with marv's message types",
-            "usage (planned): tools/marv spy [--log LOG]", issue=6),
+            "Build the Java jar of marv's LCM types if needed, put it on CLASSPATH and start\n"
+            "lcm-spy (and lcm-logplayer-gui with --log). --check: headless self-test.",
+            handler="marvtools.spy:main", needs_env=True, add_arguments=inspect_args.args_spy),
     Command("bench", "performance figures: speed, step cost, timing",
             "Measure and print (and with --json write) the performance figures: batch real-time\n"
             "factor at 1 kHz RK4, controller step cost, a 1,000-case sweep's wall time and the\n"

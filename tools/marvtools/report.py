@@ -1,0 +1,309 @@
+"""`tools/marv report DIR`: one HTML page (DIR/report.html) and its Markdown twin (DIR/report.md)
+with the summary table and the figures of a set of runs.
+
+Inputs, all in DIR itself:
+  *.json     run results (issue 4's contract): one result object, or {"cases": [...]} (a sweep
+             file may add "summary"); per case name, method, jackknife, jackknife_time_s,
+             max_abs_gamma_deg (list, one per hitch), rms_cross_track_m, final_cross_track_m,
+             progress_m, sim_time_s. JSON files that hold no results (scenario files) are
+             skipped.
+  *.lcmlog   run logs: their figures (tools/marv plot) are made when DIR has none of them yet.
+  *.png, *.svg, *.gif   figures, grouped by run (the file name up to the last "_<figure>").
+
+    from marvtools.report import write_report
+    page = write_report(Path("out/paper"))       # -> out/paper/report.html
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import html
+import json
+import math
+import statistics
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from marvtools.plot import FIGURES
+
+REPORT_HTML = "report.html"
+REPORT_MD = "report.md"
+COLUMNS = ("name", "method", "jackknife", "jackknife_time_s", "max_abs_gamma_deg",
+           "rms_cross_track_m", "final_cross_track_m", "progress_m", "sim_time_s")
+HEADERS = {"name": "case", "method": "method", "jackknife": "jackknife",
+           "jackknife_time_s": "jackknife at (s)", "max_abs_gamma_deg": "max |\u03b3| (deg)",
+           "rms_cross_track_m": "RMS cross-track (m)", "final_cross_track_m": "final cross-track (m)",
+           "progress_m": "progress (m)", "sim_time_s": "sim time (s)"}
+RESULT_MARKERS = ("rms_cross_track_m", "max_abs_gamma_deg", "jackknife", "final_cross_track_m")
+FIGURE_EXTS = (".png", ".svg", ".gif")
+FIGURE_ORDER = {key: i for i, key in enumerate(FIGURES)}
+
+
+class ReportError(Exception):
+    """DIR cannot be reported on (missing, not a folder)."""
+
+
+@dataclass
+class ReportInputs:
+    rows: list[dict[str, Any]] = field(default_factory=list)      # (source file, result)
+    summaries: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
+    figures: dict[str, list[Path]] = field(default_factory=dict)  # run -> files
+    notes: list[str] = field(default_factory=list)                # skipped inputs and why
+
+
+def is_result(obj: Any) -> bool:
+    return isinstance(obj, dict) and "name" in obj and any(k in obj for k in RESULT_MARKERS)
+
+
+def results_of(obj: Any) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
+    """The result objects of a parsed JSON file, and its sweep summary if any."""
+    if is_result(obj):
+        return [obj], None
+    if isinstance(obj, dict) and isinstance(obj.get("cases"), list):
+        rows = [c for c in obj["cases"] if is_result(c)]
+        summary = obj.get("summary") if isinstance(obj.get("summary"), dict) else None
+        return rows, summary
+    if isinstance(obj, list):
+        return [c for c in obj if is_result(c)], None
+    return [], None
+
+
+def load_results(folder: Path, inputs: ReportInputs) -> None:
+    for f in sorted(folder.glob("*.json")):
+        try:
+            obj = json.loads(f.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            inputs.notes.append(f"{f.name}: skipped, not readable JSON ({exc})")
+            continue
+        rows, summary = results_of(obj)
+        if not rows:
+            inputs.notes.append(f"{f.name}: skipped, no run results in it")
+            continue
+        for r in rows:
+            inputs.rows.append({"_file": f.name, **r})
+        if summary:
+            inputs.summaries.append((f.name, summary))
+
+
+def figure_group(path: Path) -> tuple[str, int]:
+    """('paper_a_fixed', 1) for paper_a_fixed_hitch_angles.png; unknown suffix: (stem, 99)."""
+    stem = path.stem
+    for key in FIGURES:
+        if stem.endswith("_" + key):
+            return stem[: -len(key) - 1], FIGURE_ORDER[key]
+    return stem, 99
+
+
+def find_figures(folder: Path) -> dict[str, list[Path]]:
+    groups: dict[str, list[tuple[int, Path]]] = {}
+    for f in sorted(folder.iterdir()):
+        if f.suffix.lower() in FIGURE_EXTS and f.is_file():
+            run, order = figure_group(f)
+            groups.setdefault(run, []).append((order, f))
+    return {run: [f for _, f in sorted(items, key=lambda x: (x[0], x[1].name))]
+            for run, items in sorted(groups.items())}
+
+
+def make_missing_figures(folder: Path, inputs: ReportInputs) -> None:
+    """Plot every DIR/*.lcmlog that has no figure in DIR yet (PNG)."""
+    from marvtools.lcmtypes import TypesNotBuilt
+    from marvtools.logread import LogReadError
+    from marvtools.plot import plot_log
+
+    for log in sorted(folder.glob("*.lcmlog")):
+        if any((folder / f"{log.stem}_{key}{ext}").exists()
+               for key in FIGURES for ext in FIGURE_EXTS + (".pdf",)):
+            continue
+        try:
+            plot_log(log, folder, "png", notes=inputs.notes)
+        except (LogReadError, TypesNotBuilt) as exc:
+            inputs.notes.append(f"{log.name}: no figures ({exc})")
+
+
+def collect(folder: Path, generate: bool = True) -> ReportInputs:
+    inputs = ReportInputs()
+    load_results(folder, inputs)
+    if generate:
+        make_missing_figures(folder, inputs)
+    inputs.figures = find_figures(folder)
+    return inputs
+
+
+# ---------------------------------------------------------------------------------------------
+# Formatting
+# ---------------------------------------------------------------------------------------------
+
+def fmt_cell(key: str, value: Any) -> str:
+    """Text of one table cell ('-' for missing or null)."""
+    if value is None:
+        return "\u2013"
+    if key == "jackknife":
+        return "yes" if value else "no"
+    if key == "max_abs_gamma_deg":
+        vals = value if isinstance(value, list) else [value]
+        return ", ".join(fmt_number(v, 1) for v in vals)
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int, float)):
+        digits = 1 if key in ("jackknife_time_s", "sim_time_s") else \
+            2 if key == "progress_m" else 3
+        return fmt_number(value, digits)
+    return str(value)
+
+
+def fmt_number(v: Any, digits: int) -> str:
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return str(v)
+    if math.isnan(v) or math.isinf(v):
+        return str(v)
+    return f"{v:.{digits}f}"
+
+
+def table_rows(rows: list[dict[str, Any]]) -> list[list[str]]:
+    return [[fmt_cell(k, r.get(k)) for k in COLUMNS] for r in rows]
+
+
+def method_summary(rows: list[dict[str, Any]]) -> list[list[str]]:
+    """Per method: cases, jackknife-free, median of the worst |gamma|, median RMS error."""
+    out = []
+    methods = sorted({str(r.get("method", "?")) for r in rows})
+    for m in methods:
+        rs = [r for r in rows if str(r.get("method", "?")) == m]
+        free = sum(1 for r in rs if not r.get("jackknife"))
+        worst = [max(r["max_abs_gamma_deg"]) if isinstance(r.get("max_abs_gamma_deg"), list)
+                 and r["max_abs_gamma_deg"] else r.get("max_abs_gamma_deg") for r in rs]
+        worst = [w for w in worst if isinstance(w, (int, float))]
+        rms = [r["rms_cross_track_m"] for r in rs
+               if isinstance(r.get("rms_cross_track_m"), (int, float))]
+        out.append([m, str(len(rs)), f"{free} ({100 * free / len(rs):.0f} %)",
+                    fmt_number(statistics.median(worst), 1) if worst else "\u2013",
+                    fmt_number(statistics.median(rms), 3) if rms else "\u2013"])
+    return out
+
+
+SUMMARY_HEADERS = ["method", "cases", "jackknife-free", "median max |\u03b3| (deg)",
+                   "median RMS cross-track (m)"]
+
+CSS = """
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1200px; color: #222; }
+table { border-collapse: collapse; margin: 1em 0; font-size: 0.92em; }
+th, td { border: 1px solid #bbb; padding: 0.3em 0.6em; text-align: right; }
+th { background: #eee; } td:first-child, td:nth-child(2) { text-align: left; }
+tr.jk td { background: #fde4e1; }
+figure { display: inline-block; margin: 0.5em; vertical-align: top; }
+figure img { max-width: 560px; border: 1px solid #ddd; }
+figcaption { font-size: 0.85em; color: #555; }
+.notes { color: #666; font-size: 0.85em; }
+"""
+
+
+def render_html(folder: Path, inputs: ReportInputs, title: str) -> str:
+    e = html.escape
+    now = _dt.datetime.now().strftime("%Y-%m-%d %H:%M")
+    parts = [f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+             f"<title>{e(title)}</title><style>{CSS}</style></head><body>",
+             f"<h1>{e(title)}</h1>",
+             f"<p>Folder <code>{e(str(folder))}</code>, written {now} by "
+             "<code>tools/marv report</code>.</p>"]
+    parts.append("<h2>Results</h2>")
+    if inputs.rows:
+        if len({r.get("method") for r in inputs.rows}) > 1 or len(inputs.rows) > 10:
+            parts.append("<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in SUMMARY_HEADERS)
+                         + "</tr>")
+            for row in method_summary(inputs.rows):
+                parts.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
+            parts.append("</table>")
+        parts.append("<table><tr>" + "".join(f"<th>{e(HEADERS[k])}</th>" for k in COLUMNS)
+                     + "</tr>")
+        for r, cells in zip(inputs.rows, table_rows(inputs.rows)):
+            cls = ' class="jk"' if r.get("jackknife") else ""
+            parts.append(f"<tr{cls}>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>")
+        parts.append("</table>")
+        files = sorted({r["_file"] for r in inputs.rows})
+        parts.append(f"<p class=\"notes\">From {', '.join(e(f) for f in files)}. Jackknife: "
+                     "some |\u03b3<sub>i</sub>| reached the limit (the run stops there); RMS "
+                     "cross-track over the second half of the run.</p>")
+    else:
+        parts.append("<p>No run results (*.json) in this folder.</p>")
+    for name, summary in inputs.summaries:
+        parts.append(f"<h3>Summary of {e(name)}</h3><pre>{e(json.dumps(summary, indent=2))}</pre>")
+    parts.append("<h2>Figures</h2>")
+    if not inputs.figures:
+        parts.append("<p>No figures in this folder.</p>")
+    for run, files in inputs.figures.items():
+        parts.append(f"<h3>{e(run)}</h3><div>")
+        for f in files:
+            rel = f.relative_to(folder).as_posix()
+            parts.append(f"<figure><a href=\"{e(rel)}\"><img src=\"{e(rel)}\" alt=\"{e(f.stem)}\">"
+                         f"</a><figcaption>{e(f.name)}</figcaption></figure>")
+        parts.append("</div>")
+    if inputs.notes:
+        parts.append("<h2>Notes</h2><ul class=\"notes\">"
+                     + "".join(f"<li>{e(n)}</li>" for n in inputs.notes) + "</ul>")
+    parts.append("</body></html>\n")
+    return "\n".join(parts)
+
+
+def _md_escape(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def render_markdown(folder: Path, inputs: ReportInputs, title: str) -> str:
+    lines = [f"# {title}", "", f"Folder `{folder}`, written by `tools/marv report`.", "",
+             "## Results", ""]
+    if inputs.rows:
+        if len({r.get("method") for r in inputs.rows}) > 1 or len(inputs.rows) > 10:
+            lines += ["| " + " | ".join(_md_escape(h) for h in SUMMARY_HEADERS) + " |",
+                      "|" + "---|" * len(SUMMARY_HEADERS)]
+            lines += ["| " + " | ".join(_md_escape(c) for c in row) + " |"
+                      for row in method_summary(inputs.rows)]
+            lines.append("")
+        lines += ["| " + " | ".join(_md_escape(HEADERS[k]) for k in COLUMNS) + " |",
+                  "|" + "---|" * len(COLUMNS)]
+        lines += ["| " + " | ".join(_md_escape(c) for c in cells) + " |"
+                  for cells in table_rows(inputs.rows)]
+    else:
+        lines.append("No run results (*.json) in this folder.")
+    lines += ["", "## Figures", ""]
+    if not inputs.figures:
+        lines.append("No figures in this folder.")
+    for run, files in inputs.figures.items():
+        lines += [f"### {run}", ""]
+        lines += [f"![{f.stem}]({f.relative_to(folder).as_posix()})" for f in files]
+        lines.append("")
+    if inputs.notes:
+        lines += ["## Notes", ""] + [f"- {n}" for n in inputs.notes]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def write_report(folder: str | Path, generate: bool = True, title: str | None = None) -> Path:
+    """Write DIR/report.html and DIR/report.md; returns the HTML page's path.
+
+    generate: make the figures of DIR/*.lcmlog that DIR has none of yet."""
+    d = Path(folder)
+    if not d.exists():
+        raise ReportError(f"{d}: no such folder")
+    if not d.is_dir():
+        raise ReportError(f"{d}: not a folder")
+    d = d.resolve()
+    inputs = collect(d, generate=generate)
+    page_title = title or f"marv runs: {d.name}"
+    page = d / REPORT_HTML
+    page.write_text(render_html(d, inputs, page_title), encoding="utf-8")
+    (d / REPORT_MD).write_text(render_markdown(d, inputs, page_title), encoding="utf-8")
+    return page
+
+
+def main(args: argparse.Namespace) -> int:
+    """`tools/marv report`."""
+    try:
+        page = write_report(args.dir, generate=not args.no_plots, title=args.title)
+    except ReportError as exc:
+        print(f"tools/marv report: error: {exc}", file=sys.stderr)
+        return 2
+    inputs_md = page.with_name(REPORT_MD)
+    print(page)
+    print(inputs_md)
+    return 0
