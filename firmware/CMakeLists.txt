@@ -8,3 +8,13 @@ marv_strict_warnings(marv_core)
 if(NOT CMAKE_CROSSCOMPILING)
   target_link_libraries(marv_core PUBLIC m)
 endif()
+
+# Cross builds for Arm Cortex-M (cmake/arm-none-eabi.cmake): start-up, board support, replay image.
+if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR STREQUAL "arm")
+  add_subdirectory(port/cortex-m)
+endif()
+
+# Linux port (host only): CAN transports (SocketCAN, SLCAN) and the marv_codec tool.
+if(NOT CMAKE_CROSSCOMPILING)
+  add_subdirectory(port/linux)
+endif()

@@ -372,12 +372,17 @@ static marv_real newton(const marv_path *p, marv_real lo, marv_real hi, marv_rea
         cte = (qy - e.y) * e.tx - (qx - e.x) * e.ty;
         fp = e.ds_dt * (MARV_R(1.0) - e.kappa * cte);
         tn = (fp > MARV_EPS) ? (t - marv_div(f, fp, MARV_R(0.0))) : mid;
+        /* Converged first: once the Newton step is below float resolution it rounds back to
+         * t itself (== lo or hi), which the bracket test below would turn into a needless
+         * bisection of the whole bracket. */
+        if (marv_fabs(tn - t) <= MARV_R(1e-7) * (MARV_R(1.0) + marv_fabs(t))) {
+            if (tn >= lo && tn <= hi) {
+                t = tn;
+            }
+            break;
+        }
         if (!(tn > lo && tn < hi)) {
             tn = MARV_R(0.5) * (lo + hi);
-        }
-        if (marv_fabs(tn - t) <= MARV_R(1e-7) * (MARV_R(1.0) + marv_fabs(t))) {
-            t = tn;
-            break;
         }
         t = tn;
     }

@@ -21,5 +21,7 @@ def test_demo_runs_and_writes_its_log(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0, out
     assert (tmp_path / "selfcheck.lcmlog").stat().st_size > 0
-    assert "planned (issue 4)" in out and "planned (issue 5)" in out
+    assert "[demo] paper scenarios, batch: 12 runs" in out
+    assert (tmp_path / "paper" / "paper.md").exists()
+    assert "[demo] plots, summary table, report:" in out
     assert "[demo] lcm types: LCM types ok" in out

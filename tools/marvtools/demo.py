@@ -132,9 +132,26 @@ def stage_paper_batch(ctx: Context) -> str:
     except SimError as e:
         raise StageFailed(str(e)) from e
     ctx.files += [out / "paper.json", out / "paper.md"]
-    ok = sum(1 for r in results if not r["jackknife"])
-    return (f"{len(results)} runs, {ok} without jackknife; table {ctx.rel(out / 'paper.md')}, "
-            f"logs in {ctx.rel(out / 'logs')}/")
+    done = sum(1 for r in results if paper.outcome(r) == "completed")
+    return (f"{len(results)} runs, {done} completed without jackknife; table "
+            f"{ctx.rel(out / 'paper.md')}, logs in {ctx.rel(out / 'logs')}/")
+
+
+def stage_report(ctx: Context) -> str:
+    """Figures of every run (paths, hitch angles with the +-90 deg bounds, gains, tracking,
+    wheel commands) and the HTML/Markdown report with the summary table."""
+    from marvtools import plot, report
+
+    out = ctx.out / "paper"
+    logs = sorted((out / "logs").glob("*.lcmlog"))
+    if not logs:
+        raise StageFailed(f"no logs in {ctx.rel(out / 'logs')}")
+    n = 0
+    for log in logs:
+        n += len(plot.plot_log(log, out / "figures" / log.stem))
+    page = report.write_report(out)
+    ctx.files.append(page)
+    return f"{n} figures of {len(logs)} runs; report {ctx.rel(page)}"
 
 
 STAGES: tuple[Stage, ...] = (
@@ -143,8 +160,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("paper scenarios, batch", stage_paper_batch),
     Stage("paper scenarios, live on the CAN bus", issue=5,
           planned="marv_sim + marv_controller over vcan (or a UML guest), logged with lcm-logger"),
-    Stage("plots, summary table, report", issue=6,
-          planned="figures like the paper's Figs. 3-5 and an HTML report"),
+    Stage("plots, summary table, report", stage_report),
 )
 
 
@@ -173,8 +189,8 @@ def main(args: argparse.Namespace) -> int:
     print(f"demo: {done} stage(s) ran, {failed} failed, {len(planned)} planned"
           + (f" (issues {issues})" if planned else ""))
     if planned:
-        print("The live closed-loop runs on the CAN bus and the plots are not in this version "
-              "yet; they come with issues 5 and 6.")
+        print("The live closed-loop runs on the CAN bus are not in this version yet; they come "
+              "with issue 5.")
     if ctx.files:
         print(f"files in {ctx.rel(out)}/: " + ", ".join(p.name for p in ctx.files))
     return 1 if failed else 0

@@ -1,0 +1,59 @@
+/**
+ * @file marv_port.h
+ * @brief Board support of the Cortex-M port: SysTick time base, idle, stack measurement.
+ *
+ * The time base is SysTick at 1 kHz, clocked from the processor clock (CLKSOURCE = 1). It gives
+ *  - marv_port_millis(): milliseconds since marv_port_init() (the controller's clock, wraps
+ *    after 49.7 days, which the core handles: every time difference is unsigned);
+ *  - marv_port_clock(): SysTick input clock ticks since marv_port_init() (64 bit). On silicon
+ *    that is core clock cycles. Under `qemu-system-arm -icount shift=0` guest time advances
+ *    exactly 1 ns per executed instruction, so one tick is MARV_BOARD_CPU_HZ^-1 s = 1e9 /
+ *    MARV_BOARD_CPU_HZ instructions (40 on MPS2 at 25 MHz, 62.5 on the nRF51 at 16 MHz):
+ *    a deterministic instruction count with that resolution.
+ * The 10 Hz control loop of the application waits (WFI) for the next 100 ms deadline of
+ * marv_port_millis(); the SysTick interrupt wakes it every millisecond.
+ *
+ * Board constants come from CMake (firmware/port/cortex-m/CMakeLists.txt):
+ *   MARV_BOARD_CPU_HZ   SysTick/processor clock in Hz
+ *   MARV_BOARD_NAME     "mps2-an386" or "microbit"
+ */
+#ifndef MARV_PORT_H
+#define MARV_PORT_H
+
+#include <stdint.h>
+
+#ifndef MARV_BOARD_CPU_HZ
+#error "MARV_BOARD_CPU_HZ must be defined by the build"
+#endif
+
+/** Start SysTick at 1 kHz with its interrupt enabled. Call once, first thing in main(). */
+void marv_port_init(void);
+
+/** Milliseconds since marv_port_init(). */
+uint32_t marv_port_millis(void);
+
+/** SysTick clock ticks since marv_port_init() (coherent read across the 1 ms reload). */
+uint64_t marv_port_clock(void);
+
+/** Sleep until the next interrupt (WFI). */
+void marv_port_idle(void);
+
+/** Busy loop of exactly `n` iterations of a 2-instruction loop (subs + bne), n >= 1; used to
+ *  calibrate instructions per clock tick under qemu -icount. */
+void marv_port_spin(uint32_t n);
+
+/** Current stack pointer. */
+uintptr_t marv_port_sp(void);
+
+/** Fill the unused stack (from the stack limit up to a margin below the caller's frame) with a
+ *  pattern; returns the stack pointer of the caller's frame at the call. */
+uintptr_t marv_port_stack_paint(void);
+
+/** Lowest address where the pattern was overwritten since the last paint (the deepest stack
+ *  use); `ref` - result = bytes used below `ref`. */
+uintptr_t marv_port_stack_low_water(void);
+
+/** Bytes of stack reserved by the linker script (region .stack). */
+uint32_t marv_port_stack_size(void);
+
+#endif /* MARV_PORT_H */

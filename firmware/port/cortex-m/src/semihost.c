@@ -1,0 +1,203 @@
+/* Semihosting (BKPT 0xAB) and a printf-free line formatter. See marv_semihost.h. */
+#include "marv_semihost.h"
+
+#include <stdint.h>
+
+#define SYS_WRITE0 0x04
+#define SYS_EXIT 0x18
+#define SYS_EXIT_EXTENDED 0x20
+#define ADP_STOPPED_APPLICATION_EXIT 0x20026u
+
+static int sh_call(int op, const void *arg)
+{
+    int ret;
+    __asm__ volatile("mov r0, %1\n\t"
+                     "mov r1, %2\n\t"
+                     "bkpt 0xAB\n\t"
+                     "mov %0, r0"
+                     : "=r"(ret)
+                     : "r"(op), "r"(arg)
+                     : "r0", "r1", "memory");
+    return ret;
+}
+
+void marv_sh_write(const char *s)
+{
+    sh_call(SYS_WRITE0, s);
+}
+
+void marv_sh_exit(int code)
+{
+    /* SYS_EXIT_EXTENDED takes {reason, exit code}; plain SYS_EXIT (fallback) can only say
+     * success (0) or failure (1) on 32-bit targets. */
+    uint32_t block[2];
+    block[0] = ADP_STOPPED_APPLICATION_EXIT;
+    block[1] = (uint32_t)code;
+    sh_call(SYS_EXIT_EXTENDED, block);
+    block[0] = code == 0 ? ADP_STOPPED_APPLICATION_EXIT : 0x20023u; /* RunTimeErrorUnknown */
+    sh_call(SYS_EXIT, (const void *)(uintptr_t)block[0]);
+    for (;;) {
+        __asm__ volatile("bkpt 0x00");
+    }
+}
+
+void marv_line_clear(marv_line *l)
+{
+    l->len = 0u;
+    l->buf[0] = '\0';
+}
+
+static void put_char(marv_line *l, char ch)
+{
+    if (l->len + 1u < (uint32_t)sizeof(l->buf)) {
+        l->buf[l->len++] = ch;
+        l->buf[l->len] = '\0';
+    }
+}
+
+void marv_line_str(marv_line *l, const char *s)
+{
+    while (*s != '\0') {
+        put_char(l, *s++);
+    }
+}
+
+void marv_line_u64(marv_line *l, uint64_t v)
+{
+    char tmp[21];
+    int n = 0;
+    do {
+        tmp[n++] = (char)('0' + (int)(v % 10u));
+        v /= 10u;
+    } while (v != 0u);
+    while (n > 0) {
+        put_char(l, tmp[--n]);
+    }
+}
+
+void marv_line_u32(marv_line *l, uint32_t v)
+{
+    char tmp[11];
+    int n = 0;
+    do {
+        tmp[n++] = (char)('0' + (int)(v % 10u));
+        v /= 10u;
+    } while (v != 0u);
+    while (n > 0) {
+        put_char(l, tmp[--n]);
+    }
+}
+
+void marv_line_i32(marv_line *l, int32_t v)
+{
+    if (v < 0) {
+        put_char(l, '-');
+        marv_line_u32(l, (uint32_t)(-(v + 1)) + 1u);
+    } else {
+        marv_line_u32(l, (uint32_t)v);
+    }
+}
+
+static int special(marv_line *l, float v)
+{
+    if (v != v) {
+        marv_line_str(l, "nan");
+        return 1;
+    }
+    if (v > 3.4e38f || v < -3.4e38f) {
+        marv_line_str(l, v > 0.0f ? "inf" : "-inf");
+        return 1;
+    }
+    return 0;
+}
+
+void marv_line_e(marv_line *l, float v)
+{
+    int32_t e = 0;
+    uint32_t m;
+    if (special(l, v)) {
+        return;
+    }
+    if (v < 0.0f) {
+        put_char(l, '-');
+        v = -v;
+    }
+    if (v == 0.0f) {
+        marv_line_str(l, "0.000e+00");
+        return;
+    }
+    /* normalise to [1, 10): coarse steps first (float, enough for 4 digits) */
+    while (v >= 1e8f) {
+        v *= 1e-8f;
+        e += 8;
+    }
+    while (v >= 10.0f) {
+        v *= 0.1f;
+        e += 1;
+    }
+    while (v < 1e-7f) {
+        v *= 1e8f;
+        e -= 8;
+    }
+    while (v < 1.0f) {
+        v *= 10.0f;
+        e -= 1;
+    }
+    m = (uint32_t)(v * 1000.0f + 0.5f);
+    if (m >= 10000u) {
+        m /= 10u;
+        e += 1;
+    }
+    put_char(l, (char)('0' + (int)(m / 1000u)));
+    put_char(l, '.');
+    put_char(l, (char)('0' + (int)((m / 100u) % 10u)));
+    put_char(l, (char)('0' + (int)((m / 10u) % 10u)));
+    put_char(l, (char)('0' + (int)(m % 10u)));
+    put_char(l, 'e');
+    put_char(l, e < 0 ? '-' : '+');
+    if (e < 0) {
+        e = -e;
+    }
+    put_char(l, (char)('0' + (int)(e / 10)));
+    put_char(l, (char)('0' + (int)(e % 10)));
+}
+
+void marv_line_f(marv_line *l, float v, uint32_t decimals)
+{
+    uint32_t scale = 1u, i, ip, fp;
+    float r;
+    if (special(l, v)) {
+        return;
+    }
+    if (decimals > 6u) {
+        decimals = 6u;
+    }
+    for (i = 0u; i < decimals; ++i) {
+        scale *= 10u;
+    }
+    if (v < 0.0f) {
+        put_char(l, '-');
+        v = -v;
+    }
+    r = v * (float)scale + 0.5f;
+    if (r >= 4.0e9f) {
+        marv_line_e(l, v);
+        return;
+    }
+    ip = (uint32_t)r / scale;
+    fp = (uint32_t)r % scale;
+    marv_line_u32(l, ip);
+    if (decimals > 0u) {
+        put_char(l, '.');
+        for (i = scale / 10u; i > 0u; i /= 10u) {
+            put_char(l, (char)('0' + (int)((fp / i) % 10u)));
+        }
+    }
+}
+
+void marv_line_flush(marv_line *l)
+{
+    put_char(l, '\n');
+    marv_sh_write(l->buf);
+    marv_line_clear(l);
+}

@@ -1,0 +1,93 @@
+/* Vector table and reset handler of the Cortex-M port (no vendor start-up code, no libc crt0).
+ *
+ * Reset: copy .data from its load address in flash to RAM, zero .bss, enable the FPU on cores
+ * that have one (CPACR CP10/CP11 full access, before any floating-point instruction), call
+ * main() and hand its return value to semihosting SYS_EXIT_EXTENDED (the qemu exit status).
+ * Nothing here touches the FPU, so this file is safe to run before the FPU is on.
+ */
+#include <stdint.h>
+
+#include "marv_semihost.h"
+
+/* Linker-script symbols (ld/sections.ld). */
+extern uint32_t __data_load__;
+extern uint32_t __data_start__;
+extern uint32_t __data_end__;
+extern uint32_t __bss_start__;
+extern uint32_t __bss_end__;
+extern uint32_t __stack_top__;
+
+int main(void);
+void Reset_Handler(void);
+void NMI_Handler(void);
+void HardFault_Handler(void);
+void Default_Handler(void);
+void SysTick_Handler(void); /* src/port.c */
+
+#define MARV_CPACR (*(volatile uint32_t *)0xE000ED88u)
+
+void Reset_Handler(void)
+{
+    const volatile uint32_t *src = &__data_load__;
+    volatile uint32_t *dst = &__data_start__;
+    /* volatile: keeps the compiler from turning the loops into memcpy/memset calls, which
+     * would run before .data/.bss exist (harmless for newlib's, but not guaranteed). */
+    while (dst < &__data_end__) {
+        *dst++ = *src++;
+    }
+    for (dst = &__bss_start__; dst < &__bss_end__;) {
+        *dst++ = 0u;
+    }
+#if defined(__ARM_FP)
+    MARV_CPACR |= (0xFu << 20); /* CP10, CP11: full access */
+    __asm__ volatile("dsb\n\tisb" ::: "memory");
+#endif
+    marv_sh_exit(main());
+}
+
+static void fault_exit(const char *what)
+{
+    marv_sh_write(what);
+    marv_sh_exit(10); /* MARV_REPLAY_EXIT_FAULT */
+}
+
+void NMI_Handler(void) { fault_exit("NMI\n"); }
+void HardFault_Handler(void) { fault_exit("HardFault\n"); }
+void Default_Handler(void) { fault_exit("unexpected exception\n"); }
+
+/* One entry: the initial stack pointer (entry 0) or a handler. */
+typedef union {
+    void (*handler)(void);
+    const void *sp;
+} marv_vector;
+
+/* 16 system entries + 32 external interrupts (none is enabled; a stray one ends the run). */
+__attribute__((section(".isr_vector"), used)) const marv_vector marv_vectors[48] = {
+    {.sp = &__stack_top__},
+    {.handler = Reset_Handler},
+    {.handler = NMI_Handler},
+    {.handler = HardFault_Handler},
+    {.handler = Default_Handler}, /* MemManage (v7-M) */
+    {.handler = Default_Handler}, /* BusFault (v7-M) */
+    {.handler = Default_Handler}, /* UsageFault (v7-M) */
+    {.handler = 0},
+    {.handler = 0},
+    {.handler = 0},
+    {.handler = 0},
+    {.handler = Default_Handler}, /* SVCall */
+    {.handler = Default_Handler}, /* DebugMonitor (v7-M) */
+    {.handler = 0},
+    {.handler = Default_Handler}, /* PendSV */
+    {.handler = SysTick_Handler},
+    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
+    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
+    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
+    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
+    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
+    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
+    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
+    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
+    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
+    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
+    {.handler = Default_Handler}, {.handler = Default_Handler},
+};

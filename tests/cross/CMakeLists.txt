@@ -1,0 +1,29 @@
+# Cross tests (host build): the Cortex-M replay. marv_replay_record records the paper scenario in
+# closed loop on the host; run_replay.sh builds the Cortex-M image with that recording in a
+# separate cross build tree (cmake/arm-none-eabi.cmake) and runs it under qemu-system-arm.
+# See docs/microcontroller.md. Skipped (exit 77) without arm-none-eabi-gcc or qemu-system-arm.
+add_executable(marv_replay_record record_main.c)
+target_include_directories(marv_replay_record PRIVATE
+  ${PROJECT_SOURCE_DIR}/firmware/port/cortex-m/include)
+target_link_libraries(marv_replay_record PRIVATE marv_core m)
+set_target_properties(marv_replay_record PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+target_compile_definitions(marv_replay_record PRIVATE _DEFAULT_SOURCE)
+marv_host_warnings(marv_replay_record)
+
+# test name suffix -> MARV_ARM_CPU
+set(_marv_cross_cpus "cortex_m4=cortex-m4" "cortex_m0=cortex-m0plus")
+foreach(pair ${_marv_cross_cpus})
+  string(REPLACE "=" ";" pair "${pair}")
+  list(GET pair 0 name)
+  list(GET pair 1 cpu)
+  add_test(NAME cross.${name}_replay
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_replay.sh
+      --cpu ${cpu}
+      --recorder $<TARGET_FILE:marv_replay_record>
+      --source ${PROJECT_SOURCE_DIR}
+      --work ${CMAKE_CURRENT_BINARY_DIR}/work-${name}
+      --cmake ${CMAKE_COMMAND}
+      --generator ${CMAKE_GENERATOR})
+  set_tests_properties(cross.${name}_replay PROPERTIES
+    SKIP_RETURN_CODE 77 TIMEOUT 180 LABELS "cross")
+endforeach()
