@@ -24,12 +24,13 @@ static const char usage[] =
     "  --jsonl          print each result as one JSON line on stdout instead of the summary\n"
     "  --log OUT        write an LCM log of the run (one case only)\n"
     "  --quiet          no summary lines\n"
+    "  --memory         print this process's peak resident memory (VmHWM) on stderr at exit\n"
     "exit: 0 ok, 1 a run failed, 2 bad usage or an invalid scenario\n";
 
 typedef struct {
     const char *file, *case_name, *method, *json, *log;
     long index;
-    int have_speed, jsonl, quiet;
+    int have_speed, jsonl, quiet, memory;
     double speed;
 } options;
 
@@ -58,6 +59,8 @@ static int parse_args(int argc, char **argv, options *o)
             o->jsonl = 1;
         } else if (strcmp(a, "--quiet") == 0) {
             o->quiet = 1;
+        } else if (strcmp(a, "--memory") == 0) {
+            o->memory = 1;
         } else if (strcmp(a, "--case") == 0 && has_val) {
             o->case_name = argv[++i];
         } else if (strcmp(a, "--method") == 0 && has_val) {
@@ -132,6 +135,26 @@ static int apply_overrides(const options *o, marv_sim_scenario *sc)
         return 2;
     }
     return 0;
+}
+
+/* Peak resident memory of this process image (VmHWM of /proc/self/status, kB), or -1.
+ * Unlike getrusage's ru_maxrss it does not include what the parent had before exec. */
+static long vm_hwm_kib(void)
+{
+    char line[256];
+    long kib = -1;
+    FILE *f = fopen("/proc/self/status", "r");
+    if (f == NULL) {
+        return -1;
+    }
+    while (fgets(line, sizeof(line), f) != NULL) {
+        if (strncmp(line, "VmHWM:", 6) == 0) {
+            kib = strtol(line + 6, NULL, 10);
+            break;
+        }
+    }
+    fclose(f);
+    return kib;
 }
 
 int main(int argc, char **argv)
@@ -237,5 +260,8 @@ int main(int argc, char **argv)
         }
     }
     marv_sim_scenario_set_free(&set);
+    if (o.memory) {
+        fprintf(stderr, "{\"vm_hwm_kib\": %ld}\n", vm_hwm_kib());
+    }
     return exit_code;
 }

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -48,30 +47,41 @@ def bench_batch() -> dict[str, Any]:
     return json.loads(r.stdout)
 
 
+def worker_maxrss_kib(cases_file: str) -> int:
+    """Peak resident memory of one sweep worker process (`marv_sim batch` on one case of the
+    sweep's file), as the process itself reads it (VmHWM) just before it exits."""
+    from marvtools import simrun
+
+    r = subprocess.run([str(simrun.sim_binary()), "batch", cases_file, "--index", "0",
+                        "--jsonl", "--memory"], capture_output=True, text=True, check=True)
+    return int(json.loads(r.stderr.strip().splitlines()[-1])["vm_hwm_kib"])
+
+
 def bench_sweep(n: int, workers: int | None) -> dict[str, Any]:
     from marvtools import simrun
 
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / "cases.json"
         f.write_text(json.dumps(simrun.random_cases(n, seed=2026, duration=60.0)))
-        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
         t0 = time.monotonic()
         res = simrun.run_sweep(str(f), ["fixed", "paper"], workers=workers)
         wall = time.monotonic() - t0
-        maxrss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        maxrss = worker_maxrss_kib(str(f))
     return {
         "sweep_cases": n,
         "sweep_runs": len(res),
         "sweep_workers": workers or os.cpu_count(),
         "sweep_wall_s": round(wall, 2),
-        "worker_maxrss_mib": round(max(maxrss, before) / 1024.0, 2),
+        "worker_maxrss_mib": round(maxrss / 1024.0, 2),
         "summary": simrun.summarise(res),
     }
 
 
 def bench_cross() -> dict[str, Any] | None:
-    script = ROOT / "tests" / "cross" / "budgets.py"
-    if not script.exists():
+    import shutil
+
+    script = ROOT / "tools" / "bench_cross.py"
+    if not script.exists() or shutil.which("arm-none-eabi-gcc") is None:
         return None
     r = subprocess.run([sys.executable, str(script), "--json"], capture_output=True, text=True)
     if r.returncode != 0:
@@ -100,7 +110,19 @@ def main(args: argparse.Namespace) -> int:
     cross = bench_cross()
     if cross is not None:
         figures["cross"] = cross
-        print(f"[bench] microcontroller: {json.dumps(cross)}")
+        for cpu, e in cross.get("cpus", {}).items():
+            if "error" in e:
+                print(f"  {cpu}: {e['error']}")
+                continue
+            st = e.get("stack", {}).get("marv_controller_step", {})
+            print(f"  {cpu}: core flash {e.get('core_flash_bytes')} B (goal <= 24576), static RAM "
+                  f"{e.get('core_static_ram_bytes')} B + controller state "
+                  f"{e.get('controller_state_bytes')} B (goal <= 2048), worst stack "
+                  f"{st.get('bytes')} B ({st.get('bytes_small_arguments')} B without libm's "
+                  f"large-argument path; goal <= 1024), heap {e.get('heap', {}).get('heap_bytes')}, "
+                  f"instructions/step median {e.get('insn_per_step_median')} max after the first "
+                  f"{e.get('insn_per_step_max_after_first')} (goal <= 10000 on M4F), replay max rel "
+                  f"diff {e.get('replay', {}).get('max_rel_outputs')}")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(figures, indent=1) + "\n")
