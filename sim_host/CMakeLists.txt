@@ -21,7 +21,7 @@ marv_host_warnings(marv_scenario_check)
 target_compile_options(marv_scenario_check PRIVATE -Wconversion)
 
 # Batch mode: the plant and the real controller core (marv_core) in lockstep.
-add_library(marv_sim_batch STATIC src/batch.c)
+add_library(marv_sim_batch STATIC src/batch.c src/metrics.c)
 target_link_libraries(marv_sim_batch PUBLIC marv_sim marv_core)
 set_target_properties(marv_sim_batch PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 marv_host_warnings(marv_sim_batch)

@@ -190,13 +190,12 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
     marv_controller ctrl;
     marv_controller_outputs out;
     marv_controller_inputs in;
-    marv_path_tracker trk;
-    marv_path_result pr;
+    marv_sim_metrics met;
     marv_pose tractor;
     float gamma0[MARV_MAX_TRAILERS + 1];
     uint32_t ticks0[2], hitch0[MARV_MAX_TRAILERS + 1];
-    double sum_sq = 0.0, sum_abs_u = 0.0, state_period, next_state, rk4_dt, dt_c;
-    long n_sq = 0, k, n_steps, sub, n_sub;
+    double state_period, next_state, rk4_dt, dt_c;
+    long k, n_steps, sub, n_sub;
     int rc, i, n;
     char msg[200];
 
@@ -207,14 +206,7 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
         obs = &no_obs;
     }
     memset(res, 0, sizeof(*res));
-    snprintf(res->name, sizeof(res->name), "%s", sc->name);
-    res->method = marv_sim_method_info_get(sc->method) != NULL
-                      ? marv_sim_method_info_get(sc->method)->name
-                      : "unknown";
     n = sc->vehicle.n_trailers;
-    res->n_trailers = n;
-    res->fault_time_s = -1.0;
-    res->min_K1 = res->min_ku = res->min_kw = INFINITY;
 
     rc = marv_sim_controller_config(sc, &cfg, err, errlen);
     if (rc != MARV_OK) {
@@ -255,14 +247,9 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
         return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, msg);
     }
 
-    /* an independent tracker of the TRUE control point for the metrics */
-    marv_sim_plant_get_output(&pl, &po);
-    rc = marv_path_tracker_init(&trk, &cfg.path, &cfg.tracker, f(po.xc), f(po.yc), &pr);
-    if (rc != MARV_OK) {
+    /* metrics from the TRUE state, with a path tracker of their own */
+    if (marv_sim_metrics_init(&met, sc, &cfg.path, &cfg.tracker, &pl, res) != MARV_OK) {
         return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, "path: tracker initialisation failed");
-    }
-    for (i = 1; i <= n; ++i) {
-        res->max_abs_gamma_deg[i - 1] = fabs(po.gamma[i]) * MARV_SIM_RAD2DEG;
     }
 
     dt_c = (double)cfg.period_ms * 0.001;
@@ -284,18 +271,8 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
         marv_sim_step_info si;
 
         /* metrics at the control instant, from the true control point */
+        marv_sim_metrics_path(&met, &pl, 0);
         marv_sim_plant_get_output(&pl, &po);
-        if (marv_path_track(&trk, &cfg.path, f(po.xc), f(po.yc), &pr) == MARV_OK) {
-            res->final_cross_track_m = pr.distance;
-            res->progress_m = pr.progress;
-            if (pr.distance > res->max_cross_track_m) {
-                res->max_cross_track_m = pr.distance;
-            }
-            if (pl.t >= 0.5 * sc->duration_s - 1e-9) {
-                sum_sq += (double)pr.distance * (double)pr.distance;
-                n_sq++;
-            }
-        }
         if (pl.t + 1e-9 >= next_state) {
             if (obs->on_state != NULL) {
                 obs->on_state(obs->ctx, &po);
@@ -309,21 +286,8 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
         }
         fill_inputs(&meas, &pl, now_ms, &in);
         (void)marv_controller_step(&ctrl, now_ms, &in, &out);
-        res->control_steps++;
-        if (out.mode == MARV_MODE_FAULT && res->fault_time_s < 0.0) {
-            res->fault_time_s = pl.t;
-        }
-        if (out.saturated) {
-            res->saturated_steps++;
-        }
-        if (out.gains_active) {
-            res->gain_active_steps++;
-        }
-        if (out.mode == MARV_MODE_FOLLOWING) {
-            if (out.gains.K1 < res->min_K1) res->min_K1 = out.gains.K1;
-            if (out.gains.ku < res->min_ku) res->min_ku = out.gains.ku;
-            if (out.gains.kw < res->min_kw) res->min_kw = out.gains.kw;
-        }
+        marv_sim_metrics_controller(&met, pl.t, (int)out.mode, out.faults, out.saturated,
+                                    out.gains_active, out.gains.K1, out.gains.ku, out.gains.kw);
         u = out.enable ? (double)out.u0_cmd : 0.0;
         w = out.enable ? (double)out.w0_cmd : 0.0;
         if (obs->on_control != NULL) {
@@ -340,13 +304,7 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
                 snprintf(msg, sizeof(msg), "plant: %s at t = %.3f s", marv_sim_strerror(rc), pl.t);
                 return fail(err, errlen, MARV_SIM_BATCH_E_PLANT, msg);
             }
-            sum_abs_u += fabs(pl.s.u0);
-            for (i = 1; i <= n; ++i) {
-                double g = fabs(pl.s.gamma[i]) * MARV_SIM_RAD2DEG;
-                if (g > res->max_abs_gamma_deg[i - 1]) {
-                    res->max_abs_gamma_deg[i - 1] = g;
-                }
-            }
+            marv_sim_metrics_plant(&met, &pl, rk4_dt);
             if (pl.jackknifed) {
                 break;
             }
@@ -363,27 +321,11 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
         }
     }
     /* the final instant */
-    marv_sim_plant_get_output(&pl, &po);
-    if (marv_path_track(&trk, &cfg.path, f(po.xc), f(po.yc), &pr) == MARV_OK) {
-        res->final_cross_track_m = pr.distance;
-        res->progress_m = pr.progress;
-        if (pr.distance > res->max_cross_track_m) {
-            res->max_cross_track_m = pr.distance;
-        }
-    }
+    marv_sim_metrics_finish(&met, &pl);
     if (obs->on_state != NULL) {
+        marv_sim_plant_get_output(&pl, &po);
         obs->on_state(obs->ctx, &po);
     }
-    res->jackknife = pl.jackknifed;
-    res->jackknife_time_s = pl.jackknifed ? pl.jackknife_time : 0.0;
-    res->sim_time_s = pl.jackknifed ? pl.jackknife_time : pl.t;
-    res->rms_cross_track_m = n_sq > 0 ? sqrt(sum_sq / (double)n_sq) : res->final_cross_track_m;
-    res->final_mode = (int)out.mode;
-    res->faults = out.faults;
-    if (res->min_K1 == INFINITY) {
-        res->min_K1 = res->min_ku = res->min_kw = 0.0;
-    }
-    res->mean_abs_u0_mps = pl.t > 0.0 ? sum_abs_u * rk4_dt / pl.t : 0.0;
     return MARV_OK;
 }
 

@@ -59,6 +59,31 @@ typedef struct {
     double mean_abs_u0_mps;                   /**< mean |u0| (a measure of the speed kept) */
 } marv_sim_result;
 
+/** Accumulates the result metrics of a run (batch and live mode share it). */
+typedef struct {
+    marv_sim_result *res;
+    marv_path path;
+    marv_path_tracker trk;        /**< tracks the TRUE control point, apart from the controller */
+    double duration_s, t0;
+    double sum_sq;                /**< squared cross-track errors of the second half */
+    long n_sq;
+    double sum_abs_u_dt;
+} marv_sim_metrics;
+
+/** Starts the metrics of a run whose plant is at its initial state. */
+int marv_sim_metrics_init(marv_sim_metrics *m, const marv_sim_scenario *sc, const marv_path *path,
+                          const marv_path_tracker_config *tcfg, const marv_sim_plant *pl,
+                          marv_sim_result *res);
+/** At every control instant: cross-track error and progress of the true control point. */
+void marv_sim_metrics_path(marv_sim_metrics *m, const marv_sim_plant *pl, int final);
+/** After every plant step of length dt: max |gamma|, mean |u0|. */
+void marv_sim_metrics_plant(marv_sim_metrics *m, const marv_sim_plant *pl, double dt);
+/** The controller's state after a control step (mode, faults, gains). */
+void marv_sim_metrics_controller(marv_sim_metrics *m, double t, int mode, uint32_t faults,
+                                 int saturated, int gains_active, double K1, double ku, double kw);
+/** Ends the run: jackknife, times, rms. */
+void marv_sim_metrics_finish(marv_sim_metrics *m, const marv_sim_plant *pl);
+
 /** One control step as seen by an observer (for logging). */
 typedef struct {
     double t_s;
