@@ -44,3 +44,17 @@ add_executable(marv_bench src/bench_main.c)
 set_target_properties(marv_bench PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
 target_link_libraries(marv_bench PRIVATE marv_sim_batch)
 marv_host_warnings(marv_bench)
+
+# Live mode (real time on a CAN bus): needs the Linux port's transports and LCM.
+add_library(marv_sim_live STATIC src/live.c)
+target_link_libraries(marv_sim_live PUBLIC marv_sim_batch marv_linux_port marv_lcm_types)
+set_target_properties(marv_sim_live PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+marv_host_warnings(marv_sim_live)
+target_link_libraries(marv_sim_exe PRIVATE marv_sim_live)
+
+# marv_controller: the controller's Linux port (source in firmware/port/linux; it reads the
+# same scenario files, so it links the scenario parser and its mapping to the controller).
+add_executable(marv_controller ${PROJECT_SOURCE_DIR}/firmware/port/linux/controller_main.c)
+set_target_properties(marv_controller PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_link_libraries(marv_controller PRIVATE marv_sim_batch marv_linux_port)
+marv_host_warnings(marv_controller)

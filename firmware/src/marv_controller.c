@@ -217,8 +217,11 @@ static int update_estimate(marv_controller *c, uint32_t now_ms, const marv_contr
                 c->last_hitch[i] = in->hitch_counts[i];
             }
         }
-        rc = marv_estimator_update(&c->est, now_ms, c->last_ticks[0], c->last_ticks[1],
-                                   &c->last_hitch[1]);
+        /* Velocities come from tick differences over the time between the odometry samples
+         * themselves (not between control steps, which may sample frames of different age);
+         * a hitch-only update reuses the last odometry time, so velocities are kept. */
+        rc = marv_estimator_update(&c->est, in->have_wheel ? in->wheel_time_ms : c->wheel_time_ms,
+                                   c->last_ticks[0], c->last_ticks[1], &c->last_hitch[1]);
         if (rc == MARV_OK) {
             if (in->have_wheel) {
                 c->have_wheel = 1;

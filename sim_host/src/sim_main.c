@@ -1,16 +1,23 @@
 /* marv_sim: the plant simulator. `marv_sim batch` runs scenarios in lockstep with the
- * controller core (no bus); see `marv_sim --help`. */
+ * controller core (no bus); `marv_sim live` runs the plant in real time on a CAN bus;
+ * see `marv_sim --help`. */
+#define _GNU_SOURCE
 #include <errno.h>
+#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "marv_sim/batch.h"
 #include "marv_sim/lcmlog.h"
+#include "marv_sim/live.h"
 
 static const char usage[] =
     "usage: marv_sim batch SCENARIO.json [options]\n"
+    "       marv_sim live SCENARIO.json --bus IFACE|slcan:DEV|pty [--lcm URL] [--duration S]\n"
+    "                     [--case NAME|--index I] [--method M] [--json OUT] [--stats]\n"
     "\n"
     "Runs every case of SCENARIO.json (one scenario or {\"cases\": [...]}) with the controller\n"
     "core in lockstep with the plant (RK4, 10 Hz control), prints one summary line per case.\n"
@@ -25,9 +32,20 @@ static const char usage[] =
     "  --log OUT        write an LCM log of the run (one case only)\n"
     "  --quiet          no summary lines\n"
     "  --memory         print this process's peak resident memory (VmHWM) on stderr at exit\n"
+    "live mode (the plant as the robot's drive and hitch encoders, in real time):\n"
+    "  --bus SPEC       a SocketCAN interface (vcan0, can:can0), slcan:/dev/ttyX, or pty:\n"
+    "                   SLCAN on a new pseudo-terminal whose slave path is printed first as\n"
+    "                   'PTY /dev/pts/N' (give it to marv_controller --serial)\n"
+    "  --lcm URL        LCM provider (default $LCM_DEFAULT_URL, else udpm ttl=0)\n"
+    "  --duration S     override the scenario's duration\n"
+    "  --stats          print the bus statistics as JSON on stderr at the end\n"
     "exit: 0 ok, 1 a run failed, 2 bad usage or an invalid scenario\n";
 
 typedef struct {
+    int live;
+    const char *bus, *lcm;
+    double duration;
+    int stats;
     const char *file, *case_name, *method, *json, *log;
     long index;
     int have_speed, jsonl, quiet, memory;
@@ -43,9 +61,10 @@ static int parse_args(int argc, char **argv, options *o)
         fputs(usage, argc < 2 ? stderr : stdout);
         return argc < 2 ? 2 : 1;
     }
-    if (strcmp(argv[1], "batch") != 0) {
-        fprintf(stderr, "marv_sim: unknown command '%s' (only 'batch'; live mode comes with the bus)\n%s",
-                argv[1], usage);
+    if (strcmp(argv[1], "live") == 0) {
+        o->live = 1;
+    } else if (strcmp(argv[1], "batch") != 0) {
+        fprintf(stderr, "marv_sim: unknown command '%s' (batch or live)\n%s", argv[1], usage);
         return 2;
     }
     for (i = 2; i < argc; ++i) {
@@ -61,6 +80,19 @@ static int parse_args(int argc, char **argv, options *o)
             o->quiet = 1;
         } else if (strcmp(a, "--memory") == 0) {
             o->memory = 1;
+        } else if (strcmp(a, "--stats") == 0) {
+            o->stats = 1;
+        } else if (strcmp(a, "--bus") == 0 && has_val) {
+            o->bus = argv[++i];
+        } else if (strcmp(a, "--lcm") == 0 && has_val) {
+            o->lcm = argv[++i];
+        } else if (strcmp(a, "--duration") == 0 && has_val) {
+            errno = 0;
+            o->duration = strtod(argv[++i], &end);
+            if (errno != 0 || end == argv[i] || *end != '\0' || !(o->duration > 0.0)) {
+                fprintf(stderr, "marv_sim: --duration: not a positive number: '%s'\n", argv[i]);
+                return 2;
+            }
         } else if (strcmp(a, "--case") == 0 && has_val) {
             o->case_name = argv[++i];
         } else if (strcmp(a, "--method") == 0 && has_val) {
@@ -98,7 +130,36 @@ static int parse_args(int argc, char **argv, options *o)
         fprintf(stderr, "marv_sim: no scenario file given\n%s", usage);
         return 2;
     }
+    if (o->live && o->bus == NULL) {
+        fprintf(stderr, "marv_sim live: --bus is required (vcan0, slcan:/dev/ttyX or pty)\n");
+        return 2;
+    }
+    if (!o->live && (o->bus != NULL || o->lcm != NULL || o->duration > 0.0)) {
+        fprintf(stderr, "marv_sim batch: --bus, --lcm and --duration are live-mode options\n");
+        return 2;
+    }
+    if (o->live && o->log != NULL) {
+        fprintf(stderr, "marv_sim live: no --log (run lcm-logger on the LCM traffic instead)\n");
+        return 2;
+    }
     return 0;
+}
+
+/* A pseudo-terminal pair for SLCAN: returns the master descriptor, prints the slave path. */
+static int open_pty_master(void)
+{
+    int fd = posix_openpt(O_RDWR | O_NOCTTY);
+    const char *slave;
+    if (fd < 0 || grantpt(fd) != 0 || unlockpt(fd) != 0 || (slave = ptsname(fd)) == NULL) {
+        fprintf(stderr, "marv_sim: cannot create a pseudo-terminal: %s\n", strerror(errno));
+        if (fd >= 0) {
+            close(fd);
+        }
+        return -1;
+    }
+    printf("PTY %s\n", slave);
+    fflush(stdout);
+    return fd;
 }
 
 /* Applies the command-line overrides to one case; returns 0 or 2 with a message. */
@@ -188,8 +249,9 @@ int main(int argc, char **argv)
         marv_sim_scenario_set_free(&set);
         return 2;
     }
-    if (o.log != NULL && selected != 1) {
-        fprintf(stderr, "marv_sim: --log needs exactly one case (select with --case or --index)\n");
+    if ((o.log != NULL || o.live) && selected != 1) {
+        fprintf(stderr, "marv_sim: %s needs exactly one case (select with --case or --index)\n",
+                o.live ? "live mode" : "--log");
         marv_sim_scenario_set_free(&set);
         return 2;
     }
@@ -228,7 +290,25 @@ int main(int argc, char **argv)
                 }
                 marv_sim_lcmlog_observer(log, &obs);
             }
-            rc = marv_sim_batch_run(sc, log != NULL ? &obs : NULL, &res, err, sizeof(err));
+            if (o.live) {
+                marv_sim_live_options lo;
+                marv_sim_live_default_options(&lo);
+                lo.lcm_url = o.lcm;
+                lo.duration_s = o.duration;
+                lo.stats_out = o.stats ? stderr : NULL;
+                if (strcmp(o.bus, "pty") == 0) {
+                    lo.pty_fd = open_pty_master();
+                    if (lo.pty_fd < 0) {
+                        exit_code = 1;
+                        break;
+                    }
+                } else {
+                    lo.bus = o.bus;
+                }
+                rc = marv_sim_live_run(sc, &lo, &res, err, sizeof(err));
+            } else {
+                rc = marv_sim_batch_run(sc, log != NULL ? &obs : NULL, &res, err, sizeof(err));
+            }
             if (log != NULL && marv_sim_lcmlog_close(log) < 0) {
                 fprintf(stderr, "marv_sim: writing the log %s failed\n", o.log);
                 exit_code = 1;

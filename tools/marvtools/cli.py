@@ -139,8 +139,13 @@ COMMANDS: tuple[Command, ...] = (
             handler="marvtools.paper:main", needs_env=True,
             add_arguments=lambda p: _module_args(p, "marvtools.paper")),
     Command("run", "a live closed loop on a CAN bus, logged",
-            "usage (planned): tools/marv run [SCENARIO] [--bus auto|IFACE|uml|pty] "
-            "[--duration S] [--log FILE] [--out DIR]", issue=5),
+            "Run SCENARIO live: marv_sim (the plant as the robot's drive and hitch encoders) and\n"
+            "marv_controller talk only over a bus; lcm-logger records the LCM traffic. Prints the\n"
+            "same summary line as batch mode and writes the same result JSON (OUT/result.json).\n"
+            "--bus auto: an existing CAN interface, else vcan0 created here, else a Linux guest\n"
+            "with vcan (user-mode-linux or KVM); --bus pty: SLCAN over a pseudo-terminal pair.",
+            handler="marvtools.liverun:main", needs_env=True,
+            add_arguments=lambda p: _module_args(p, "marvtools.liverun")),
     Command("plot", "figures of a run from its LCM log",
             "Figures of a run from its LCM log (paper Figs. 3-5 and more); prints the files.",
             handler="marvtools.plot:main", needs_env=True, add_arguments=inspect_args.args_plot),

@@ -1,0 +1,28 @@
+/* Private interface between the transport front end and its two back-ends. */
+#ifndef MARV_LINUX_CAN_INTERNAL_H
+#define MARV_LINUX_CAN_INTERNAL_H
+
+#include "marv_linux/can_transport.h"
+
+/* printf-like message into t->error; returns code. */
+int marv_can_fail(marv_can_transport *t, int code, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+/* Copy the filter / options into t (shared by both back-ends). */
+int marv_can_apply_options(marv_can_transport *t, const marv_can_options *o);
+/* Identifier passes the software filter. */
+int marv_can_id_wanted(const marv_can_transport *t, uint32_t id, uint32_t flags);
+/* Monotonic milliseconds, for deadlines. */
+int64_t marv_can_mono_ms(void);
+/* Sleep us microseconds (interrupted sleeps just return). */
+void marv_can_sleep_us(long us);
+
+int marv_socketcan_send(marv_can_transport *t, const marv_can_frame *f);
+int marv_socketcan_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms);
+int marv_socketcan_link_up(marv_can_transport *t);
+void marv_socketcan_close(marv_can_transport *t);
+
+int marv_slcan_send(marv_can_transport *t, const marv_can_frame *f);
+int marv_slcan_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms);
+void marv_slcan_close(marv_can_transport *t);
+
+#endif

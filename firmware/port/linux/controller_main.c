@@ -1,0 +1,431 @@
+/* marv_controller: the Linux port of the controller. It runs the firmware core at the control
+ * rate (10 Hz) on an absolute-time schedule (clock_nanosleep-free: poll() on the bus until the
+ * next deadline of CLOCK_MONOTONIC), reads the sensor frames (WHEEL_ODOM, HITCH) and writes the
+ * wheel command (WHEEL_CMD), its status (CTRL_STATUS1/2) and a heartbeat. On SIGINT/SIGTERM it
+ * commands a stop (enable = 0, zero speeds) and exits 0.
+ *
+ *   marv_controller --can IFACE | --serial DEV  --scenario FILE [--case NAME] [--method M]
+ *                   [--duration S] [--timing FILE]
+ */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "marv/marv_controller.h"
+#include "marv/marv_protocol.h"
+#include "marv_linux/can_transport.h"
+#include "marv_sim/batch.h"
+
+static volatile sig_atomic_t g_signal = 0;
+
+static void on_signal(int sig) { g_signal = sig; }
+
+static int64_t wall_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+static int64_t mono_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+static const char usage[] =
+    "usage: marv_controller (--can IFACE | --serial DEV) --scenario FILE [options]\n"
+    "\n"
+    "Runs the marv controller core at its control rate on a CAN bus: reads WHEEL_ODOM and\n"
+    "HITCH frames, sends WHEEL_CMD, CTRL_STATUS1/2 and a heartbeat. SIGINT/SIGTERM: stop, exit 0.\n"
+    "\n"
+    "  --can IFACE      SocketCAN interface (vcan0, can0)\n"
+    "  --serial DEV     SLCAN (Lawicel ASCII) over a tty or pty\n"
+    "  --scenario FILE  the scenario (path, speed, vehicle, gains, method, limits)\n"
+    "  --case NAME      the case of a multi-case file (default: the first)\n"
+    "  --method M       override the scenario's gain-adjustment method\n"
+    "  --duration S     stop after S seconds (default: the scenario's duration + 1 s)\n"
+    "  --timing FILE    one line per control step: deadline and start of the step (monotonic\n"
+    "                   us), the command's send time and the newest sensor frame's receive time\n"
+    "                   stamp (realtime us, kernel stamp on SocketCAN): jitter and latency\n"
+    "exit: 0 ok or stopped by a signal, 1 a bus or controller failure, 2 bad usage/scenario\n";
+
+typedef struct {
+    const char *can, *serial, *scenario, *case_name, *method, *timing;
+    double duration;
+} options;
+
+static int parse(int argc, char **argv, options *o)
+{
+    int i;
+    memset(o, 0, sizeof(*o));
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        const int v = i + 1 < argc;
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            fputs(usage, stdout);
+            return 1;
+        } else if (strcmp(a, "--can") == 0 && v) {
+            o->can = argv[++i];
+        } else if (strcmp(a, "--serial") == 0 && v) {
+            o->serial = argv[++i];
+        } else if (strcmp(a, "--scenario") == 0 && v) {
+            o->scenario = argv[++i];
+        } else if (strcmp(a, "--case") == 0 && v) {
+            o->case_name = argv[++i];
+        } else if (strcmp(a, "--method") == 0 && v) {
+            o->method = argv[++i];
+        } else if (strcmp(a, "--timing") == 0 && v) {
+            o->timing = argv[++i];
+        } else if (strcmp(a, "--duration") == 0 && v) {
+            char *end;
+            o->duration = strtod(argv[++i], &end);
+            if (end == argv[i] || *end != '\0' || !(o->duration > 0.0)) {
+                fprintf(stderr, "marv_controller: --duration: not a positive number: '%s'\n", argv[i]);
+                return 2;
+            }
+        } else {
+            fprintf(stderr, "marv_controller: unknown option or missing value: '%s'\n%s", a, usage);
+            return 2;
+        }
+    }
+    if ((o->can == NULL) == (o->serial == NULL)) {
+        fprintf(stderr, "marv_controller: give exactly one of --can IFACE or --serial DEV\n");
+        return 2;
+    }
+    if (o->scenario == NULL) {
+        fprintf(stderr, "marv_controller: --scenario FILE is required\n");
+        return 2;
+    }
+    return 0;
+}
+
+typedef struct {
+    marv_can_transport bus;
+    uint8_t c_cmd, c_st1, c_st2, c_hb;
+} link_state;
+
+static void send_frame(link_state *l, const marv_can_frame *f)
+{
+    (void)marv_can_send(&l->bus, f);
+}
+
+static void send_command(link_state *l, float vl, float vr, int enable)
+{
+    marv_msg_wheel_cmd c;
+    marv_can_frame f;
+    c.left_mm_s = (int32_t)lrintf(vl * 1000.0f);
+    c.right_mm_s = (int32_t)lrintf(vr * 1000.0f);
+    c.enable = (uint8_t)(enable ? 1 : 0);
+    c.counter = l->c_cmd;
+    l->c_cmd = marv_proto_counter_next(l->c_cmd);
+    if (marv_proto_pack_wheel_cmd(&c, &f) == MARV_OK) {
+        send_frame(l, &f);
+    }
+}
+
+static void send_status(link_state *l, const marv_controller_outputs *o)
+{
+    marv_msg_ctrl_status1 s1;
+    marv_msg_ctrl_status2 s2;
+    marv_can_frame f;
+    s1.faults = o->faults;
+    s1.cross_track_mm = (int32_t)lrintf(o->cross_track_m * 1000.0f);
+    s1.u0ref_mm_s = (int32_t)lrintf(o->u0_cmd * 1000.0f);
+    s1.mode = (uint8_t)o->mode;
+    s1.counter = l->c_st1;
+    l->c_st1 = marv_proto_counter_next(l->c_st1);
+    if (marv_proto_pack_ctrl_status1(&s1, &f) == MARV_OK) {
+        send_frame(l, &f);
+    }
+    s2.w0ref_mrad_s = (int32_t)lrintf(o->w0_cmd * 1000.0f);
+    s2.k1_milli = (int32_t)lrintf(o->gains.K1 * 1000.0f);
+    s2.ku_milli = (int32_t)lrintf(o->gains.ku * 1000.0f);
+    s2.kw_milli = (int32_t)lrintf(o->gains.kw * 1000.0f);
+    s2.counter = l->c_st2;
+    l->c_st2 = marv_proto_counter_next(l->c_st2);
+    if (marv_proto_pack_ctrl_status2(&s2, &f) == MARV_OK) {
+        send_frame(l, &f);
+    }
+}
+
+static void send_heartbeat(link_state *l, uint8_t state, uint32_t uptime_ms)
+{
+    marv_msg_heartbeat hb;
+    marv_can_frame f;
+    hb.node_id = MARV_PROTO_NODE_CONTROLLER;
+    hb.state = state;
+    hb.uptime_ms = uptime_ms;
+    hb.counter = l->c_hb;
+    l->c_hb = marv_proto_counter_next(l->c_hb);
+    if (marv_proto_pack_heartbeat(&hb, &f) == MARV_OK) {
+        send_frame(l, &f);
+    }
+}
+
+/* Newest sensor data, kept between control steps. */
+typedef struct {
+    marv_proto_checker chk_odom, chk_hitch;
+    int have_odom, have_hitch, new_odom, new_hitch, stop;
+    uint32_t ticks[2], hitch[MARV_MAX_TRAILERS + 1];
+    uint32_t odom_ms, hitch_ms;
+    int64_t last_sensor_t_us; /* receive time stamp of the newest sensor frame */
+} sensors;
+
+static void take_frame(sensors *s, const marv_can_msg *m, uint32_t now_ms, int n)
+{
+    const marv_can_frame *f = &m->frame;
+    if (f->id == MARV_PROTO_ID_WHEEL_ODOM) {
+        marv_msg_wheel_odom od;
+        if (marv_proto_checker_check(&s->chk_odom, f, now_ms) == MARV_OK &&
+            marv_proto_unpack_wheel_odom(f, &od) == MARV_OK) {
+            s->ticks[0] = od.left_ticks;
+            s->ticks[1] = od.right_ticks;
+            s->have_odom = s->new_odom = 1;
+            s->odom_ms = now_ms;
+            s->last_sensor_t_us = m->t_us;
+        }
+    } else if (f->id == MARV_PROTO_ID_HITCH) {
+        marv_msg_hitch h;
+        int i, ok = 1;
+        if (marv_proto_checker_check(&s->chk_hitch, f, now_ms) == MARV_OK &&
+            marv_proto_unpack_hitch(f, &h) == MARV_OK) {
+            for (i = 1; i <= n; ++i) {
+                ok = ok && ((h.valid >> (i - 1)) & 1u);
+            }
+            if (ok) { /* an invalid reading is no reading: it goes stale and the guard stops */
+                for (i = 1; i <= n; ++i) {
+                    s->hitch[i] = h.count[i - 1];
+                }
+                s->have_hitch = s->new_hitch = 1;
+                s->hitch_ms = now_ms;
+                s->last_sensor_t_us = m->t_us;
+            }
+        }
+    } else if (f->id == MARV_PROTO_ID_STOP) {
+        marv_msg_stop st;
+        if (marv_proto_unpack_stop(f, &st) == MARV_OK && st.request) {
+            s->stop = 1;
+        }
+    }
+}
+
+/* Receive until `deadline_us` (CLOCK_MONOTONIC). Returns 0, or -1 on a bus failure. */
+static int pump(link_state *l, sensors *s, int64_t deadline_us, int64_t t0, int n)
+{
+    for (;;) {
+        marv_can_msg m;
+        const int64_t now = mono_us();
+        int r;
+        if (now >= deadline_us || g_signal) {
+            return 0;
+        }
+        r = marv_can_recv(&l->bus, &m, (int)((deadline_us - now + 999) / 1000));
+        if (r < 0) {
+            return -1;
+        }
+        if (r == 1) {
+            take_frame(s, &m, (uint32_t)((mono_us() - t0) / 1000), n);
+        }
+    }
+}
+
+int main(int argc, char **argv)
+{
+    options o;
+    marv_sim_scenario_set set;
+    marv_sim_scenario *sc = NULL;
+    marv_controller_config cfg;
+    marv_controller ctrl;
+    marv_controller_outputs out;
+    marv_sim_plant pl;
+    marv_sim_plant_params pp;
+    link_state l;
+    sensors s;
+    marv_can_options co;
+    marv_pose tractor;
+    float gamma0[MARV_MAX_TRAILERS + 1];
+    char err[1024];
+    struct sigaction sa;
+    FILE *timing = NULL;
+    int rc, i, n, exit_code = 0;
+    int64_t t0, deadline;
+    uint32_t k, n_steps;
+
+    rc = parse(argc, argv, &o);
+    if (rc != 0) {
+        return rc == 1 ? 0 : rc;
+    }
+    if (marv_sim_scenario_load_file(o.scenario, &set, err, sizeof(err)) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    for (i = 0; i < (int)set.count; ++i) {
+        if (o.case_name == NULL || strcmp(set.cases[i].name, o.case_name) == 0) {
+            sc = &set.cases[i];
+            break;
+        }
+    }
+    if (sc == NULL) {
+        fprintf(stderr, "marv_controller: no case '%s' in %s\n", o.case_name, o.scenario);
+        marv_sim_scenario_set_free(&set);
+        return 2;
+    }
+    if (o.method != NULL) {
+        const marv_sim_method_info *mi = marv_sim_method_find(o.method);
+        if (mi == NULL) {
+            fprintf(stderr, "marv_controller: --method: unknown method '%s'\n", o.method);
+            marv_sim_scenario_set_free(&set);
+            return 2;
+        }
+        sc->method = mi->id;
+        sc->gains.gain_unit = mi->unit;
+        sc->gains.gain_sign = mi->sign;
+        sc->gains.gain_update = mi->update;
+    }
+    if (marv_sim_controller_config(sc, &cfg, err, sizeof(err)) != 0) {
+        fprintf(stderr, "marv_controller: %s\n", err);
+        marv_sim_scenario_set_free(&set);
+        return 2;
+    }
+    cfg.est.counter_bits = MARV_PROTO_TICKS_BITS; /* WHEEL_ODOM carries 24-bit counters */
+    if (cfg.est.max_tick_step >= (1u << (MARV_PROTO_TICKS_BITS - 1u))) {
+        cfg.est.max_tick_step = (1u << (MARV_PROTO_TICKS_BITS - 1u)) - 1u;
+    }
+    /* the known start pose: the scenario's control point and chain, back to the tractor */
+    if (marv_sim_scenario_plant_params(sc, &pp) != 0 || marv_sim_plant_init(&pl, &pp) != 0 ||
+        marv_sim_scenario_apply_initial(sc, &pl) != 0) {
+        fprintf(stderr, "marv_controller: the scenario's initial pose is invalid\n");
+        marv_sim_scenario_set_free(&set);
+        return 2;
+    }
+    n = sc->vehicle.n_trailers;
+    tractor.x = (float)pl.s.x0;
+    tractor.y = (float)pl.s.y0;
+    tractor.psi = (float)pl.s.psi0;
+    gamma0[0] = 0.0f;
+    for (i = 1; i <= n; ++i) {
+        gamma0[i] = (float)pl.s.gamma[i];
+    }
+    n_steps = (uint32_t)ceil(((o.duration > 0.0) ? o.duration : sc->duration_s + 1.0) * 1000.0 /
+                             (double)cfg.period_ms);
+    marv_sim_scenario_set_free(&set);
+    sc = NULL;
+
+    marv_can_default_options(&co);
+    memset(&l, 0, sizeof(l));
+    rc = o.can != NULL ? marv_can_open_socketcan(&l.bus, o.can, &co)
+                       : marv_can_open_slcan(&l.bus, o.serial, &co);
+    if (rc != 0) {
+        fprintf(stderr, "marv_controller: %s: %s\n", o.can ? o.can : o.serial, marv_can_error(&l.bus));
+        return 1;
+    }
+    if (o.timing != NULL && (timing = fopen(o.timing, "w")) == NULL) {
+        fprintf(stderr, "marv_controller: cannot write %s: %s\n", o.timing, strerror(errno));
+        marv_can_close(&l.bus);
+        return 2;
+    }
+    memset(&sa, 0, sizeof(sa));
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+
+    /* wait for the first sensor frames: the estimator starts from those counts */
+    memset(&s, 0, sizeof(s));
+    marv_proto_checker_init_default(&s.chk_odom, MARV_PROTO_ID_WHEEL_ODOM);
+    marv_proto_checker_init_default(&s.chk_hitch, MARV_PROTO_ID_HITCH);
+    t0 = mono_us();
+    while (!(s.have_odom && s.have_hitch) && !g_signal) {
+        if (mono_us() - t0 > 10000000) {
+            fprintf(stderr, "marv_controller: no WHEEL_ODOM/HITCH frames within 10 s on %s "
+                            "(is the drive, or marv_sim live, on this bus?)\n",
+                    o.can ? o.can : o.serial);
+            marv_can_close(&l.bus);
+            return 1;
+        }
+        if (pump(&l, &s, mono_us() + 100000, t0, n) != 0) {
+            fprintf(stderr, "marv_controller: bus: %s\n", marv_can_error(&l.bus));
+            marv_can_close(&l.bus);
+            return 1;
+        }
+    }
+    if (g_signal) {
+        marv_can_close(&l.bus);
+        return 0;
+    }
+    t0 = mono_us();
+    s.odom_ms = s.hitch_ms = 0u;
+    rc = marv_controller_init(&ctrl, &cfg, 0u, &tractor, gamma0, s.ticks, s.hitch);
+    if (rc == MARV_OK) {
+        rc = marv_controller_start(&ctrl);
+    }
+    if (rc != MARV_OK) {
+        fprintf(stderr, "marv_controller: the controller rejected the configuration (code %d)\n", rc);
+        marv_can_close(&l.bus);
+        return 2;
+    }
+
+    for (k = 0; k < n_steps && !g_signal; ++k) {
+        marv_controller_inputs in;
+        int64_t t_step;
+        deadline = t0 + (int64_t)k * (int64_t)cfg.period_ms * 1000;
+        if (pump(&l, &s, deadline, t0, n) != 0) {
+            fprintf(stderr, "marv_controller: bus: %s\n", marv_can_error(&l.bus));
+            exit_code = 1;
+            break;
+        }
+        if (g_signal) {
+            break;
+        }
+        t_step = mono_us();
+        if (s.stop) {
+            marv_controller_request_stop(&ctrl);
+        }
+        memset(&in, 0, sizeof(in));
+        in.have_wheel = s.new_odom;
+        in.wheel_time_ms = s.odom_ms;
+        in.left_ticks = s.ticks[0];
+        in.right_ticks = s.ticks[1];
+        in.have_hitch = s.new_hitch;
+        in.hitch_time_ms = s.hitch_ms;
+        for (i = 1; i <= n; ++i) {
+            in.hitch_counts[i] = s.hitch[i];
+        }
+        s.new_odom = s.new_hitch = 0;
+        (void)marv_controller_step(&ctrl, (uint32_t)(k * cfg.period_ms), &in, &out);
+        {
+            const int64_t t_cmd = wall_us();
+            send_command(&l, out.v_left_mps, out.v_right_mps, out.enable);
+            if (timing != NULL) {
+                fprintf(timing, "%lld %lld %lld %lld\n", (long long)deadline, (long long)t_step,
+                        (long long)t_cmd, (long long)s.last_sensor_t_us);
+            }
+        }
+        send_status(&l, &out);
+        if (k % 10u == 0u) {
+            send_heartbeat(&l, out.mode == MARV_MODE_FAULT ? MARV_PROTO_STATE_FAULT
+                                                            : MARV_PROTO_STATE_OPERATIONAL,
+                           (uint32_t)(k * cfg.period_ms));
+        }
+    }
+    /* the end, a signal or a failure: command a stop */
+    for (i = 0; i < 3; ++i) {
+        send_command(&l, 0.0f, 0.0f, 0);
+    }
+    send_heartbeat(&l, MARV_PROTO_STATE_STOPPED, (uint32_t)((mono_us() - t0) / 1000));
+    if (timing != NULL) {
+        fclose(timing);
+    }
+    if (g_signal) {
+        fprintf(stderr, "marv_controller: %s: stop commanded, exiting\n",
+                g_signal == SIGINT ? "SIGINT" : "SIGTERM");
+    }
+    marv_can_close(&l.bus);
+    return exit_code;
+}

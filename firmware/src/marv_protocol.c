@@ -1,0 +1,548 @@
+/* The marv CAN protocol: pack/unpack, CRC-8, checker, command watchdog. See marv_protocol.h
+ * and firmware/protocol/marv.dbc. Integer arithmetic only (no floating point anywhere). */
+#include "marv/marv_protocol.h"
+
+#include <stddef.h>
+#include <string.h>
+
+/* ---------------------------------------------------------------- frame table */
+static const marv_proto_frame_info FRAMES[] = {
+    /* id, name, len, has_crc, period_ms, timeout_ms, max_delta */
+    {MARV_PROTO_ID_STOP, "STOP", 1u, 0u, 0u, 1000u, 1u},
+    {MARV_PROTO_ID_WHEEL_CMD, "WHEEL_CMD", 8u, 1u, 100u, MARV_PROTO_CMD_TIMEOUT_MS, 3u},
+    {MARV_PROTO_ID_WHEEL_ODOM, "WHEEL_ODOM", 8u, 1u, 20u, 100u, 5u},
+    {MARV_PROTO_ID_HITCH, "HITCH", 8u, 1u, 20u, 100u, 5u},
+    {MARV_PROTO_ID_CTRL_STATUS1, "CTRL_STATUS1", 8u, 1u, 100u, 300u, 3u},
+    {MARV_PROTO_ID_CTRL_STATUS2, "CTRL_STATUS2", 8u, 1u, 100u, 300u, 3u},
+    {MARV_PROTO_ID_HEARTBEAT_BASE + MARV_PROTO_NODE_CONTROLLER, "HEARTBEAT_CONTROLLER", 8u, 1u,
+     1000u, 3000u, 3u},
+    {MARV_PROTO_ID_HEARTBEAT_BASE + MARV_PROTO_NODE_DRIVE, "HEARTBEAT_DRIVE", 8u, 1u, 1000u,
+     3000u, 3u},
+    {MARV_PROTO_ID_HEARTBEAT_BASE + MARV_PROTO_NODE_HITCH, "HEARTBEAT_HITCH", 8u, 1u, 1000u,
+     3000u, 3u},
+};
+
+#define N_FRAMES (sizeof(FRAMES) / sizeof(FRAMES[0]))
+
+size_t marv_proto_frame_count(void) { return N_FRAMES; }
+
+const marv_proto_frame_info *marv_proto_frame_info_at(size_t i)
+{
+    return (i < N_FRAMES) ? &FRAMES[i] : NULL;
+}
+
+const marv_proto_frame_info *marv_proto_frame_info_find(uint32_t id)
+{
+    size_t i;
+    for (i = 0u; i < N_FRAMES; ++i) {
+        if (FRAMES[i].id == id) {
+            return &FRAMES[i];
+        }
+    }
+    return NULL;
+}
+
+/* ---------------------------------------------------------------- bit fields (Intel order) */
+/* Write the low `len` bits of v at bit `start` (bit k = bit k%8 of byte k/8); start+len <= 64,
+ * len <= 32. The frame's bytes must be zeroed before (fields only OR bits in). */
+static void put_bits(uint8_t d[8], unsigned start, unsigned len, uint32_t v)
+{
+    unsigned i;
+    for (i = 0u; i < len; ++i) {
+        if (((v >> i) & 1u) != 0u) {
+            const unsigned bit = start + i;
+            d[bit >> 3] = (uint8_t)(d[bit >> 3] | (uint8_t)(1u << (bit & 7u)));
+        }
+    }
+}
+
+static uint32_t get_bits(const uint8_t d[8], unsigned start, unsigned len)
+{
+    uint32_t v = 0u;
+    unsigned i;
+    for (i = 0u; i < len; ++i) {
+        const unsigned bit = start + i;
+        if ((((unsigned)d[bit >> 3] >> (bit & 7u)) & 1u) != 0u) {
+            v |= (uint32_t)1u << i;
+        }
+    }
+    return v;
+}
+
+static int32_t sat_i32(int32_t v, int32_t lo, int32_t hi)
+{
+    return (v < lo) ? lo : ((v > hi) ? hi : v);
+}
+
+/* int32 -> 16-bit two's complement field, saturating. */
+static uint32_t enc_i16(int32_t v)
+{
+    return (uint32_t)sat_i32(v, -32768, 32767) & 0xFFFFu;
+}
+
+/* 16-bit two's complement field -> int32 (no implementation-defined conversion). */
+static int32_t dec_i16(uint32_t raw)
+{
+    raw &= 0xFFFFu;
+    return (raw >= 0x8000u) ? (int32_t)raw - 65536 : (int32_t)raw;
+}
+
+static uint32_t flag(uint8_t v) { return (v != 0u) ? 1u : 0u; }
+
+/* milli-units -> 12-bit gain field in steps of 2 milli, rounded half up, saturated. */
+static uint32_t enc_gain(int32_t milli)
+{
+    int32_t raw;
+    if (milli <= 0) {
+        return 0u;
+    }
+    raw = milli / 2 + milli % 2; /* no overflow, unlike (milli + 1) / 2 */
+    return (uint32_t)sat_i32(raw, 0, 4095);
+}
+
+static int32_t dec_gain(uint32_t raw) { return (int32_t)(raw & 0xFFFu) * 2; }
+
+/* ---------------------------------------------------------------- CRC and counters */
+uint8_t marv_crc8_j1850(const uint8_t *data, size_t len)
+{
+    uint8_t crc = 0xFFu;
+    size_t i;
+    unsigned b;
+    if (data == NULL) {
+        return (uint8_t)(crc ^ 0xFFu);
+    }
+    for (i = 0u; i < len; ++i) {
+        crc = (uint8_t)(crc ^ data[i]);
+        for (b = 0u; b < 8u; ++b) {
+            const unsigned top = (unsigned)crc & 0x80u;
+            crc = (uint8_t)(((unsigned)crc << 1) & 0xFFu);
+            if (top != 0u) {
+                crc = (uint8_t)(crc ^ 0x1Du);
+            }
+        }
+    }
+    return (uint8_t)(crc ^ 0xFFu);
+}
+
+uint8_t marv_proto_frame_crc(uint32_t id, const uint8_t data[7])
+{
+    uint8_t buf[9];
+    buf[0] = (uint8_t)((id >> 8) & 0x07u);
+    buf[1] = (uint8_t)(id & 0xFFu);
+    if (data != NULL) {
+        memcpy(&buf[2], data, 7u);
+    } else {
+        memset(&buf[2], 0, 7u);
+    }
+    return marv_crc8_j1850(buf, sizeof buf);
+}
+
+uint8_t marv_proto_counter_next(uint8_t c) { return (uint8_t)((c + 1u) & 0x0Fu); }
+
+/* ---------------------------------------------------------------- common framing */
+static void frame_begin(marv_can_frame *f, uint32_t id, uint8_t len)
+{
+    f->id = id;
+    f->len = len;
+    memset(f->data, 0, sizeof f->data);
+}
+
+/* Counter into bits 52..55 and CRC into byte 7. */
+static void frame_seal(marv_can_frame *f, uint8_t counter)
+{
+    put_bits(f->data, 52u, 4u, (uint32_t)counter & 0x0Fu);
+    f->data[7] = marv_proto_frame_crc(f->id, f->data);
+}
+
+static uint8_t frame_counter(const marv_can_frame *f)
+{
+    return (uint8_t)get_bits(f->data, 52u, 4u);
+}
+
+/* Identifier, DLC 8 and CRC of a CRC-protected frame. */
+static int frame_verify(const marv_can_frame *f, uint32_t id)
+{
+    if (f->id != id) {
+        return MARV_PROTO_E_ID;
+    }
+    if (f->len != MARV_PROTO_DLC) {
+        return MARV_PROTO_E_LEN;
+    }
+    if (marv_proto_frame_crc(f->id, f->data) != f->data[7]) {
+        return MARV_PROTO_E_CRC;
+    }
+    return MARV_OK;
+}
+
+/* ---------------------------------------------------------------- STOP */
+int marv_proto_pack_stop(const marv_msg_stop *m, marv_can_frame *f)
+{
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    frame_begin(f, MARV_PROTO_ID_STOP, 1u);
+    f->data[0] = (uint8_t)flag(m->request);
+    return MARV_OK;
+}
+
+int marv_proto_unpack_stop(const marv_can_frame *f, marv_msg_stop *m)
+{
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    if (f->id != MARV_PROTO_ID_STOP) {
+        return MARV_PROTO_E_ID;
+    }
+    if (f->len < 1u || f->len > 8u) {
+        return MARV_PROTO_E_LEN;
+    }
+    m->request = f->data[0];
+    return MARV_OK;
+}
+
+/* ---------------------------------------------------------------- WHEEL_CMD */
+int marv_proto_pack_wheel_cmd(const marv_msg_wheel_cmd *m, marv_can_frame *f)
+{
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    frame_begin(f, MARV_PROTO_ID_WHEEL_CMD, MARV_PROTO_DLC);
+    put_bits(f->data, 0u, 16u, enc_i16(m->left_mm_s));
+    put_bits(f->data, 16u, 16u, enc_i16(m->right_mm_s));
+    put_bits(f->data, 32u, 1u, flag(m->enable));
+    frame_seal(f, m->counter);
+    return MARV_OK;
+}
+
+int marv_proto_unpack_wheel_cmd(const marv_can_frame *f, marv_msg_wheel_cmd *m)
+{
+    int rc;
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    rc = frame_verify(f, MARV_PROTO_ID_WHEEL_CMD);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    m->left_mm_s = dec_i16(get_bits(f->data, 0u, 16u));
+    m->right_mm_s = dec_i16(get_bits(f->data, 16u, 16u));
+    m->enable = (uint8_t)get_bits(f->data, 32u, 1u);
+    m->counter = frame_counter(f);
+    return MARV_OK;
+}
+
+/* ---------------------------------------------------------------- WHEEL_ODOM */
+int marv_proto_pack_wheel_odom(const marv_msg_wheel_odom *m, marv_can_frame *f)
+{
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    frame_begin(f, MARV_PROTO_ID_WHEEL_ODOM, MARV_PROTO_DLC);
+    put_bits(f->data, 0u, 24u, m->left_ticks & MARV_PROTO_TICKS_MASK);
+    put_bits(f->data, 24u, 24u, m->right_ticks & MARV_PROTO_TICKS_MASK);
+    put_bits(f->data, 48u, 1u, flag(m->drive_enabled));
+    put_bits(f->data, 49u, 1u, flag(m->cmd_timeout));
+    put_bits(f->data, 50u, 1u, flag(m->estop));
+    put_bits(f->data, 51u, 1u, flag(m->drive_fault));
+    frame_seal(f, m->counter);
+    return MARV_OK;
+}
+
+int marv_proto_unpack_wheel_odom(const marv_can_frame *f, marv_msg_wheel_odom *m)
+{
+    int rc;
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    rc = frame_verify(f, MARV_PROTO_ID_WHEEL_ODOM);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    m->left_ticks = get_bits(f->data, 0u, 24u);
+    m->right_ticks = get_bits(f->data, 24u, 24u);
+    m->drive_enabled = (uint8_t)get_bits(f->data, 48u, 1u);
+    m->cmd_timeout = (uint8_t)get_bits(f->data, 49u, 1u);
+    m->estop = (uint8_t)get_bits(f->data, 50u, 1u);
+    m->drive_fault = (uint8_t)get_bits(f->data, 51u, 1u);
+    m->counter = frame_counter(f);
+    return MARV_OK;
+}
+
+/* ---------------------------------------------------------------- HITCH */
+int marv_proto_pack_hitch(const marv_msg_hitch *m, marv_can_frame *f)
+{
+    unsigned k;
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    frame_begin(f, MARV_PROTO_ID_HITCH, MARV_PROTO_DLC);
+    for (k = 0u; k < MARV_PROTO_HITCH_MAX; ++k) {
+        const uint32_t c = (m->count[k] > MARV_PROTO_HITCH_COUNT_MAX) ? MARV_PROTO_HITCH_COUNT_MAX
+                                                                      : m->count[k];
+        put_bits(f->data, 12u * k, 12u, c);
+    }
+    put_bits(f->data, 48u, 4u, (uint32_t)m->valid & 0x0Fu);
+    frame_seal(f, m->counter);
+    return MARV_OK;
+}
+
+int marv_proto_unpack_hitch(const marv_can_frame *f, marv_msg_hitch *m)
+{
+    unsigned k;
+    int rc;
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    rc = frame_verify(f, MARV_PROTO_ID_HITCH);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    for (k = 0u; k < MARV_PROTO_HITCH_MAX; ++k) {
+        m->count[k] = get_bits(f->data, 12u * k, 12u);
+    }
+    m->valid = (uint8_t)get_bits(f->data, 48u, 4u);
+    m->counter = frame_counter(f);
+    return MARV_OK;
+}
+
+/* ---------------------------------------------------------------- CTRL_STATUS1/2 */
+int marv_proto_pack_ctrl_status1(const marv_msg_ctrl_status1 *m, marv_can_frame *f)
+{
+    uint32_t faults;
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    frame_begin(f, MARV_PROTO_ID_CTRL_STATUS1, MARV_PROTO_DLC);
+    faults = m->faults & 0x7FFFu;
+    if ((m->faults & 0xFFFF8000u) != 0u) {
+        faults |= MARV_PROTO_FAULT_OTHER;
+    }
+    put_bits(f->data, 0u, 16u, faults);
+    put_bits(f->data, 16u, 16u, enc_i16(m->cross_track_mm));
+    put_bits(f->data, 32u, 16u, enc_i16(m->u0ref_mm_s));
+    put_bits(f->data, 48u, 4u, (m->mode > 15u) ? 15u : (uint32_t)m->mode);
+    frame_seal(f, m->counter);
+    return MARV_OK;
+}
+
+int marv_proto_unpack_ctrl_status1(const marv_can_frame *f, marv_msg_ctrl_status1 *m)
+{
+    int rc;
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    rc = frame_verify(f, MARV_PROTO_ID_CTRL_STATUS1);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    m->faults = get_bits(f->data, 0u, 16u);
+    m->cross_track_mm = dec_i16(get_bits(f->data, 16u, 16u));
+    m->u0ref_mm_s = dec_i16(get_bits(f->data, 32u, 16u));
+    m->mode = (uint8_t)get_bits(f->data, 48u, 4u);
+    m->counter = frame_counter(f);
+    return MARV_OK;
+}
+
+int marv_proto_pack_ctrl_status2(const marv_msg_ctrl_status2 *m, marv_can_frame *f)
+{
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    frame_begin(f, MARV_PROTO_ID_CTRL_STATUS2, MARV_PROTO_DLC);
+    put_bits(f->data, 0u, 16u, enc_i16(m->w0ref_mrad_s));
+    put_bits(f->data, 16u, 12u, enc_gain(m->k1_milli));
+    put_bits(f->data, 28u, 12u, enc_gain(m->ku_milli));
+    put_bits(f->data, 40u, 12u, enc_gain(m->kw_milli));
+    frame_seal(f, m->counter);
+    return MARV_OK;
+}
+
+int marv_proto_unpack_ctrl_status2(const marv_can_frame *f, marv_msg_ctrl_status2 *m)
+{
+    int rc;
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    rc = frame_verify(f, MARV_PROTO_ID_CTRL_STATUS2);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    m->w0ref_mrad_s = dec_i16(get_bits(f->data, 0u, 16u));
+    m->k1_milli = dec_gain(get_bits(f->data, 16u, 12u));
+    m->ku_milli = dec_gain(get_bits(f->data, 28u, 12u));
+    m->kw_milli = dec_gain(get_bits(f->data, 40u, 12u));
+    m->counter = frame_counter(f);
+    return MARV_OK;
+}
+
+/* ---------------------------------------------------------------- HEARTBEAT */
+int marv_proto_pack_heartbeat(const marv_msg_heartbeat *m, marv_can_frame *f)
+{
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    if (m->node_id < 1u || m->node_id > 127u) {
+        return MARV_E_RANGE;
+    }
+    frame_begin(f, MARV_PROTO_ID_HEARTBEAT_BASE + (uint32_t)m->node_id, MARV_PROTO_DLC);
+    put_bits(f->data, 0u, 8u, m->node_id);
+    put_bits(f->data, 8u, 8u, m->state);
+    put_bits(f->data, 16u, 32u, m->uptime_ms);
+    frame_seal(f, m->counter);
+    return MARV_OK;
+}
+
+int marv_proto_unpack_heartbeat(const marv_can_frame *f, marv_msg_heartbeat *m)
+{
+    int rc;
+    if (m == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    if (f->id <= MARV_PROTO_ID_HEARTBEAT_BASE || f->id > MARV_PROTO_ID_HEARTBEAT_BASE + 127u) {
+        return MARV_PROTO_E_ID;
+    }
+    rc = frame_verify(f, f->id);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    if ((uint32_t)f->data[0] != f->id - MARV_PROTO_ID_HEARTBEAT_BASE) {
+        return MARV_PROTO_E_ID;
+    }
+    m->node_id = f->data[0];
+    m->state = f->data[1];
+    m->uptime_ms = get_bits(f->data, 16u, 32u);
+    m->counter = frame_counter(f);
+    return MARV_OK;
+}
+
+/* ---------------------------------------------------------------- checker */
+int marv_proto_checker_init(marv_proto_checker *c, uint32_t id, uint8_t max_delta,
+                            uint32_t timeout_ms)
+{
+    const marv_proto_frame_info *fi;
+    if (c == NULL) {
+        return MARV_E_NULL;
+    }
+    fi = marv_proto_frame_info_find(id);
+    if (fi == NULL) {
+        return MARV_PROTO_E_UNKNOWN_ID;
+    }
+    if (max_delta < 1u || max_delta > 7u) {
+        return MARV_PROTO_E_MAX_DELTA;
+    }
+    if (timeout_ms == 0u || timeout_ms >= 0x80000000u) {
+        return MARV_PROTO_E_TIMEOUT;
+    }
+    memset(c, 0, sizeof *c);
+    c->id = id;
+    c->has_crc = fi->has_crc;
+    c->len = fi->len;
+    c->max_delta = max_delta;
+    c->timeout_ms = timeout_ms;
+    return MARV_OK;
+}
+
+int marv_proto_checker_init_default(marv_proto_checker *c, uint32_t id)
+{
+    const marv_proto_frame_info *fi = marv_proto_frame_info_find(id);
+    if (c == NULL) {
+        return MARV_E_NULL;
+    }
+    if (fi == NULL) {
+        return MARV_PROTO_E_UNKNOWN_ID;
+    }
+    return marv_proto_checker_init(c, id, fi->max_delta, fi->timeout_ms);
+}
+
+int marv_proto_checker_check(marv_proto_checker *c, const marv_can_frame *f, uint32_t now_ms)
+{
+    uint8_t counter;
+    unsigned d;
+    if (c == NULL || f == NULL) {
+        return MARV_E_NULL;
+    }
+    if (f->id != c->id) {
+        c->stats.bad_id++;
+        return MARV_PROTO_E_ID;
+    }
+    if (!c->has_crc) {
+        if (f->len < 1u || f->len > 8u) {
+            c->stats.bad_len++;
+            return MARV_PROTO_E_LEN;
+        }
+        c->stats.accepted++;
+        return MARV_OK;
+    }
+    if (f->len != c->len) {
+        c->stats.bad_len++;
+        return MARV_PROTO_E_LEN;
+    }
+    if (marv_proto_frame_crc(f->id, f->data) != f->data[7]) {
+        c->stats.bad_crc++;
+        return MARV_PROTO_E_CRC;
+    }
+    counter = frame_counter(f);
+    if (!c->have_last || (uint32_t)(now_ms - c->last_ms) >= c->timeout_ms) {
+        c->stats.resyncs++;
+    } else {
+        d = ((unsigned)counter - (unsigned)c->last_counter) & 0x0Fu;
+        if (d == 0u) {
+            c->stats.repeated++;
+            return MARV_PROTO_E_REPEATED;
+        }
+        if (d >= MARV_PROTO_COUNTER_MOD / 2u) {
+            c->stats.stale++;
+            return MARV_PROTO_E_STALE;
+        }
+        if (d > c->max_delta) {
+            c->stats.jump++;
+            return MARV_PROTO_E_JUMP;
+        }
+    }
+    c->have_last = 1u;
+    c->last_counter = counter;
+    c->last_ms = now_ms;
+    c->stats.accepted++;
+    return MARV_OK;
+}
+
+/* ---------------------------------------------------------------- command watchdog */
+int marv_cmd_watchdog_init(marv_cmd_watchdog *w, uint32_t timeout_ms)
+{
+    if (w == NULL) {
+        return MARV_E_NULL;
+    }
+    if (timeout_ms == 0u || timeout_ms >= 0x80000000u) {
+        return MARV_PROTO_E_TIMEOUT;
+    }
+    w->timeout_ms = timeout_ms;
+    w->last_ms = 0u;
+    w->fed = 0u;
+    return MARV_OK;
+}
+
+void marv_cmd_watchdog_feed(marv_cmd_watchdog *w, uint32_t now_ms)
+{
+    if (w == NULL) {
+        return;
+    }
+    w->last_ms = now_ms;
+    w->fed = 1u;
+}
+
+int marv_cmd_watchdog_expired(marv_cmd_watchdog *w, uint32_t now_ms)
+{
+    uint32_t age;
+    if (w == NULL || !w->fed || w->timeout_ms == 0u) {
+        return 1;
+    }
+    age = now_ms - w->last_ms;
+    if (age >= 0x80000000u) {
+        return 0; /* now is (slightly) before the feed */
+    }
+    if (age >= w->timeout_ms) {
+        w->fed = 0u; /* latch */
+        return 1;
+    }
+    return 0;
+}

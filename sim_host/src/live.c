@@ -1,0 +1,425 @@
+/* marv_sim live: the plant in real time on a CAN bus, published over LCM.
+ *
+ * The simulator plays the robot: its motor drive (reads WHEEL_CMD, stops the wheels when no
+ * valid command arrived for 300 ms or after a STOP frame, sends WHEEL_ODOM with 24-bit
+ * cumulative encoder ticks) and its hitch encoders (HITCH, raw 12-bit counts), both at 50 Hz.
+ * The plant is stepped every 5 ms on an absolute-time schedule (RK4 at the scenario's step).
+ * LCM: MARV_RUN_INFO (once, and every second), MARV_STATE at 50 Hz, MARV_WHEEL_CMD for every
+ * accepted command, MARV_CTRL_STATUS from the controller's status frames, MARV_CAN for every
+ * frame seen on the bus (rx) and sent (tx).
+ */
+#define _GNU_SOURCE
+#include "marv_sim/live.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <lcm/lcm.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "marv/marv_protocol.h"
+#include "marv_can_frame_t.h"
+#include "marv_channels.h"
+#include "marv_ctrl_status_t.h"
+#include "marv_linux/can_transport.h"
+#include "marv_run_info_t.h"
+#include "marv_state_t.h"
+#include "marv_wheel_cmd_t.h"
+
+static volatile sig_atomic_t g_stop = 0;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    g_stop = 1;
+}
+
+static int64_t mono_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+static int64_t wall_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+typedef struct {
+    lcm_t *lcm;
+    marv_can_transport *bus;
+    int64_t t0_wall_us;
+    uint64_t can_tx_errors;
+} live_io;
+
+static void publish_can(live_io *io, const marv_can_frame *f, int rx, int64_t utime)
+{
+    marv_can_frame_t m;
+    int i;
+    m.utime = utime;
+    m.id = (int32_t)f->id;
+    m.len = (int8_t)f->len;
+    for (i = 0; i < 8; ++i) {
+        m.data[i] = (int8_t)f->data[i];
+    }
+    m.rx = rx ? 1 : 0;
+    marv_can_frame_t_publish(io->lcm, MARV_CHANNEL_CAN, &m);
+}
+
+static void bus_send(live_io *io, const marv_can_frame *f)
+{
+    if (marv_can_send(io->bus, f) != 0) {
+        io->can_tx_errors++;
+    }
+    publish_can(io, f, 0, wall_us());
+}
+
+static void publish_state(live_io *io, const marv_sim_plant *pl, double t_run)
+{
+    marv_sim_plant_output o;
+    marv_state_t s;
+    double x[MARV_SIM_MAX_ELEMENTS], y[MARV_SIM_MAX_ELEMENTS], psi[MARV_SIM_MAX_ELEMENTS];
+    double g[MARV_SIM_MAX_ELEMENTS];
+    int i;
+    marv_sim_plant_get_output(pl, &o);
+    for (i = 0; i <= o.n_trailers; ++i) {
+        x[i] = o.x[i];
+        y[i] = o.y[i];
+        psi[i] = o.psi[i];
+    }
+    for (i = 1; i <= o.n_trailers; ++i) {
+        g[i - 1] = o.gamma[i];
+    }
+    s.utime = wall_us();
+    s.t_s = t_run;
+    s.n_trailers = (int8_t)o.n_trailers;
+    s.n_elements = (int8_t)(o.n_trailers + 1);
+    s.x = x;
+    s.y = y;
+    s.psi = psi;
+    s.gamma = g;
+    s.u0 = o.u[0];
+    s.w0 = o.w[0];
+    s.wheel_left_mps = o.wheel_left;
+    s.wheel_right_mps = o.wheel_right;
+    s.xc = o.xc;
+    s.yc = o.yc;
+    s.jackknife = pl->jackknifed ? 1 : 0;
+    marv_state_t_publish(io->lcm, MARV_CHANNEL_STATE, &s);
+}
+
+static void publish_run_info(live_io *io, const marv_sim_scenario *sc, const char *json)
+{
+    marv_run_info_t ri;
+    const marv_sim_method_info *mi = marv_sim_method_info_get(sc->method);
+    ri.utime = wall_us();
+    ri.scenario_name = (char *)sc->name;
+    ri.method = (char *)(mi != NULL ? mi->name : "unknown");
+    ri.scenario_json = (char *)(json != NULL ? json : "{}");
+    ri.source = (char *)"live";
+    marv_run_info_t_publish(io->lcm, MARV_CHANNEL_RUN_INFO, &ri);
+}
+
+void marv_sim_live_default_options(marv_sim_live_options *o)
+{
+    memset(o, 0, sizeof(*o));
+    o->bus = NULL;
+    o->pty_fd = -1;
+    o->lcm_url = NULL;
+    o->sensor_period_ms = 20;
+    o->state_period_ms = 20;
+    o->tick_ms = 5;
+    o->startup_timeout_s = 10.0;
+}
+
+int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *opt,
+                      marv_sim_result *res, char *err, size_t errlen)
+{
+    marv_can_transport bus;
+    marv_can_options co;
+    live_io io;
+    marv_sim_plant pl;
+    marv_sim_plant_params pp;
+    marv_sim_sensor_params sp;
+    marv_sim_sensors sens;
+    marv_sim_measurement meas;
+    marv_sim_metrics met;
+    marv_controller_config cfg;
+    marv_proto_checker chk_cmd, chk_st1, chk_st2;
+    marv_cmd_watchdog wd;
+    marv_ctrl_status_t st;
+    marv_msg_ctrl_status1 s1;
+    int have_s1 = 0, rc, i, n, estop = 0, started = 0;
+    uint8_t c_odom = 0, c_hitch = 0, c_hb = 0;
+    double u_ref = 0.0, w_ref = 0.0, duration = sc->duration_s;
+    int64_t t0, next, next_sensor, next_state, next_info, next_hb, next_path;
+    char *json = NULL;
+    struct sigaction sa;
+    uint32_t cmds_accepted = 0;
+    const int64_t tick_us = (int64_t)opt->tick_ms * 1000;
+
+    memset(&io, 0, sizeof(io));
+    rc = marv_sim_controller_config(sc, &cfg, err, errlen); /* for the path and the metrics */
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    if (opt->duration_s > 0.0) {
+        duration = opt->duration_s;
+    }
+    if (marv_sim_scenario_plant_params(sc, &pp) != MARV_SIM_OK || marv_sim_plant_init(&pl, &pp) != 0 ||
+        marv_sim_scenario_apply_initial(sc, &pl) != MARV_SIM_OK ||
+        marv_sim_scenario_sensor_params(sc, &sp) != MARV_SIM_OK) {
+        snprintf(err, errlen, "plant: initialisation failed");
+        return MARV_SIM_BATCH_E_PLANT;
+    }
+    sp.mode = MARV_SIM_SENSORS_ENCODERS; /* on a bus the controller only gets encoder counts */
+    if (marv_sim_sensors_init(&sens, &sp) != MARV_SIM_OK) {
+        snprintf(err, errlen, "sensors: initialisation failed");
+        return MARV_SIM_BATCH_E_PLANT;
+    }
+    n = pl.p.n_trailers;
+
+    marv_can_default_options(&co);
+    if (opt->pty_fd >= 0 && opt->bus == NULL) {
+        rc = marv_can_open_slcan_fd(&bus, opt->pty_fd, "pty", &co);
+    } else {
+        rc = marv_can_open(&bus, opt->bus, &co);
+    }
+    if (rc != 0) {
+        snprintf(err, errlen, "bus %s: %s", opt->bus ? opt->bus : "pty", marv_can_error(&bus));
+        return MARV_SIM_LIVE_E_BUS;
+    }
+    io.bus = &bus;
+    io.lcm = lcm_create(opt->lcm_url);
+    if (io.lcm == NULL) {
+        snprintf(err, errlen, "LCM: cannot create a provider for %s",
+                 opt->lcm_url ? opt->lcm_url : "$LCM_DEFAULT_URL or the default URL");
+        marv_can_close(&bus);
+        return MARV_SIM_LIVE_E_LCM;
+    }
+    if (marv_proto_checker_init_default(&chk_cmd, MARV_PROTO_ID_WHEEL_CMD) != 0 ||
+        marv_proto_checker_init_default(&chk_st1, MARV_PROTO_ID_CTRL_STATUS1) != 0 ||
+        marv_proto_checker_init_default(&chk_st2, MARV_PROTO_ID_CTRL_STATUS2) != 0 ||
+        marv_cmd_watchdog_init(&wd, MARV_PROTO_CMD_TIMEOUT_MS) != 0) {
+        snprintf(err, errlen, "internal: protocol checker initialisation failed");
+        lcm_destroy(io.lcm);
+        marv_can_close(&bus);
+        return MARV_SIM_LIVE_E_BUS;
+    }
+    if (marv_sim_metrics_init(&met, sc, &cfg.path, &cfg.tracker, &pl, res) != MARV_OK) {
+        snprintf(err, errlen, "path: tracker initialisation failed");
+        lcm_destroy(io.lcm);
+        marv_can_close(&bus);
+        return MARV_SIM_BATCH_E_CONFIG;
+    }
+    met.duration_s = duration; /* the rms is over the second half of the run actually made */
+    json = marv_sim_scenario_to_json(sc);
+    memset(&sa, 0, sizeof(sa));
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    memset(&st, 0, sizeof(st));
+
+    t0 = mono_us();
+    io.t0_wall_us = wall_us();
+    next = t0;
+    next_sensor = next_state = next_info = next_hb = next_path = t0;
+    publish_run_info(&io, sc, json);
+    while (!g_stop) {
+        const int64_t now = mono_us();
+        const uint32_t now_ms = (uint32_t)((now - t0) / 1000);
+        /* 1. the bus until the next tick */
+        if (now < next) {
+            marv_can_msg m;
+            int timeout = (int)((next - now + 999) / 1000);
+            int r = marv_can_recv(&bus, &m, timeout);
+            if (r < 0) {
+                snprintf(err, errlen, "bus: %s", marv_can_error(&bus));
+                rc = MARV_SIM_LIVE_E_BUS;
+                break;
+            }
+            if (r == 1) {
+                const marv_can_frame *f = &m.frame;
+                publish_can(&io, f, 1, m.t_us);
+                if (f->id == MARV_PROTO_ID_STOP) {
+                    marv_msg_stop stop;
+                    if (marv_proto_unpack_stop(f, &stop) == MARV_OK && stop.request) {
+                        if (!estop) {
+                            fprintf(stderr, "marv_sim: STOP frame received at %.2f s: wheels stopped\n",
+                                    (double)(now - t0) * 1e-6);
+                        }
+                        estop = 1;
+                    }
+                } else if (f->id == MARV_PROTO_ID_WHEEL_CMD) {
+                    marv_msg_wheel_cmd c;
+                    if (marv_proto_checker_check(&chk_cmd, f, now_ms) == MARV_OK &&
+                        marv_proto_unpack_wheel_cmd(f, &c) == MARV_OK) {
+                        const double vl = (double)c.left_mm_s * 1e-3, vr = (double)c.right_mm_s * 1e-3;
+                        marv_wheel_cmd_t w;
+                        marv_cmd_watchdog_feed(&wd, now_ms);
+                        u_ref = c.enable ? 0.5 * (vl + vr) : 0.0;
+                        w_ref = c.enable ? (vr - vl) / pl.p.track : 0.0;
+                        cmds_accepted++;
+                        started = 1;
+                        w.utime = m.t_us;
+                        w.t_s = (double)(now - t0) * 1e-6;
+                        w.left_mps = vl;
+                        w.right_mps = vr;
+                        w.enable = c.enable ? 1 : 0;
+                        w.counter = (int16_t)c.counter;
+                        marv_wheel_cmd_t_publish(io.lcm, MARV_CHANNEL_WHEEL_CMD, &w);
+                    }
+                } else if (f->id == MARV_PROTO_ID_CTRL_STATUS1) {
+                    if (marv_proto_checker_check(&chk_st1, f, now_ms) == MARV_OK &&
+                        marv_proto_unpack_ctrl_status1(f, &s1) == MARV_OK) {
+                        have_s1 = 1;
+                    }
+                } else if (f->id == MARV_PROTO_ID_CTRL_STATUS2) {
+                    marv_msg_ctrl_status2 s2;
+                    if (have_s1 && marv_proto_checker_check(&chk_st2, f, now_ms) == MARV_OK &&
+                        marv_proto_unpack_ctrl_status2(f, &s2) == MARV_OK) {
+                        st.utime = m.t_us;
+                        st.t_s = (double)(now - t0) * 1e-6;
+                        st.mode = (int8_t)s1.mode;
+                        st.fault = (int16_t)(s1.faults & 0x7FFF);
+                        st.K1 = (double)s2.k1_milli * 1e-3;
+                        st.K2 = (double)cfg.gains.K2;
+                        st.ku = (double)s2.ku_milli * 1e-3;
+                        st.kw = (double)s2.kw_milli * 1e-3;
+                        st.cross_track_m = (double)s1.cross_track_mm * 1e-3;
+                        st.u0ref = (double)s1.u0ref_mm_s * 1e-3;
+                        st.w0ref = (double)s2.w0ref_mrad_s * 1e-3;
+                        marv_ctrl_status_t_publish(io.lcm, MARV_CHANNEL_CTRL_STATUS, &st);
+                        marv_sim_metrics_controller(&met, pl.t, (int)s1.mode, s1.faults, 0,
+                                                    st.K1 < cfg.gains.K1 - 1e-3, st.K1, st.ku, st.kw);
+                        have_s1 = 0;
+                    }
+                }
+            }
+            continue;
+        }
+        /* 2. the plant over one tick, with what the drive applies */
+        {
+            const int stopped = estop || marv_cmd_watchdog_expired(&wd, now_ms);
+            const double u = stopped ? 0.0 : u_ref, w = stopped ? 0.0 : w_ref;
+            if (started || opt->startup_timeout_s <= 0.0) {
+                rc = marv_sim_plant_step(&pl, u, w, (double)opt->tick_ms * 1e-3);
+                if (rc != MARV_SIM_OK) {
+                    snprintf(err, errlen, "plant: %s", marv_sim_strerror(rc));
+                    rc = MARV_SIM_BATCH_E_PLANT;
+                    break;
+                }
+                marv_sim_metrics_plant(&met, &pl, (double)opt->tick_ms * 1e-3);
+            } else if ((double)(now - t0) * 1e-6 > opt->startup_timeout_s) {
+                snprintf(err, errlen, "no valid WHEEL_CMD from the controller within %.0f s "
+                         "(is marv_controller running on this bus?)", opt->startup_timeout_s);
+                rc = MARV_SIM_LIVE_E_NO_CONTROLLER;
+                break;
+            } else {
+                /* wait for the controller: the clock of the run starts with its first command
+                 * (the sensor frames go out all the time: the controller starts from them) */
+                t0 += tick_us;
+                next_state += tick_us;
+                next_path += tick_us;
+            }
+        }
+        next += tick_us;
+        /* 3. sensors at 50 Hz */
+        if (now >= next_sensor) {
+            marv_can_frame f;
+            marv_msg_wheel_odom od;
+            marv_msg_hitch h;
+            marv_sim_sensors_sample(&sens, &pl, &meas);
+            memset(&od, 0, sizeof(od));
+            od.left_ticks = meas.wheel_ticks[0] & MARV_PROTO_TICKS_MASK;
+            od.right_ticks = meas.wheel_ticks[1] & MARV_PROTO_TICKS_MASK;
+            od.drive_enabled = (uint8_t)(!estop && !marv_cmd_watchdog_expired(&wd, now_ms));
+            od.cmd_timeout = (uint8_t)(started && marv_cmd_watchdog_expired(&wd, now_ms));
+            od.estop = (uint8_t)estop;
+            od.counter = c_odom;
+            c_odom = marv_proto_counter_next(c_odom);
+            if (marv_proto_pack_wheel_odom(&od, &f) == MARV_OK) {
+                bus_send(&io, &f);
+            }
+            memset(&h, 0, sizeof(h));
+            for (i = 1; i <= n && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
+                h.count[i - 1] = meas.hitch_count[i];
+                h.valid |= (uint8_t)(1u << (i - 1));
+            }
+            h.counter = c_hitch;
+            c_hitch = marv_proto_counter_next(c_hitch);
+            if (marv_proto_pack_hitch(&h, &f) == MARV_OK) {
+                bus_send(&io, &f);
+            }
+            next_sensor += (int64_t)opt->sensor_period_ms * 1000;
+        }
+        if (now >= next_state) {
+            publish_state(&io, &pl, pl.t);
+            next_state += (int64_t)opt->state_period_ms * 1000;
+        }
+        if (now >= next_path) {
+            marv_sim_metrics_path(&met, &pl, 0);
+            next_path += (int64_t)cfg.period_ms * 1000;
+        }
+        if (now >= next_hb) {
+            marv_can_frame f;
+            marv_msg_heartbeat hb;
+            hb.node_id = MARV_PROTO_NODE_DRIVE;
+            hb.state = estop ? MARV_PROTO_STATE_STOPPED : MARV_PROTO_STATE_OPERATIONAL;
+            hb.uptime_ms = now_ms;
+            hb.counter = c_hb;
+            c_hb = marv_proto_counter_next(c_hb);
+            if (marv_proto_pack_heartbeat(&hb, &f) == MARV_OK) {
+                bus_send(&io, &f);
+            }
+            next_hb += 1000000;
+        }
+        if (now >= next_info) {
+            publish_run_info(&io, sc, json);
+            next_info += 1000000;
+        }
+        if (pl.jackknifed || pl.t >= duration - 1e-9) {
+            break;
+        }
+        lcm_handle_timeout(io.lcm, 0);
+    }
+    if (rc == 0 || rc == MARV_SIM_OK) {
+        rc = MARV_OK;
+    }
+    publish_state(&io, &pl, pl.t);
+    marv_sim_metrics_finish(&met, &pl);
+    res->control_steps = cmds_accepted;
+    if (opt->stats_out != NULL) {
+        const marv_can_stats *cs = marv_can_get_stats(&bus);
+        fprintf(opt->stats_out,
+                "{\"wheel_cmd\": {\"accepted\": %u, \"bad_len\": %u, \"bad_crc\": %u, "
+                "\"repeated\": %u, \"stale\": %u, \"jump\": %u}, \"can\": {\"tx\": %llu, "
+                "\"rx\": %llu, \"tx_dropped\": %llu, \"tx_errors\": %llu}, \"estop\": %d}\n",
+                chk_cmd.stats.accepted, chk_cmd.stats.bad_len, chk_cmd.stats.bad_crc,
+                chk_cmd.stats.repeated, chk_cmd.stats.stale, chk_cmd.stats.jump,
+                (unsigned long long)cs->tx_frames, (unsigned long long)cs->rx_frames,
+                (unsigned long long)cs->tx_dropped, (unsigned long long)io.can_tx_errors, estop);
+    }
+    /* On a pty the controller is the only peer: keep the line open (and the wheels stopped)
+     * until it has stopped and closed its end, or 3 s, so it is not cut off mid-run. */
+    if (opt->pty_fd >= 0) {
+        const int64_t until = mono_us() + 3000000;
+        marv_can_msg m;
+        printf("marv_sim: run over, waiting for the controller to close the line\n");
+        fflush(stdout);
+        while (mono_us() < until && marv_can_recv(&bus, &m, 50) >= 0) {
+        }
+    }
+    free(json);
+    lcm_destroy(io.lcm);
+    marv_can_close(&bus);
+    return rc;
+}

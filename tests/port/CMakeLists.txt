@@ -1,0 +1,49 @@
+# Tests of the Linux port: the CAN transports (SLCAN over a pty pair runs anywhere; SocketCAN
+# skips with 77 where the kernel has no CAN, and runs for real where vcan0 exists, e.g. in the
+# user-mode-linux guest), plus the protocol's integer-only and DBC cross-checks.
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+if(NOT TARGET PkgConfig::CHECK)
+  pkg_check_modules(CHECK REQUIRED IMPORTED_TARGET check)
+endif()
+
+foreach(name test_slcan test_socketcan test_slcand)
+  add_executable(port_${name} ${name}.c)
+  target_link_libraries(port_${name} PRIVATE marv_linux_port PkgConfig::CHECK Threads::Threads)
+  set_target_properties(port_${name} PROPERTIES C_STANDARD 11 C_EXTENSIONS OFF)
+  marv_host_warnings(port_${name})
+  add_test(NAME port.${name} COMMAND port_${name})
+  set_tests_properties(port.${name} PROPERTIES LABELS "port" SKIP_RETURN_CODE 77 TIMEOUT 120
+                                               ENVIRONMENT "CK_FORK=yes")
+endforeach()
+
+# The protocol packer must be integer-only: compile marv_protocol.c once more with the FPU/SSE
+# registers forbidden, so any floating-point operation in it breaks the build.
+include(CheckCCompilerFlag)
+check_c_compiler_flag(-mgeneral-regs-only MARV_HAVE_GENERAL_REGS_ONLY)
+if(MARV_HAVE_GENERAL_REGS_ONLY)
+  add_library(marv_protocol_nofloat OBJECT ${PROJECT_SOURCE_DIR}/firmware/src/marv_protocol.c)
+  target_include_directories(marv_protocol_nofloat PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include)
+  target_compile_options(marv_protocol_nofloat PRIVATE -mgeneral-regs-only)
+  set_target_properties(marv_protocol_nofloat PROPERTIES C_STANDARD ${MARV_C_STANDARD}
+                                                         C_EXTENSIONS OFF)
+  marv_strict_warnings(marv_protocol_nofloat)
+endif()
+
+# DBC cross-check with cantools (tests/python/test_protocol_dbc.py), when the venv has
+# cantools and pytest; otherwise `tools/marv test` runs it (or it skips with a reason).
+set(_marv_py "${MARV_VENV}/bin/python")
+if(EXISTS "${_marv_py}")
+  execute_process(COMMAND "${_marv_py}" -c "import cantools, pytest"
+                  RESULT_VARIABLE _marv_py_rc OUTPUT_QUIET ERROR_QUIET)
+  if(_marv_py_rc EQUAL 0)
+    add_test(NAME port.protocol_dbc
+             COMMAND "${_marv_py}" -m pytest -q -p no:cacheprovider
+                     ${PROJECT_SOURCE_DIR}/tests/python/test_protocol_dbc.py
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(port.protocol_dbc PROPERTIES LABELS "port;python" TIMEOUT 300
+                         ENVIRONMENT "MARV_BUILD_DIR=${CMAKE_BINARY_DIR}")
+  else()
+    message(STATUS "marv: ${MARV_VENV} lacks cantools/pytest; port.protocol_dbc not added")
+  endif()
+endif()

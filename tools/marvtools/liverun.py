@@ -1,0 +1,235 @@
+"""`tools/marv run`: the live closed loop on a real bus, logged.
+
+Three processes that only talk over the bus: `marv_sim live` (the plant as the robot's drive and
+hitch encoders, publishing over LCM), `marv_controller` (the firmware's Linux port) and
+`lcm-logger` (the whole run in one LCM log). The bus is SocketCAN (an existing interface, or
+vcan0 created where the kernel can), a Linux guest with vcan (user-mode-linux or a KVM guest,
+see marvtools.guest) where this kernel has no CAN, or SLCAN on a pseudo-terminal pair
+(`--bus pty`, no CAN in the kernel needed).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from marvtools import OUT, ROOT, VENV, build_dir
+
+DEFAULT_SCENARIO = ROOT / "scenarios" / "paper_a_perp.json"
+DEFAULT_LCM = "udpm://239.255.76.67:7667?ttl=0"
+GUEST_BUSES = ("uml", "kvm", "guest")
+
+
+class RunError(Exception):
+    def __init__(self, message: str, code: int = 1) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", metavar="SCENARIO", nargs="?", default=str(DEFAULT_SCENARIO),
+                   help=f"scenario file (default: {DEFAULT_SCENARIO.relative_to(ROOT)})")
+    p.add_argument("--bus", default="auto", metavar="auto|IFACE|uml|kvm|pty",
+                   help="auto (default): an existing CAN interface, else vcan0 created here, else "
+                        "a Linux guest with vcan; IFACE: that SocketCAN interface; uml/kvm: the "
+                        "guest; pty: SLCAN over a pseudo-terminal pair")
+    p.add_argument("--duration", type=float, metavar="S", help="override the scenario's duration")
+    p.add_argument("--method", metavar="M", help="override the gain-adjustment method")
+    p.add_argument("--case", metavar="NAME", help="the case of a multi-case file")
+    p.add_argument("--log", metavar="FILE", help="the LCM log (default: OUT/run.lcmlog)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: out/run/NAME_METHOD)")
+    p.add_argument("--lcm", metavar="URL", help=f"LCM URL (default $LCM_DEFAULT_URL or {DEFAULT_LCM})")
+
+
+def _can_interfaces() -> list[str]:
+    """SocketCAN interfaces that are up (ARPHRD_CAN = 280)."""
+    found = []
+    for d in sorted(Path("/sys/class/net").glob("*")):
+        try:
+            if (d / "type").read_text().strip() == "280" and \
+                    (d / "operstate").read_text().strip() in ("up", "unknown"):
+                found.append(d.name)
+        except OSError:
+            continue
+    return found
+
+
+def _try_create_vcan(name: str = "vcan0") -> bool:
+    if Path(f"/sys/class/net/{name}").exists():
+        subprocess.run(["ip", "link", "set", "up", name], capture_output=True)
+        return name in _can_interfaces()
+    if os.geteuid() != 0:
+        return False
+    subprocess.run(["modprobe", "vcan"], capture_output=True)
+    r = subprocess.run(["ip", "link", "add", "dev", name, "type", "vcan"], capture_output=True)
+    if r.returncode != 0:
+        return False
+    subprocess.run(["ip", "link", "set", "up", name], capture_output=True)
+    return name in _can_interfaces()
+
+
+def choose_bus(bus: str) -> tuple[str, str]:
+    """Returns (kind, spec): kind "socketcan" (spec = interface), "pty", or "guest" (spec = the
+    backend). Raises RunError naming what to install when nothing works."""
+    if bus == "pty":
+        return "pty", "pty"
+    if bus in GUEST_BUSES:
+        return "guest", "auto" if bus == "guest" else bus
+    if bus != "auto":
+        if not Path(f"/sys/class/net/{bus}").exists():
+            raise RunError(f"--bus {bus}: no such network interface (ip link show)", 2)
+        return "socketcan", bus
+    ifaces = _can_interfaces()
+    if ifaces:
+        return "socketcan", ifaces[0]
+    if _try_create_vcan():
+        return "socketcan", "vcan0"
+    from marvtools import guest
+
+    backend, why = guest.available()
+    if backend is not None:
+        return "guest", backend
+    raise RunError("no CAN bus is possible here: this kernel has no SocketCAN (no vcan), and no "
+                   f"Linux guest with vcan can be started ({why}). Install user-mode-linux, or "
+                   "qemu-system-x86 with /dev/kvm (tools/marv setup does), load vcan "
+                   "(sudo modprobe vcan), or use --bus pty (SLCAN over a pseudo-terminal).", 1)
+
+
+def _programs() -> tuple[Path, Path, Path]:
+    b = build_dir()
+    sim, ctl = b / "sim_host" / "marv_sim", b / "sim_host" / "marv_controller"
+    logger = VENV / "bin" / "lcm-logger"
+    for p in (sim, ctl):
+        if not p.exists():
+            raise RunError(f"{p} is not built: run `tools/marv build`", 2)
+    if not logger.exists():
+        raise RunError(f"{logger} is missing: run `tools/marv setup`", 2)
+    return sim, ctl, logger
+
+
+def _stop(proc: subprocess.Popen[Any] | None, sig: int = signal.SIGTERM, timeout: float = 5.0) -> None:
+    if proc is None or proc.poll() is not None:
+        return
+    try:
+        proc.send_signal(sig)
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_url: str,
+              duration: float | None, method: str | None, case: str | None) -> dict[str, Any]:
+    """The closed loop on a bus this machine has (SocketCAN interface or a pty pair)."""
+    sim, ctl, logger = _programs()
+    out.mkdir(parents=True, exist_ok=True)
+    log.parent.mkdir(parents=True, exist_ok=True)
+    result_file = out / "result.json"
+    result_file.unlink(missing_ok=True)
+    common: list[str] = []
+    if method:
+        common += ["--method", method]
+    if case:
+        common += ["--case", case]
+    env = dict(os.environ, LCM_DEFAULT_URL=lcm_url)
+    procs: list[subprocess.Popen[Any]] = []
+    sim_p = ctl_p = log_p = None
+    try:
+        log_p = subprocess.Popen([str(logger), "-f", "-l", lcm_url, str(log)],
+                                 stdout=(out / "lcm-logger.txt").open("w"),
+                                 stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        procs.append(log_p)
+        time.sleep(0.3)
+        sim_cmd = [str(sim), "live", scenario, "--bus", spec if kind == "socketcan" else "pty",
+                   "--lcm", lcm_url, "--json", str(result_file), "--stats", *common]
+        if duration:
+            sim_cmd += ["--duration", repr(duration)]
+        sim_p = subprocess.Popen(sim_cmd, stdout=subprocess.PIPE, stderr=(out / "sim.txt").open("w"),
+                                 text=True, env=env, start_new_session=True)
+        procs.append(sim_p)
+        assert sim_p.stdout is not None
+        if kind == "pty":
+            first = sim_p.stdout.readline().split()
+            if len(first) != 2 or first[0] != "PTY":
+                raise RunError(f"marv_sim did not open a pty: {(out / 'sim.txt').read_text()[-500:]}")
+            bus_args = ["--serial", first[1]]
+        else:
+            bus_args = ["--can", spec]
+        ctl_dur = (duration or 0.0)
+        ctl_cmd = [str(ctl), *bus_args, "--scenario", scenario, "--timing", str(out / "timing.txt"),
+                   *common]
+        if ctl_dur:
+            ctl_cmd += ["--duration", repr(ctl_dur + 2.0)]
+        ctl_p = subprocess.Popen(ctl_cmd, stdout=(out / "controller.txt").open("w"),
+                                 stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        procs.append(ctl_p)
+        lines = []
+        for line in sim_p.stdout:
+            line = line.rstrip("\n")
+            lines.append(line)
+            if line.startswith("marv_sim: run over"):
+                _stop(ctl_p)                   # the controller commands a stop and exits
+            elif line.strip():
+                print(line)
+        sim_rc = sim_p.wait()
+        _stop(ctl_p)
+        time.sleep(0.3)                        # let the logger take the last messages
+        _stop(log_p, signal.SIGINT)
+        if sim_rc != 0 or not result_file.exists():
+            err = (out / "sim.txt").read_text()[-800:]
+            raise RunError(f"marv_sim live failed (exit {sim_rc}): {err.strip()}",
+                           2 if sim_rc == 2 else 1)
+        res = json.loads(result_file.read_text())
+        stats = [ln for ln in (out / "sim.txt").read_text().splitlines() if ln.startswith("{")]
+        if stats:
+            res["bus_stats"] = json.loads(stats[-1])
+        res["bus"] = spec if kind == "socketcan" else "pty (SLCAN)"
+        res["log"] = str(log)
+        res["controller_exit"] = ctl_p.returncode
+        result_file.write_text(json.dumps(res, indent=1) + "\n")
+        return res
+    finally:
+        for p in reversed(procs):
+            _stop(p, signal.SIGKILL if p.poll() is None and p is not log_p else signal.SIGINT, 2.0)
+
+
+def main(args: argparse.Namespace) -> int:
+    scenario = str(Path(args.scenario).resolve())
+    name = Path(scenario).stem
+    out = Path(args.out).resolve() if args.out else OUT / "run" / f"{name}_{args.method or 'scenario'}"
+    log = Path(args.log).resolve() if args.log else out / "run.lcmlog"
+    lcm_url = args.lcm or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_LCM
+    try:
+        if not Path(scenario).exists():
+            raise RunError(f"scenario error: {scenario}: cannot open: No such file or directory", 2)
+        kind, spec = choose_bus(args.bus)
+        print(f"[run] bus: {'a Linux guest (' + spec + ') with vcan0' if kind == 'guest' else spec}; "
+              f"files in {out}")
+        if kind == "guest":
+            from marvtools import guest
+
+            inner = [sys.executable, "-m", "marvtools", "run", scenario, "--bus", "vcan0",
+                     "--out", str(out), "--log", str(log), "--lcm", lcm_url]
+            for opt, val in (("--duration", args.duration), ("--method", args.method),
+                             ("--case", args.case)):
+                if val is not None:
+                    inner += [opt, str(val)]
+            env = {"PYTHONPATH": str(ROOT / "tools"), "MARV_NO_SETUP": "1",
+                   "MARV_BUILD_DIR": str(build_dir())}
+            r = guest.run(shlex.join(inner), cwd=str(ROOT), env=env, backend=spec, timeout=1800)
+            sys.stdout.write(r.output)
+            return r.returncode
+        run_local(scenario, kind, spec, out, log, lcm_url=lcm_url, duration=args.duration,
+                  method=args.method, case=args.case)
+        print(f"[run] result {out / 'result.json'}; log {log}")
+        return 0
+    except RunError as e:
+        print(f"tools/marv run: {e}", file=sys.stderr)
+        return e.code
