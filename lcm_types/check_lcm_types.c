@@ -43,6 +43,8 @@ static void fill_state(marv_state_t *s, double *x, double *y, double *psi, doubl
     s->xc = -0.6;
     s->yc = -3.1;
     s->jackknife = 1;
+    s->u_drive_mps = -0.35;
+    s->w_drive_rps = 0.05;
 }
 
 static void check_state_roundtrip(void)
@@ -53,10 +55,11 @@ static void check_state_roundtrip(void)
     int n, m, i;
 
     fill_state(&s, x, y, psi, gamma);
-    /* 8 fingerprint + 8 utime + 8 t_s + 1 + 1 + 3 arrays * 3 * 8 + 2 * 8 + 6 * 8 + 1 boolean */
-    CHECK(marv_state_t_encoded_size(&s) == 163);
+    /* 8 fingerprint + 8 utime + 8 t_s + 1 + 1 + 3 arrays * 3 * 8 + 2 * 8 + 6 * 8 + 1 boolean
+     * + 2 * 8 (drive) */
+    CHECK(marv_state_t_encoded_size(&s) == 179);
     n = marv_state_t_encode(buf, 0, (int)sizeof buf, &s);
-    CHECK(n == 163);
+    CHECK(n == 179);
     m = marv_state_t_decode(buf, 0, n, &d);
     CHECK(m == n);
     if (m != n) return;
@@ -66,6 +69,7 @@ static void check_state_roundtrip(void)
     for (i = 0; i < 2; i++) CHECK(d.gamma[i] == gamma[i]);
     CHECK(d.u0 == -0.35 && d.w0 == 0.05 && d.xc == -0.6 && d.yc == -3.1);
     CHECK(d.wheel_left_mps == -0.3 && d.wheel_right_mps == -0.4 && d.jackknife == 1);
+    CHECK(d.u_drive_mps == -0.35 && d.w_drive_rps == 0.05);
     marv_state_t_decode_cleanup(&d);
 
     /* A truncated buffer must be rejected, not read past. Note: lcm-gen's C decoder does not

@@ -17,6 +17,7 @@ struct marv_sim_lcmlog {
     long events;
     unsigned errors;
     int16_t counter;
+    double u_drive, w_drive;
     char method[32];
     char name[MARV_SIM_SCENARIO_NAME_MAX];
     unsigned char buf[4096];
@@ -110,6 +111,8 @@ static void on_state(void *ctx, const marv_sim_plant_output *o)
     s.xc = o->xc;
     s.yc = o->yc;
     s.jackknife = o->jackknife_now ? 1 : 0;
+    s.u_drive_mps = l->u_drive;
+    s.w_drive_rps = l->w_drive;
     len = marv_state_t_encode(l->buf, 0, (int)sizeof(l->buf), &s);
     write_event(l, MARV_CHANNEL_STATE, s.utime, len);
 }
@@ -122,6 +125,8 @@ static void on_control(void *ctx, const marv_sim_step_info *si)
     marv_ctrl_status_t st;
     int len;
     const int64_t ut = usec(si->t_s);
+    l->u_drive = si->u_drive;
+    l->w_drive = si->w_drive;
     w.utime = ut;
     w.t_s = si->t_s;
     w.left_mps = c->v_left_mps;

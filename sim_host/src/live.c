@@ -58,6 +58,8 @@ typedef struct {
     marv_can_transport *bus;
     int64_t t0_wall_us;
     uint64_t can_tx_errors;
+    int closed;
+    double u_drive, w_drive; /* what the drive applies to the plant now */
 } live_io;
 
 static void publish_can(live_io *io, const marv_can_frame *f, int rx, int64_t utime)
@@ -76,6 +78,9 @@ static void publish_can(live_io *io, const marv_can_frame *f, int rx, int64_t ut
 
 static void bus_send(live_io *io, const marv_can_frame *f)
 {
+    if (io->closed) {
+        return;
+    }
     if (marv_can_send(io->bus, f) != 0) {
         io->can_tx_errors++;
     }
@@ -113,6 +118,8 @@ static void publish_state(live_io *io, const marv_sim_plant *pl, double t_run)
     s.xc = o.xc;
     s.yc = o.yc;
     s.jackknife = pl->jackknifed ? 1 : 0;
+    s.u_drive_mps = io->u_drive;
+    s.w_drive_rps = io->w_drive;
     marv_state_t_publish(io->lcm, MARV_CHANNEL_STATE, &s);
 }
 
@@ -157,7 +164,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     marv_cmd_watchdog wd;
     marv_ctrl_status_t st;
     marv_msg_ctrl_status1 s1;
-    int have_s1 = 0, rc, i, n, estop = 0, started = 0;
+    int have_s1 = 0, rc, i, n, estop = 0, started = 0, line_closed = 0;
     uint8_t c_odom = 0, c_hitch = 0, c_hb = 0;
     double u_ref = 0.0, w_ref = 0.0, duration = sc->duration_s;
     int64_t t0, next, next_sensor, next_state, next_info, next_hb, next_path;
@@ -240,7 +247,22 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
         if (now < next) {
             marv_can_msg m;
             int timeout = (int)((next - now + 999) / 1000);
-            int r = marv_can_recv(&bus, &m, timeout);
+            int r;
+            if (line_closed) {
+                struct timespec ts = {0, (long)((next - now) * 1000)};
+                nanosleep(&ts, NULL);
+                continue;
+            }
+            r = marv_can_recv(&bus, &m, timeout);
+            if (r == MARV_CAN_E_CLOSED) {
+                /* the controller's end of the serial line went away: a lost link; the drive
+                 * stops the wheels through its command timeout and the run goes on */
+                fprintf(stderr, "marv_sim: the serial line was closed by the peer at %.2f s\n",
+                        (double)(now - t0) * 1e-6);
+                line_closed = 1;
+                io.closed = 1;
+                continue;
+            }
             if (r < 0) {
                 snprintf(err, errlen, "bus: %s", marv_can_error(&bus));
                 rc = MARV_SIM_LIVE_E_BUS;
@@ -310,6 +332,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
         {
             const int stopped = estop || marv_cmd_watchdog_expired(&wd, now_ms);
             const double u = stopped ? 0.0 : u_ref, w = stopped ? 0.0 : w_ref;
+            marv_sim_plant_saturate(&pl.p, u, w, &io.u_drive, &io.w_drive);
             if (started || opt->startup_timeout_s <= 0.0) {
                 rc = marv_sim_plant_step(&pl, u, w, (double)opt->tick_ms * 1e-3);
                 if (rc != MARV_SIM_OK) {
@@ -410,7 +433,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     }
     /* On a pty the controller is the only peer: keep the line open (and the wheels stopped)
      * until it has stopped and closed its end, or 3 s, so it is not cut off mid-run. */
-    if (opt->pty_fd >= 0) {
+    if (opt->pty_fd >= 0 && !line_closed) {
         const int64_t until = mono_us() + 3000000;
         marv_can_msg m;
         printf("marv_sim: run over, waiting for the controller to close the line\n");

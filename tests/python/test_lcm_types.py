@@ -32,6 +32,7 @@ def _state(marv):
     s.wheel_left_mps, s.wheel_right_mps = -0.3, -0.4
     s.xc, s.yc = -0.6, -3.1
     s.jackknife = True
+    s.u_drive_mps, s.w_drive_rps = -0.35, 0.05
     return s
 
 
@@ -39,10 +40,11 @@ def test_state_roundtrip(marv):
     s = _state(marv)
     data = s.encode()
     # 8 fingerprint + 8 utime + 8 t_s + 1 + 1 + 3 arrays * 3 * 8 + 2 * 8 + 6 * 8 + 1 boolean
-    assert len(data) == 163
+    # + 2 * 8 (the drive's applied command)
+    assert len(data) == 179
     d = marv.state_t.decode(data)
     for f in ("utime", "t_s", "n_trailers", "n_elements", "u0", "w0", "wheel_left_mps",
-              "wheel_right_mps", "xc", "yc", "jackknife"):
+              "wheel_right_mps", "xc", "yc", "jackknife", "u_drive_mps", "w_drive_rps"):
         assert getattr(d, f) == getattr(s, f), f
     assert list(d.x) == s.x and list(d.y) == s.y and list(d.psi) == s.psi
     assert list(d.gamma) == s.gamma
