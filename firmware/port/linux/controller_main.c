@@ -422,6 +422,22 @@ int main(int argc, char **argv)
     if (timing != NULL) {
         fclose(timing);
     }
+    {
+        const marv_proto_rx_stats *a = &s.chk_odom.stats, *b = &s.chk_hitch.stats;
+        const marv_can_stats *cs = marv_can_get_stats(&l.bus);
+        fprintf(stderr,
+                "marv_controller: received WHEEL_ODOM %u ok (rejected: %u length, %u CRC, %u "
+                "repeated, %u stale, %u jump), HITCH %u ok (rejected: %u length, %u CRC, %u "
+                "repeated, %u stale, %u jump); bus rx %llu, malformed %llu, garbage bytes %llu\n",
+                a->accepted, a->bad_len, a->bad_crc, a->repeated, a->stale, a->jump, b->accepted,
+                b->bad_len, b->bad_crc, b->repeated, b->stale, b->jump,
+                (unsigned long long)cs->rx_frames, (unsigned long long)cs->rx_malformed,
+                (unsigned long long)cs->rx_garbage_bytes);
+        if (out.faults != 0u) {
+            fprintf(stderr, "marv_controller: ended in mode %d with faults 0x%x\n", (int)out.mode,
+                    (unsigned)out.faults);
+        }
+    }
     if (g_signal) {
         fprintf(stderr, "marv_controller: %s: stop commanded, exiting\n",
                 g_signal == SIGINT ? "SIGINT" : "SIGTERM");

@@ -1,0 +1,137 @@
+"""Live closed loop over a real transport on this host: SLCAN on a pseudo-terminal pair (no CAN
+in the kernel needed). marv_sim live and marv_controller are separate processes that talk only
+over the line; lcm-logger records the run. Checks: the outcome matches batch mode for the same
+scenario (same jackknife flag, max |gamma| within 3 deg, final cross-track within 5 cm); killing
+marv_controller makes the drive stop within 300 ms; the log is readable by the plot tools.
+These run in real time (about 30 s in all)."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from marvtools import ROOT, VENV, build_dir, simrun
+
+SIM = build_dir() / "sim_host" / "marv_sim"
+CTL = build_dir() / "sim_host" / "marv_controller"
+pytestmark = pytest.mark.skipif(not (SIM.exists() and CTL.exists()),
+                                reason="marv_sim / marv_controller not built")
+
+# the chain backs round the circle r = 3 m from a start 0.3 m outside it (a turn-in manoeuvre)
+CIRCLE = {
+    "name": "live_circle", "path": {"type": "circle", "r_m": 3.0}, "speed_mps": -0.35,
+    "duration_s": 12, "method": "paper", "sensors": "encoders",
+    "initial": {"x_m": 3.3, "y_m": 0.0, "heading_deg": 90.0, "gamma1_deg": 0.0, "gamma2_deg": 0.0},
+}
+
+
+def marv_run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, MARV_NO_SETUP="1", PYTHONPATH=str(ROOT / "tools"))
+    return subprocess.run([sys.executable, "-m", "marvtools", "run", *args], capture_output=True,
+                          text=True, env=env, cwd=ROOT, timeout=timeout)
+
+
+def read_log(path: Path) -> dict[str, list]:
+    import lcm
+
+    from marvtools import lcmtypes
+
+    marv = lcmtypes.import_types()
+    types = {"MARV_STATE": marv.state_t, "MARV_WHEEL_CMD": marv.wheel_cmd_t}
+    out: dict[str, list] = {k: [] for k in types}
+    for ev in lcm.EventLog(str(path), "r"):
+        if ev.channel in types:
+            out[ev.channel].append((ev.timestamp, types[ev.channel].decode(ev.data)))
+    return out
+
+
+def test_live_over_pty_matches_batch(tmp_path: Path) -> None:
+    scen = tmp_path / "circle.json"
+    scen.write_text(json.dumps(CIRCLE))
+    r = marv_run(str(scen), "--bus", "pty", "--out", str(tmp_path / "run"))
+    assert r.returncode == 0, r.stderr + r.stdout
+    assert "live_circle [paper]: no jackknife" in r.stdout
+    live = json.loads((tmp_path / "run" / "result.json").read_text())
+    batch = simrun.run_case(str(scen), 0, None)
+    for key in simrun.RESULT_KEYS:
+        assert key in live
+    assert live["jackknife"] == batch["jackknife"]
+    for g_live, g_batch in zip(live["max_abs_gamma_deg"], batch["max_abs_gamma_deg"]):
+        assert abs(g_live - g_batch) <= 3.0, (live, batch)
+    assert abs(live["final_cross_track_m"] - batch["final_cross_track_m"]) <= 0.05
+    assert live["sim_time_s"] == pytest.approx(12.0, abs=0.05)
+    stats = live["bus_stats"]["wheel_cmd"]
+    assert stats["accepted"] >= 115                    # 10 Hz for 12 s
+    assert stats["bad_crc"] == stats["bad_len"] == stats["stale"] == stats["repeated"] == 0
+    assert live["controller_exit"] == 0                # stopped by SIGTERM, commanded a stop
+    # the log holds the whole run and the plotting tools read it
+    log = read_log(tmp_path / "run" / "run.lcmlog")
+    assert len(log["MARV_STATE"]) >= 50 * 11           # >= 50 Hz
+    assert len(log["MARV_WHEEL_CMD"]) >= 115
+    from marvtools import plot
+
+    figs = plot.plot_log(tmp_path / "run" / "run.lcmlog", tmp_path / "fig")
+    assert len(figs) == 5
+
+
+def test_killing_the_controller_stops_the_drive_within_300_ms(tmp_path: Path) -> None:
+    logger = VENV / "bin" / "lcm-logger"
+    scen = tmp_path / "circle.json"
+    scen.write_text(json.dumps({**CIRCLE, "duration_s": 6}))
+    url = "udpm://239.255.76.67:7667?ttl=0"
+    log = tmp_path / "kill.lcmlog"
+    lg = subprocess.Popen([str(logger), "-f", "-l", url, str(log)], stdout=subprocess.DEVNULL,
+                          stderr=subprocess.DEVNULL)
+    time.sleep(0.3)
+    sim = subprocess.Popen([str(SIM), "live", str(scen), "--bus", "pty", "--lcm", url],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert sim.stdout is not None
+        pty = sim.stdout.readline().split()[1]
+        ctl = subprocess.Popen([str(CTL), "--serial", pty, "--scenario", str(scen)],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(3.0)
+        ctl.send_signal(signal.SIGKILL)              # no chance to command a stop
+        ctl.wait()
+        out, err = sim.communicate(timeout=30)
+        assert sim.returncode == 0, err
+        assert "closed by the peer" in err
+    finally:
+        for p in (sim,):
+            if p.poll() is None:
+                p.kill()
+        time.sleep(0.3)
+        lg.send_signal(signal.SIGINT)
+        lg.wait(timeout=5)
+    data = read_log(log)
+    t_last_cmd = data["MARV_WHEEL_CMD"][-1][0]
+    moving_before = [s for t, s in data["MARV_STATE"] if t < t_last_cmd]
+    assert any(abs(s.u_drive_mps) > 0.05 for s in moving_before)
+    stopped = [t for t, s in data["MARV_STATE"]
+               if t > t_last_cmd and s.u_drive_mps == 0.0 and s.w_drive_rps == 0.0]
+    assert stopped, "the drive never stopped"
+    delay_ms = (stopped[0] - t_last_cmd) / 1000.0
+    # 300 ms watchdog; MARV_STATE is sampled every 20 ms
+    assert delay_ms <= 300.0 + 25.0, delay_ms
+    # and it stays stopped
+    assert all(s.u_drive_mps == 0.0 for t, s in data["MARV_STATE"] if t > stopped[0])
+
+
+def test_run_reports_a_missing_interface(tmp_path: Path) -> None:
+    r = marv_run(str(ROOT / "scenarios" / "paper_a_perp.json"), "--bus", "nosuchcan0",
+                 "--out", str(tmp_path))
+    assert r.returncode == 2 and "no such network interface" in r.stderr
+
+
+def test_run_rejects_a_broken_scenario(tmp_path: Path) -> None:
+    f = tmp_path / "bad.json"
+    f.write_text('{"name": "x"}')
+    r = marv_run(str(f), "--bus", "pty", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "scenario error" in r.stderr and "Traceback" not in r.stderr
