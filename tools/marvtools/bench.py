@@ -35,6 +35,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-sweep", action="store_true", help="skip the sweep benchmark")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="sweep workers (default: all cores)")
+    p.add_argument("--live-duration", type=float, default=60.0, metavar="S",
+                   help="length of the live timing runs (default 60 s)")
+    p.add_argument("--live-bus", action="append", metavar="BUS",
+                   help="buses for the live timing runs (default: pty, and a guest's vcan0 when "
+                        "one can be started; repeatable)")
+    p.add_argument("--no-live", action="store_true", help="skip the live timing runs")
 
 
 def bench_batch() -> dict[str, Any]:
@@ -77,6 +83,74 @@ def bench_sweep(n: int, workers: int | None) -> dict[str, Any]:
     }
 
 
+def _pct(xs: list[float], q: float) -> float:
+    from marvtools.simrun import _percentile
+
+    return round(_percentile(xs, q), 3)
+
+
+def live_timing(out: Path) -> dict[str, Any]:
+    """Control-period jitter and sensor-to-command latency of a live run (its folder).
+
+    Period: the intervals between consecutive WHEEL_CMD frames as the simulator received them
+    (bus time stamps: the kernel's on SocketCAN), against 100 ms. Schedule: the start of each
+    control step against its absolute deadline. Sensor-to-command: from the receive time stamp
+    of the newest sensor frame the step used to the sending of its command; the sensors run
+    free at 50 Hz and the controller on its own 10 Hz schedule, so this is the sensor data's
+    age at the command (0..20 ms by design), not a processing delay."""
+    import lcm
+
+    from marvtools import lcmtypes
+
+    marv = lcmtypes.import_types()
+    utimes = []
+    for ev in lcm.EventLog(str(out / "run.lcmlog"), "r"):
+        if ev.channel == "MARV_WHEEL_CMD":
+            utimes.append(marv.wheel_cmd_t.decode(ev.data).utime)
+    periods = [abs((b - a) / 1000.0 - 100.0) for a, b in zip(utimes, utimes[1:])]
+    rows = [list(map(int, ln.split())) for ln in (out / "timing.txt").read_text().splitlines()
+            if ln.strip()]
+    sched = [(r[1] - r[0]) / 1000.0 for r in rows]
+    lat = [(r[2] - r[3]) / 1000.0 for r in rows if r[3] > 0]
+    res = json.loads((out / "result.json").read_text())
+    return {
+        "bus": res.get("bus"), "commands": len(utimes),
+        "period_jitter_ms": {"p50": _pct(periods, 50), "p99": _pct(periods, 99),
+                             "max": round(max(periods), 3) if periods else None},
+        "schedule_lateness_ms": {"p50": _pct(sched, 50), "p99": _pct(sched, 99),
+                                 "max": round(max(sched), 3) if sched else None},
+        "sensor_to_command_ms": {"p50": _pct(lat, 50), "p99": _pct(lat, 99)},
+        "frames_lost": {k: v for k, v in res.get("bus_stats", {}).get("wheel_cmd", {}).items()
+                        if k != "accepted"},
+        "commands_accepted": res.get("bus_stats", {}).get("wheel_cmd", {}).get("accepted"),
+        "outcome": {k: res[k] for k in ("jackknife", "max_abs_gamma_deg", "final_mode")},
+    }
+
+
+def bench_live(duration: float, buses: list[str] | None) -> dict[str, Any]:
+    from marvtools import guest
+
+    if not buses:
+        buses = ["pty"]
+        backend, _ = guest.available()
+        if backend is not None:
+            buses.append(backend)
+    figures: dict[str, Any] = {}
+    for bus in buses:
+        out = ROOT / "out" / "bench" / f"live_{bus}"
+        r = subprocess.run([sys.executable, "-m", "marvtools", "run",
+                            str(ROOT / "scenarios" / "bench_lemniscate.json"), "--bus", bus,
+                            "--duration", str(duration), "--out", str(out)],
+                           capture_output=True, text=True,
+                           env=dict(os.environ, MARV_NO_SETUP="1",
+                                    PYTHONPATH=str(ROOT / "tools")))
+        if r.returncode != 0:
+            figures[bus] = {"error": (r.stderr or r.stdout).strip()[-400:]}
+            continue
+        figures[bus] = live_timing(out)
+    return figures
+
+
 def bench_cross() -> dict[str, Any] | None:
     import shutil
 
@@ -107,6 +181,19 @@ def main(args: argparse.Namespace) -> int:
         print(f"  sweep: {s['sweep_runs']} runs on {s['sweep_workers']} workers in {s['sweep_wall_s']} s "
               f"(goal <= 60 s for 1000 cases); peak memory per worker {s['worker_maxrss_mib']} MiB "
               f"(goal <= 20 MiB)")
+    if not args.no_live:
+        print(f"[bench] live timing: {args.live_duration:.0f}-s closed-loop runs on the bus ...")
+        figures["live"] = bench_live(args.live_duration, args.live_bus)
+        for bus, f in figures["live"].items():
+            if "error" in f:
+                print(f"  {bus}: {f['error']}")
+                continue
+            pj, sl, lt = f["period_jitter_ms"], f["schedule_lateness_ms"], f["sensor_to_command_ms"]
+            print(f"  {bus} ({f['bus']}): {f['commands']} commands; period jitter vs 100 ms p50 "
+                  f"{pj['p50']} p99 {pj['p99']} max {pj['max']} ms (goal p99 <= 1 ms on a host "
+                  f"vcan); step lateness p50 {sl['p50']} p99 {sl['p99']} ms; sensor-to-command "
+                  f"p50 {lt['p50']} p99 {lt['p99']} ms (goal p99 <= 2 ms); rejected frames "
+                  f"{f['frames_lost']}")
     cross = bench_cross()
     if cross is not None:
         figures["cross"] = cross
