@@ -253,6 +253,17 @@ START_TEST(test_invalid_params)
 }
 END_TEST
 
+START_TEST(test_sample_newer_than_now_is_fresh)
+{
+    /* a frame stamped 3 ms after the step's clock was read is not 49 days old */
+    marv_supervisor s = following();
+    marv_supervisor_inputs in = healthy(1003u);
+    ck_assert_uint_eq(marv_elapsed_ms(1000u, 1003u), 0u);
+    ck_assert_uint_eq(marv_elapsed_ms(5u, 0xFFFFFFFBu), 10u); /* across the wrap */
+    ck_assert_uint_eq(marv_supervisor_check(&s, 1000u, &in), 0u);
+}
+END_TEST
+
 static Suite *supervisor_suite(void)
 {
     Suite *su = suite_create("supervisor");
@@ -263,6 +274,7 @@ static Suite *supervisor_suite(void)
     tcase_add_test(tc, test_jackknife_predicted);
     tcase_add_test(tc, test_stale_inputs);
     tcase_add_test(tc, test_stale_across_clock_wrap);
+    tcase_add_test(tc, test_sample_newer_than_now_is_fresh);
     tcase_add_test(tc, test_nonfinite_and_range);
     tcase_add_test(tc, test_saturation_keeps_curvature);
     tcase_add_test(tc, test_saturation_off);

@@ -133,7 +133,13 @@ int marv_supervisor_enabled(const marv_supervisor *s);
 /** Non-zero in FOLLOWING only: the path-following command is applied. */
 int marv_supervisor_following(const marv_supervisor *s);
 
-/** Elapsed ms from `then` to `now`, correct across uint32 wrap-around. */
-static inline uint32_t marv_elapsed_ms(uint32_t now, uint32_t then) { return (uint32_t)(now - then); }
+/** Elapsed ms from `then` to `now`, correct across uint32 wrap-around. A `then` slightly after
+ *  `now` (a sample time-stamped after the step's clock was read; any difference that is
+ *  negative as a signed 32-bit number) counts as 0 elapsed, not as 49 days. */
+static inline uint32_t marv_elapsed_ms(uint32_t now, uint32_t then)
+{
+    const uint32_t d = (uint32_t)(now - then);
+    return (d > 0x7FFFFFFFu) ? 0u : d;
+}
 
 #endif /* MARV_SUPERVISOR_H */

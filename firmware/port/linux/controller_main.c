@@ -51,6 +51,8 @@ static const char usage[] =
     "  --case NAME      the case of a multi-case file (default: the first)\n"
     "  --method M       override the scenario's gain-adjustment method\n"
     "  --duration S     stop after S seconds (default: the scenario's duration + 1 s)\n"
+    "  --stale-periods N  sensor data older than N control periods stops the vehicle\n"
+    "                   (default 3 = 300 ms; more only for slow emulated machines)\n"
     "  --timing FILE    one line per control step: deadline and start of the step (monotonic\n"
     "                   us), the command's send time and the newest sensor frame's receive time\n"
     "                   stamp (realtime us, kernel stamp on SocketCAN): jitter and latency\n"
@@ -59,6 +61,7 @@ static const char usage[] =
 typedef struct {
     const char *can, *serial, *scenario, *case_name, *method, *timing;
     double duration;
+    long stale_periods;
 } options;
 
 static int parse(int argc, char **argv, options *o)
@@ -83,6 +86,13 @@ static int parse(int argc, char **argv, options *o)
             o->method = argv[++i];
         } else if (strcmp(a, "--timing") == 0 && v) {
             o->timing = argv[++i];
+        } else if (strcmp(a, "--stale-periods") == 0 && v) {
+            char *end;
+            o->stale_periods = strtol(argv[++i], &end, 10);
+            if (end == argv[i] || *end != '\0' || o->stale_periods < 1 || o->stale_periods > 100) {
+                fprintf(stderr, "marv_controller: --stale-periods: an integer 1..100: '%s'\n", argv[i]);
+                return 2;
+            }
         } else if (strcmp(a, "--duration") == 0 && v) {
             char *end;
             o->duration = strtod(argv[++i], &end);
@@ -216,17 +226,22 @@ static void take_frame(sensors *s, const marv_can_msg *m, uint32_t now_ms, int n
     }
 }
 
-/* Receive until `deadline_us` (CLOCK_MONOTONIC). Returns 0, or -1 on a bus failure. */
+/* Receive until `deadline_us` (CLOCK_MONOTONIC), and at least everything already queued
+ * (so a step that starts late still sees the newest frames). 0, or -1 on a bus failure. */
 static int pump(link_state *l, sensors *s, int64_t deadline_us, int64_t t0, int n)
 {
     for (;;) {
         marv_can_msg m;
         const int64_t now = mono_us();
+        const int late = now >= deadline_us;
         int r;
-        if (now >= deadline_us || g_signal) {
+        if (g_signal) {
             return 0;
         }
-        r = marv_can_recv(&l->bus, &m, (int)((deadline_us - now + 999) / 1000));
+        r = marv_can_recv(&l->bus, &m, late ? 0 : (int)((deadline_us - now + 999) / 1000));
+        if (late && r == 0) {
+            return 0;
+        }
         if (r < 0) {
             return -1;
         }
@@ -256,7 +271,7 @@ int main(int argc, char **argv)
     FILE *timing = NULL;
     int rc, i, n, exit_code = 0;
     int64_t t0, deadline;
-    uint32_t k, n_steps;
+    uint32_t k, n_steps, overruns = 0;
 
     rc = parse(argc, argv, &o);
     if (rc != 0) {
@@ -295,6 +310,9 @@ int main(int argc, char **argv)
         return 2;
     }
     cfg.est.counter_bits = MARV_PROTO_TICKS_BITS; /* WHEEL_ODOM carries 24-bit counters */
+    if (o.stale_periods > 0) {
+        cfg.sup.stale_periods = (uint32_t)o.stale_periods;
+    }
     if (cfg.est.max_tick_step >= (1u << (MARV_PROTO_TICKS_BITS - 1u))) {
         cfg.est.max_tick_step = (1u << (MARV_PROTO_TICKS_BITS - 1u)) - 1u;
     }
@@ -374,7 +392,16 @@ int main(int argc, char **argv)
     for (k = 0; k < n_steps && !g_signal; ++k) {
         marv_controller_inputs in;
         int64_t t_step;
-        deadline = t0 + (int64_t)k * (int64_t)cfg.period_ms * 1000;
+        const int64_t period_us = (int64_t)cfg.period_ms * 1000;
+        deadline = t0 + (int64_t)k * period_us;
+        if (mono_us() - deadline > period_us) {
+            /* overrun (the process was not scheduled for more than a period): skip the missed
+             * steps instead of running them back to back on old data */
+            const uint32_t k_now = (uint32_t)((mono_us() - t0) / period_us);
+            overruns += k_now - k;
+            k = k_now;
+            deadline = t0 + (int64_t)k * period_us;
+        }
         if (pump(&l, &s, deadline, t0, n) != 0) {
             fprintf(stderr, "marv_controller: bus: %s\n", marv_can_error(&l.bus));
             exit_code = 1;
@@ -398,7 +425,9 @@ int main(int argc, char **argv)
             in.hitch_counts[i] = s.hitch[i];
         }
         s.new_odom = s.new_hitch = 0;
-        (void)marv_controller_step(&ctrl, (uint32_t)(k * cfg.period_ms), &in, &out);
+        /* the step's clock is the time it actually runs: every frame pumped so far carries an
+         * earlier (or equal) stamp, so none looks like it came from the future */
+        (void)marv_controller_step(&ctrl, (uint32_t)((t_step - t0) / 1000), &in, &out);
         {
             const int64_t t_cmd = wall_us();
             send_command(&l, out.v_left_mps, out.v_right_mps, out.enable);
@@ -428,11 +457,12 @@ int main(int argc, char **argv)
         fprintf(stderr,
                 "marv_controller: received WHEEL_ODOM %u ok (rejected: %u length, %u CRC, %u "
                 "repeated, %u stale, %u jump), HITCH %u ok (rejected: %u length, %u CRC, %u "
-                "repeated, %u stale, %u jump); bus rx %llu, malformed %llu, garbage bytes %llu\n",
+                "repeated, %u stale, %u jump); bus rx %llu, malformed %llu, garbage bytes %llu; "
+                "%u control periods skipped after overruns\n",
                 a->accepted, a->bad_len, a->bad_crc, a->repeated, a->stale, a->jump, b->accepted,
                 b->bad_len, b->bad_crc, b->repeated, b->stale, b->jump,
                 (unsigned long long)cs->rx_frames, (unsigned long long)cs->rx_malformed,
-                (unsigned long long)cs->rx_garbage_bytes);
+                (unsigned long long)cs->rx_garbage_bytes, overruns);
         if (out.faults != 0u) {
             fprintf(stderr, "marv_controller: ended in mode %d with faults 0x%x\n", (int)out.mode,
                     (unsigned)out.faults);
