@@ -17,11 +17,13 @@ def test_stage_list_is_well_formed():
 
 @pytest.mark.skipif(not lcmtypes.available(), reason="build tree missing: run tools/marv build")
 def test_demo_runs_and_writes_its_log(tmp_path, capsys):
-    rc = demo.main(argparse.Namespace(out=str(tmp_path)))
+    rc = demo.main(argparse.Namespace(out=str(tmp_path), bus="pty", live_duration=3.0))
     out = capsys.readouterr().out
     assert rc == 0, out
     assert (tmp_path / "selfcheck.lcmlog").stat().st_size > 0
     assert "[demo] paper scenarios, batch: 12 runs" in out
     assert (tmp_path / "paper" / "paper.md").exists()
+    assert "[demo] paper scenarios, live on the CAN bus: 3 live runs of 3 s on pty" in out
+    assert (tmp_path / "paper" / "logs" / "paper_a_perp_paper_live.lcmlog").exists()
     assert "[demo] plots, summary table, report:" in out
     assert "[demo] lcm types: LCM types ok" in out

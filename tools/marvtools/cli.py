@@ -45,6 +45,10 @@ def _preset_arg(p: argparse.ArgumentParser) -> None:
 def _args_demo(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default=None,
                    help="folder for the demo's files (default: out/demo)")
+    p.add_argument("--bus", default="auto", metavar="BUS",
+                   help="bus of the live runs, as for `tools/marv run` (default: auto)")
+    p.add_argument("--live-duration", type=float, default=30.0, metavar="S",
+                   help="length of each live run in seconds (default 30; the scenarios are 90)")
 
 
 def _args_test(p: argparse.ArgumentParser) -> None:
@@ -91,11 +95,11 @@ def _args_planned(p: argparse.ArgumentParser) -> None:
 
 COMMANDS: tuple[Command, ...] = (
     Command("demo", "the main job: run the project end to end and show the results",
-            "Set up what is missing, build, and run what the project has so far. The closed-loop\n"
-            "runs of the paper's three scenarios on the CAN bus, the plots and the summary table\n"
-            "come with issues 4 (simulator, batch runs), 5 (live runs on the bus) and 6 (plots);\n"
-            "until then demo runs the stages that exist and says which ones are still planned.\n"
-            "Files go to out/demo/ (or --out DIR).",
+            "Set up what is missing, build, then: the paper's three initial configurations in\n"
+            "batch mode (two readings, with and without the gain adjustment), the same three\n"
+            "live on a CAN bus (marv_sim and marv_controller over vcan, in a Linux guest where\n"
+            "this kernel has no CAN; --bus pty for SLCAN), and the figures, summary table and\n"
+            "HTML report. Files go to out/demo/ (or --out DIR); it prints the report's path.",
             handler="marvtools.demo:main", needs_env=True, add_arguments=_args_demo),
     Command("test", "every test (ctest: C unit, integration; pytest), one summary",
             "Set up what is missing, build, run ctest (JUnit XML) and pytest on tests/python\n"

@@ -11,6 +11,8 @@ in place of the planned entry.
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +29,8 @@ class StageFailed(RuntimeError):
 class Context:
     out: Path
     build: Path
+    bus: str = "auto"
+    live_duration: float = 30.0
     files: list[Path] = field(default_factory=list)   # files the stages wrote (for the summary)
 
     def rel(self, p: Path) -> str:
@@ -137,6 +141,41 @@ def stage_paper_batch(ctx: Context) -> str:
             f"{ctx.rel(out / 'paper.md')}, logs in {ctx.rel(out / 'logs')}/")
 
 
+def stage_paper_live(ctx: Context) -> str:
+    """The paper's three configurations (the perpendicular start that reproduces the paper)
+    with gain adjustment, live: marv_sim and marv_controller over a real bus, logged."""
+    import subprocess
+    import sys
+
+    from marvtools import liverun, paper
+
+    out = ctx.out / "paper"
+    try:
+        kind, spec = liverun.choose_bus(ctx.bus)
+    except liverun.RunError as e:
+        raise StageFailed(str(e)) from e
+    lines = []
+    for name in paper.SETS["perpendicular"]:
+        run_out = out / "live" / name
+        cmd = [sys.executable, "-m", "marvtools", "run", str(ROOT / "scenarios" / f"{name}.json"),
+               "--bus", ctx.bus, "--method", "paper", "--duration", str(ctx.live_duration),
+               "--out", str(run_out), "--log", str(out / "logs" / f"{name}_paper_live.lcmlog")]
+        r = subprocess.run(cmd, capture_output=True, text=True,
+                           env=dict(os.environ, MARV_NO_SETUP="1", PYTHONPATH=str(ROOT / "tools")))
+        if r.returncode != 0:
+            raise StageFailed(f"{name}: {(r.stderr or r.stdout).strip()[-300:]}")
+        summary = [ln for ln in r.stdout.splitlines() if ln.startswith(name)]
+        print(f"  live: {summary[-1] if summary else name}")
+        res = json.loads((run_out / "result.json").read_text())
+        res["name"] = f"{name}_live"
+        (out / f"{name}_live.json").write_text(json.dumps(res, indent=1) + "\n")
+        lines.append(res)
+    done = sum(1 for r in lines if not r["jackknife"] and r.get("final_mode") != "fault")
+    where = f"a Linux guest ({spec}) with vcan0" if kind == "guest" else spec
+    return (f"{len(lines)} live runs of {ctx.live_duration:.0f} s on {where}: {done} completed; "
+            f"logs in {ctx.rel(out / 'logs')}/")
+
+
 def stage_report(ctx: Context) -> str:
     """Figures of every run (paths, hitch angles with the +-90 deg bounds, gains, tracking,
     wheel commands) and the HTML/Markdown report with the summary table."""
@@ -158,8 +197,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("build", stage_build),
     Stage("lcm types", stage_lcm),
     Stage("paper scenarios, batch", stage_paper_batch),
-    Stage("paper scenarios, live on the CAN bus", issue=5,
-          planned="marv_sim + marv_controller over vcan (or a UML guest), logged with lcm-logger"),
+    Stage("paper scenarios, live on the CAN bus", stage_paper_live),
     Stage("plots, summary table, report", stage_report),
 )
 
@@ -167,7 +205,8 @@ STAGES: tuple[Stage, ...] = (
 def main(args: argparse.Namespace) -> int:
     out = Path(args.out).resolve() if getattr(args, "out", None) else OUT / "demo"
     out.mkdir(parents=True, exist_ok=True)
-    ctx = Context(out=out, build=build_dir("default"))
+    ctx = Context(out=out, build=build_dir("default"), bus=getattr(args, "bus", "auto") or "auto",
+                  live_duration=float(getattr(args, "live_duration", 30.0) or 30.0))
     print(f"marv demo: files go to {ctx.rel(out)}/")
     done = failed = 0
     planned = []
@@ -189,8 +228,7 @@ def main(args: argparse.Namespace) -> int:
     print(f"demo: {done} stage(s) ran, {failed} failed, {len(planned)} planned"
           + (f" (issues {issues})" if planned else ""))
     if planned:
-        print("The live closed-loop runs on the CAN bus are not in this version yet; they come "
-              "with issue 5.")
+        print("Some stages are still planned.")
     if ctx.files:
         print(f"files in {ctx.rel(out)}/: " + ", ".join(p.name for p in ctx.files))
     return 1 if failed else 0

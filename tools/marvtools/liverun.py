@@ -67,8 +67,14 @@ def _try_create_vcan(name: str = "vcan0") -> bool:
         return name in _can_interfaces()
     if os.geteuid() != 0:
         return False
-    subprocess.run(["modprobe", "vcan"], capture_output=True)
-    r = subprocess.run(["ip", "link", "add", "dev", name, "type", "vcan"], capture_output=True)
+    try:
+        subprocess.run(["modprobe", "vcan"], capture_output=True)
+    except OSError:
+        pass  # no kmod: the module may be built in, or there is no CAN at all
+    try:
+        r = subprocess.run(["ip", "link", "add", "dev", name, "type", "vcan"], capture_output=True)
+    except OSError:
+        return False
     if r.returncode != 0:
         return False
     subprocess.run(["ip", "link", "set", "up", name], capture_output=True)
