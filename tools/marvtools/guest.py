@@ -80,10 +80,10 @@ KERNEL_META_PACKAGE = "linux-image-amd64"
 #: Modules the KVM guest loads (with their dependencies), if the kernel has them as modules.
 KVM_MODULES = ("virtio_pci", "9pnet_virtio", "9p", "can", "can_raw", "can_dev", "vcan")
 #: Loaded too when present (SocketCAN extras python-can / can-utils may use).
-KVM_OPTIONAL_MODULES = ("can_bcm", "can_gw", "can_isotp")
+KVM_OPTIONAL_MODULES = ("can_bcm", "can_gw", "can_isotp", "slcan")
 UML_MODULES = ("can", "can-raw", "can-dev", "vcan")   # in load order
 #: Bump when the initramfs (its /init or its content) changes: the cache is keyed by it.
-INITRAMFS_VERSION = 2
+INITRAMFS_VERSION = 3
 NINEP_OPTS = "trans=virtio,version=9p2000.L,msize=512000"
 #: Cache mode of the host root in the KVM guest (MARV_GUEST_9P_CACHE overrides): "loose"
 #: caches file data and metadata in the guest (fast imports, the guest is short-lived and the

@@ -215,6 +215,12 @@ def main(args: argparse.Namespace) -> int:
     try:
         if not Path(scenario).exists():
             raise RunError(f"scenario error: {scenario}: cannot open: No such file or directory", 2)
+        from marvtools import simrun
+
+        try:
+            simrun.check_file(scenario)   # the C parser's message, before anything starts
+        except simrun.SimError as e:
+            raise RunError(str(e), e.code) from e
         kind, spec = choose_bus(args.bus)
         print(f"[run] bus: {'a Linux guest (' + spec + ') with vcan0' if kind == 'guest' else spec}; "
               f"files in {out}")
