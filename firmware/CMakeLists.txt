@@ -9,6 +9,21 @@ if(NOT CMAKE_CROSSCOMPILING)
   target_link_libraries(marv_core PUBLIC m)
 endif()
 
+# The test matrix's other standard: the same sources, strict flags, as C11 (C99 above, or the
+# other way round when MARV_C_STANDARD=11). Built with everything, so a break fails the build.
+if(NOT CMAKE_CROSSCOMPILING)
+  if(MARV_C_STANDARD STREQUAL "99")
+    set(MARV_OTHER_C_STANDARD 11)
+  else()
+    set(MARV_OTHER_C_STANDARD 99)
+  endif()
+  add_library(marv_core_c${MARV_OTHER_C_STANDARD} OBJECT ${MARV_CORE_SOURCES})
+  target_include_directories(marv_core_c${MARV_OTHER_C_STANDARD} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  set_target_properties(marv_core_c${MARV_OTHER_C_STANDARD} PROPERTIES
+    C_STANDARD ${MARV_OTHER_C_STANDARD} C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  marv_strict_warnings(marv_core_c${MARV_OTHER_C_STANDARD})
+endif()
+
 # Cross builds for Arm Cortex-M (cmake/arm-none-eabi.cmake): start-up, board support, replay image.
 if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR STREQUAL "arm")
   add_subdirectory(port/cortex-m)

@@ -31,6 +31,11 @@ CIRCLE = {
 }
 
 
+def private_lcm_url() -> str:
+    """A multicast port of this test process alone, so that no other run's traffic mixes in."""
+    return f"udpm://239.255.76.67:{7700 + os.getpid() % 200}?ttl=0"
+
+
 def marv_run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ, MARV_NO_SETUP="1", PYTHONPATH=str(ROOT / "tools"))
     return subprocess.run([sys.executable, "-m", "marvtools", "run", *args], capture_output=True,
@@ -54,7 +59,8 @@ def read_log(path: Path) -> dict[str, list]:
 def test_live_over_pty_matches_batch(tmp_path: Path) -> None:
     scen = tmp_path / "circle.json"
     scen.write_text(json.dumps(CIRCLE))
-    r = marv_run(str(scen), "--bus", "pty", "--out", str(tmp_path / "run"))
+    r = marv_run(str(scen), "--bus", "pty", "--out", str(tmp_path / "run"), "--lcm",
+                 private_lcm_url())
     assert r.returncode == 0, r.stderr + r.stdout
     assert "live_circle [paper]: no jackknife" in r.stdout
     live = json.loads((tmp_path / "run" / "result.json").read_text())
@@ -84,7 +90,7 @@ def test_killing_the_controller_stops_the_drive_within_300_ms(tmp_path: Path) ->
     logger = VENV / "bin" / "lcm-logger"
     scen = tmp_path / "circle.json"
     scen.write_text(json.dumps({**CIRCLE, "duration_s": 6}))
-    url = "udpm://239.255.76.67:7667?ttl=0"
+    url = private_lcm_url()
     log = tmp_path / "kill.lcmlog"
     lg = subprocess.Popen([str(logger), "-f", "-l", url, str(log)], stdout=subprocess.DEVNULL,
                           stderr=subprocess.DEVNULL)
