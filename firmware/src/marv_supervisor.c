@@ -39,8 +39,8 @@ int marv_supervisor_init(marv_supervisor *s, const marv_supervisor_params *p)
     if (p->period_ms == 0u) {
         return MARV_SUP_E_PERIOD;
     }
-    if (p->stale_periods == 0u) {
-        return MARV_SUP_E_STALE;
+    if (p->stale_periods == 0u || p->stale_periods > 0x7FFFFFFFu / p->period_ms) {
+        return MARV_SUP_E_STALE; /* the timeout must fit the wrap-safe elapsed time */
     }
     if (p->saturation != MARV_SAT_CURVATURE && p->saturation != MARV_SAT_OFF) {
         return MARV_SUP_E_SATURATION;
@@ -78,8 +78,13 @@ int marv_supervisor_start(marv_supervisor *s)
 
 void marv_supervisor_request_stop(marv_supervisor *s)
 {
-    if (s != NULL && (s->mode == MARV_MODE_FOLLOWING || s->mode == MARV_MODE_IDLE)) {
+    if (s == NULL) {
+        return;
+    }
+    if (s->mode == MARV_MODE_FOLLOWING) {
         s->mode = MARV_MODE_STOPPING;
+    } else if (s->mode == MARV_MODE_IDLE) {
+        s->mode = MARV_MODE_DONE; /* never started: nothing to bring to rest */
     }
 }
 
@@ -173,7 +178,14 @@ int marv_supervisor_saturate(const marv_supervisor *s, marv_real *u0, marv_real 
         return 1;
     }
     if (s->p.saturation == MARV_SAT_OFF) {
-        return 0;
+        /* no curvature-keeping scaling: the drive clamps each velocity to its own limits; the
+         * output is still bounded, each component at its plausibility limit */
+        const marv_real u = marv_clamp(*u0, -s->p.u_plausible_mps, s->p.u_plausible_mps);
+        const marv_real w = marv_clamp(*w0, -s->p.w_plausible_rps, s->p.w_plausible_rps);
+        const int limited = (u != *u0) || (w != *w0);
+        *u0 = u;
+        *w0 = w;
+        return limited;
     }
     /* One common factor <= 1 keeps the ratio w0/u0 (the curvature of the tractor's path). */
     su = marv_fabs(*u0) > s->p.u_max_mps ? s->p.u_max_mps / marv_fabs(*u0) : MARV_R(1.0);

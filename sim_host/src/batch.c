@@ -396,7 +396,7 @@ static void json_str(char *dst, size_t n, const char *s)
 
 int marv_sim_result_json(const marv_sim_result *r, char *buf, size_t n)
 {
-    char name[2 * MARV_SIM_SCENARIO_NAME_MAX + 8], g[160], jt[32];
+    char name[2 * MARV_SIM_SCENARIO_NAME_MAX + 8], g[160], jt[32], ft[32];
     size_t used = 0;
     int i;
     json_str(name, sizeof(name), r->name);
@@ -413,18 +413,23 @@ int marv_sim_result_json(const marv_sim_result *r, char *buf, size_t n)
     } else {
         snprintf(jt, sizeof(jt), "null");
     }
+    if (r->fault_time_s >= 0.0) {
+        snprintf(ft, sizeof(ft), "%.3f", r->fault_time_s);
+    } else {
+        snprintf(ft, sizeof(ft), "null");
+    }
     return snprintf(
         buf, n,
         "{\"name\": \"%s\", \"method\": \"%s\", \"jackknife\": %s, \"jackknife_time_s\": %s, "
         "\"max_abs_gamma_deg\": [%s], \"rms_cross_track_m\": %.6f, \"final_cross_track_m\": %.6f, "
         "\"progress_m\": %.4f, \"sim_time_s\": %.3f, "
         "\"max_cross_track_m\": %.6f, \"final_mode\": \"%s\", \"faults\": %u, "
-        "\"fault_time_s\": %s%.3f, \"control_steps\": %u, \"saturated_steps\": %u, "
+        "\"fault_time_s\": %s, \"control_steps\": %u, \"saturated_steps\": %u, "
         "\"gain_active_steps\": %u, \"min_K1\": %.5f, \"min_ku\": %.5f, \"min_kw\": %.5f, "
         "\"mean_abs_u0_mps\": %.5f}",
         name, r->method, r->jackknife ? "true" : "false", jt, g, r->rms_cross_track_m,
         r->final_cross_track_m, r->progress_m, r->sim_time_s, r->max_cross_track_m,
-        mode_name(r->final_mode), (unsigned)r->faults, "", r->fault_time_s,
+        mode_name(r->final_mode), (unsigned)r->faults, ft,
         (unsigned)r->control_steps, (unsigned)r->saturated_steps, (unsigned)r->gain_active_steps,
         r->min_K1, r->min_ku, r->min_kw, r->mean_abs_u0_mps);
 }

@@ -219,6 +219,23 @@ START_TEST(test_saturation_off)
     ck_assert_int_eq(marv_supervisor_saturate(&s, &u, &w), 0);
     ck_assert_float_eq(u, -1.5f);
     ck_assert_float_eq(w, 3.0f);
+    /* beyond the plausibility limits (2 m/s, 6 rad/s) each component is clamped on its own */
+    u = -50.0f;
+    w = 7.0f;
+    ck_assert_int_eq(marv_supervisor_saturate(&s, &u, &w), 1);
+    ck_assert_float_eq(u, -2.0f);
+    ck_assert_float_eq(w, 6.0f);
+}
+END_TEST
+
+START_TEST(test_stop_before_start_is_done)
+{
+    marv_supervisor s;
+    marv_supervisor_params p = defaults();
+    ck_assert_int_eq(marv_supervisor_init(&s, &p), MARV_OK);
+    marv_supervisor_request_stop(&s);
+    ck_assert_int_eq(s.mode, MARV_MODE_DONE);
+    ck_assert(!marv_supervisor_enabled(&s));
 }
 END_TEST
 
@@ -237,6 +254,8 @@ START_TEST(test_invalid_params)
     p = defaults(); p.period_ms = 0u;
     ck_assert_int_eq(marv_supervisor_init(&s, &p), MARV_SUP_E_PERIOD);
     p = defaults(); p.stale_periods = 0u;
+    ck_assert_int_eq(marv_supervisor_init(&s, &p), MARV_SUP_E_STALE);
+    p = defaults(); p.stale_periods = 0x7FFFFFFFu / 100u + 1u; /* 100 ms x this >= 2^31 ms */
     ck_assert_int_eq(marv_supervisor_init(&s, &p), MARV_SUP_E_STALE);
     p = defaults(); p.saturation = (marv_saturation_mode)7;
     ck_assert_int_eq(marv_supervisor_init(&s, &p), MARV_SUP_E_SATURATION);
@@ -278,6 +297,7 @@ static Suite *supervisor_suite(void)
     tcase_add_test(tc, test_nonfinite_and_range);
     tcase_add_test(tc, test_saturation_keeps_curvature);
     tcase_add_test(tc, test_saturation_off);
+    tcase_add_test(tc, test_stop_before_start_is_done);
     tcase_add_test(tc, test_invalid_params);
     suite_add_tcase(su, tc);
     return su;

@@ -24,7 +24,7 @@ from marvtools import OUT, ROOT, VENV, build_dir
 
 DEFAULT_SCENARIO = ROOT / "scenarios" / "paper_a_perp.json"
 DEFAULT_LCM = "udpm://239.255.76.67:7667?ttl=0"
-GUEST_BUSES = ("uml", "kvm", "guest")
+GUEST_BUSES = ("uml", "kvm", "tcg", "guest")
 
 
 class RunError(Exception):
@@ -36,7 +36,7 @@ class RunError(Exception):
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", metavar="SCENARIO", nargs="?", default=str(DEFAULT_SCENARIO),
                    help=f"scenario file (default: {DEFAULT_SCENARIO.relative_to(ROOT)})")
-    p.add_argument("--bus", default="auto", metavar="auto|IFACE|uml|kvm|pty",
+    p.add_argument("--bus", default="auto", metavar="auto|IFACE|uml|kvm|tcg|pty",
                    help="auto (default): an existing CAN interface, else vcan0 created here, else "
                         "a Linux guest with vcan; IFACE: that SocketCAN interface; uml/kvm: the "
                         "guest; pty: SLCAN over a pseudo-terminal pair")
@@ -153,6 +153,9 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
                                  stderr=subprocess.STDOUT, env=env, start_new_session=True)
         procs.append(log_p)
         time.sleep(0.3)
+        if log_p.poll() is not None:
+            raise RunError(f"lcm-logger did not start (URL {lcm_url}): "
+                           f"{(out / 'lcm-logger.txt').read_text()[-400:].strip()}")
         sim_cmd = [str(sim), "live", scenario, "--bus", spec if kind == "socketcan" else "pty",
                    "--lcm", lcm_url, "--json", str(result_file), "--stats", *common]
         if duration:
@@ -176,14 +179,16 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         ctl_p = subprocess.Popen(ctl_cmd, stdout=(out / "controller.txt").open("w"),
                                  stderr=subprocess.STDOUT, env=env, start_new_session=True)
         procs.append(ctl_p)
-        lines = []
         for line in sim_p.stdout:
             line = line.rstrip("\n")
-            lines.append(line)
             if line.startswith("marv_sim: run over"):
                 _stop(ctl_p)                   # the controller commands a stop and exits
             elif line.strip():
                 print(line)
+            if ctl_p.poll() not in (None, 0):
+                raise RunError(f"marv_controller failed (exit {ctl_p.returncode}): "
+                               f"{(out / 'controller.txt').read_text()[-600:].strip()}",
+                               2 if ctl_p.returncode == 2 else 1)
         sim_rc = sim_p.wait()
         _stop(ctl_p)
         time.sleep(0.3)                        # let the logger take the last messages
@@ -202,8 +207,10 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         result_file.write_text(json.dumps(res, indent=1) + "\n")
         return res
     finally:
-        for p in reversed(procs):
-            _stop(p, signal.SIGKILL if p.poll() is None and p is not log_p else signal.SIGINT, 2.0)
+        # the controller first (SIGTERM: it commands a stop), then the plant, then the logger
+        _stop(ctl_p, signal.SIGTERM, 3.0)
+        _stop(sim_p, signal.SIGTERM, 5.0)
+        _stop(log_p, signal.SIGINT, 3.0)
 
 
 def main(args: argparse.Namespace) -> int:

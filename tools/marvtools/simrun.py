@@ -266,12 +266,17 @@ def run_sweep(file: str, methods: Sequence[str], *, speed: float | None = None,
     else:
         n = workers or os.cpu_count() or 1
         # Threads only wait on child processes here: each run is its own `marv_sim` process.
-        with ThreadPoolExecutor(max_workers=n) as pool:
+        pool = ThreadPoolExecutor(max_workers=n)
+        try:
             futs = [pool.submit(run_case, file, i, m, speed, str(exe)) for i, m in jobs]
             for fut in as_completed(futs):
                 results.append(fut.result())
                 if prog:
                     prog.step()
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)   # no new runs after a failure/Ctrl-C
+            raise
+        pool.shutdown(wait=True)
     if prog:
         prog.close()
     order = {m: k for k, m in enumerate(methods)}

@@ -5,6 +5,7 @@
  * Modes (marv_mode):
  *   IDLE      -> FOLLOWING  on marv_supervisor_start()
  *   FOLLOWING -> STOPPING   on a stop request (end of mission, external stop)
+ *   IDLE      -> DONE       on a stop request before the start
  *   STOPPING  -> DONE       once the measured tractor velocities are below the standstill limits
  *   any       -> FAULT      on a guard trip; FAULT is latched until marv_supervisor_reset().
  * In every mode but FOLLOWING the wheel command is zero; in FAULT and DONE it is also disabled.
@@ -17,8 +18,9 @@
  *
  * Command saturation (marv_supervisor_saturate()): with MARV_SAT_CURVATURE the pair (u0, w0) is
  * scaled by one common factor so that |u0| <= u_max and |w0| <= w_max while the commanded
- * curvature w0/u0 is kept; with MARV_SAT_OFF the commands pass unchanged and the drive clamps each
- * velocity on its own (which changes the curvature). The reproduction measures both.
+ * curvature w0/u0 is kept; with MARV_SAT_OFF the commands pass (bounded only at the
+ * plausibility limits) and the drive clamps each velocity on its own (which changes the
+ * curvature). The reproduction measures both.
  *
  * Error codes of marv_supervisor_init(): -500..-599.
  */
@@ -70,7 +72,7 @@ typedef struct {
 #define MARV_SUP_E_JACKKNIFE_LIMIT (-501) /**< jackknife_limit_rad not in (0, pi] */
 #define MARV_SUP_E_HORIZON (-502)         /**< predict_horizon_s negative or not finite */
 #define MARV_SUP_E_PERIOD (-503)          /**< period_ms is 0 */
-#define MARV_SUP_E_STALE (-504)           /**< stale_periods is 0 */
+#define MARV_SUP_E_STALE (-504)           /**< stale_periods is 0, or period*stale >= 2^31 ms */
 #define MARV_SUP_E_SATURATION (-505)      /**< unknown saturation mode */
 #define MARV_SUP_E_U_MAX (-506)           /**< u_max_mps not > 0 */
 #define MARV_SUP_E_W_MAX (-507)           /**< w_max_rps not > 0 */
@@ -104,7 +106,7 @@ int marv_supervisor_init(marv_supervisor *s, const marv_supervisor_params *p);
 /** IDLE -> FOLLOWING. Returns MARV_E_RANGE (and does nothing) in any other mode. */
 int marv_supervisor_start(marv_supervisor *s);
 
-/** FOLLOWING (or IDLE) -> STOPPING. No effect in STOPPING, DONE, FAULT. */
+/** FOLLOWING -> STOPPING, IDLE -> DONE. No effect in STOPPING, DONE, FAULT. */
 void marv_supervisor_request_stop(marv_supervisor *s);
 
 /** Back to IDLE, clearing latched faults (an operator action). */

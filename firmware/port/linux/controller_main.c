@@ -96,7 +96,7 @@ static int parse(int argc, char **argv, options *o)
         } else if (strcmp(a, "--duration") == 0 && v) {
             char *end;
             o->duration = strtod(argv[++i], &end);
-            if (end == argv[i] || *end != '\0' || !(o->duration > 0.0)) {
+            if (end == argv[i] || *end != '\0' || !(o->duration > 0.0) || o->duration > 1e6) {
                 fprintf(stderr, "marv_controller: --duration: not a positive number: '%s'\n", argv[i]);
                 return 2;
             }
@@ -389,6 +389,7 @@ int main(int argc, char **argv)
         return 2;
     }
 
+    memset(&out, 0, sizeof(out));
     for (k = 0; k < n_steps && !g_signal; ++k) {
         marv_controller_inputs in;
         int64_t t_step;
