@@ -104,17 +104,26 @@ int marv_chain_poses_from_tractor(const marv_chain_params *p, const marv_pose *t
     for (i = 1; i <= p->n_trailers; ++i) {
         const marv_pose *prev = &out->elem[i - 1];
         marv_pose *cur = &out->elem[i];
+        marv_real sp;
+        marv_real cp;
         cur->psi = marv_wrap_angle(prev->psi - gamma[i]); /* eqs. (5)-(6) */
         /* hitch of trailer i, Lh[i-1] behind the axle of element i-1 */
-        out->hitch_x[i] = prev->x - p->Lh[i - 1] * marv_cos(prev->psi);
-        out->hitch_y[i] = prev->y - p->Lh[i - 1] * marv_sin(prev->psi);
+        marv_sincos(prev->psi, &sp, &cp);
+        out->hitch_x[i] = prev->x - p->Lh[i - 1] * cp;
+        out->hitch_y[i] = prev->y - p->Lh[i - 1] * sp;
         /* eqs. (1)-(2) generalised: axle of trailer i, L[i] behind its hitch */
-        cur->x = out->hitch_x[i] - p->L[i] * marv_cos(cur->psi);
-        cur->y = out->hitch_y[i] - p->L[i] * marv_sin(cur->psi);
+        marv_sincos(cur->psi, &sp, &cp);
+        cur->x = out->hitch_x[i] - p->L[i] * cp;
+        cur->y = out->hitch_y[i] - p->L[i] * sp;
     }
     /* eqs. (3)-(4) generalised: control point at b from the last axle, direction alpha */
-    out->xc = out->elem[p->n_trailers].x + p->b * marv_cos(alpha + out->elem[p->n_trailers].psi);
-    out->yc = out->elem[p->n_trailers].y + p->b * marv_sin(alpha + out->elem[p->n_trailers].psi);
+    {
+        marv_real sa;
+        marv_real ca;
+        marv_sincos(alpha + out->elem[p->n_trailers].psi, &sa, &ca);
+        out->xc = out->elem[p->n_trailers].x + p->b * ca;
+        out->yc = out->elem[p->n_trailers].y + p->b * sa;
+    }
     return MARV_OK;
 }
 
@@ -146,13 +155,24 @@ int marv_chain_tractor_from_control(const marv_chain_params *p, marv_real xc, ma
     }
     psi = marv_wrap_angle(psi_N);
     /* inverse of eqs. (3)-(4): last axle from the control point */
-    x = xc - p->b * marv_cos(alpha + psi);
-    y = yc - p->b * marv_sin(alpha + psi);
+    {
+        marv_real sa;
+        marv_real ca;
+        marv_sincos(alpha + psi, &sa, &ca);
+        x = xc - p->b * ca;
+        y = yc - p->b * sa;
+    }
     for (i = p->n_trailers; i >= 1; --i) {
         const marv_real psi_prev = marv_wrap_angle(psi + gamma[i]); /* eqs. (5)-(6) */
+        marv_real s1;
+        marv_real c1;
+        marv_real s0;
+        marv_real c0;
+        marv_sincos(psi, &s1, &c1);
+        marv_sincos(psi_prev, &s0, &c0);
         /* inverse of eqs. (1)-(2) generalised */
-        x = x + p->L[i] * marv_cos(psi) + p->Lh[i - 1] * marv_cos(psi_prev);
-        y = y + p->L[i] * marv_sin(psi) + p->Lh[i - 1] * marv_sin(psi_prev);
+        x = x + p->L[i] * c1 + p->Lh[i - 1] * c0;
+        y = y + p->L[i] * s1 + p->Lh[i - 1] * s0;
         psi = psi_prev;
     }
     tractor->x = x;
@@ -195,10 +215,11 @@ int marv_chain_vel_backward(const marv_chain_params *p, const marv_real gamma[],
     out->u[p->n_trailers] = uN;
     out->w[p->n_trailers] = wN;
     for (i = p->n_trailers; i >= 1; --i) {
-        const marv_real cg = marv_cos(gamma[i]);
-        const marv_real sg = marv_sin(gamma[i]);
+        marv_real cg;
+        marv_real sg;
         const marv_real ui = out->u[i];
         const marv_real wl = out->w[i] * p->L[i];
+        marv_sincos(gamma[i], &sg, &cg);
         /* eqs. (8) and (10) generalised */
         out->u[i - 1] = ui * cg + wl * sg;
         /* eqs. (9) and (11) generalised */
@@ -233,10 +254,11 @@ int marv_chain_vel_forward(const marv_chain_params *p, const marv_real gamma[], 
     out->u[0] = u0;
     out->w[0] = w0;
     for (i = 1; i <= p->n_trailers; ++i) {
-        const marv_real cg = marv_cos(gamma[i]);
-        const marv_real sg = marv_sin(gamma[i]);
+        marv_real cg;
+        marv_real sg;
         const marv_real up = out->u[i - 1];
         const marv_real wl = out->w[i - 1] * p->Lh[i - 1];
+        marv_sincos(gamma[i], &sg, &cg);
         /* inverse of eqs. (8)/(10): hitch velocity projected on the heading of trailer i */
         out->u[i] = up * cg + wl * sg;
         /* inverse of eqs. (9)/(11): hitch velocity normal to trailer i, divided by L_i */

@@ -322,8 +322,13 @@ int marv_estimator_update(marv_estimator *est, uint32_t now_ms, uint32_t left_ti
     dpsi = marv_div(sr - sl, est->prm.track_width_m, MARV_R(0.0));
     chord = ds * sinc(MARV_R(0.5) * dpsi);
     mid = st->psi[0] + MARV_R(0.5) * dpsi;
-    st->x += chord * marv_cos(mid);
-    st->y += chord * marv_sin(mid);
+    {
+        marv_real sm;
+        marv_real cm;
+        marv_sincos(mid, &sm, &cm);
+        st->x += chord * cm;
+        st->y += chord * sm;
+    }
     st->psi[0] = marv_wrap_angle(st->psi[0] + dpsi);
     for (k = 0u; k < st->n; ++k) {
         st->gamma[k + 1u] = hitch_angle(&est->prm, k, hitch_counts[k]);
@@ -377,7 +382,12 @@ int marv_estimator_set_ideal(marv_estimator *est, uint32_t now_ms, marv_real x_m
     /* Invert the arc step: chord along the mid heading = ds sinc(dpsi/2). */
     dpsi = marv_wrap_angle(psi0_rad - st->psi[0]);
     mid = st->psi[0] + MARV_R(0.5) * dpsi;
-    proj = (x_m - st->x) * marv_cos(mid) + (y_m - st->y) * marv_sin(mid);
+    {
+        marv_real sm;
+        marv_real cm;
+        marv_sincos(mid, &sm, &cm);
+        proj = (x_m - st->x) * cm + (y_m - st->y) * sm;
+    }
     ds = marv_div(proj, sinc(MARV_R(0.5) * dpsi), proj);
     st->x = x_m;
     st->y = y_m;

@@ -69,8 +69,7 @@ int marv_kin_law(const marv_kin_params *p, const marv_kin_input *in, marv_kin_ou
         !marv_isfinite(in->yd_dot)) {
         return MARV_E_NONFINITE;
     }
-    c = marv_cos(in->psi_N);
-    s = marv_sin(in->psi_N);
+    marv_sincos(in->psi_N, &s, &c);
     bc = p->b * marv_cos(p->alpha); /* |bc| >= MIN_B * MIN_COS_ALPHA >> MARV_EPS */
 
     vx = in->xd_dot + p->K1 * marv_tanh(p->K2 * (in->xd - in->xc)); /* eq. (16) */

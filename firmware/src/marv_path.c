@@ -42,12 +42,17 @@ static marv_real lem_speed(marv_real a, marv_real t)
 
 static void lem_eval(marv_real a, marv_real t, marv_path_point *o)
 {
-    const marv_real st = marv_sin(t);
-    const marv_real ct = marv_cos(t);
-    const marv_real s2 = st * st;
-    const marv_real d = MARV_R(1.0) + s2;  /* >= 1 */
-    const marv_real sq = marv_sqrt(d);     /* >= 1 */
-    const marv_real d32 = d * sq;          /* >= 1 */
+    marv_real st;
+    marv_real ct;
+    marv_real s2;
+    marv_real d;
+    marv_real sq;
+    marv_real d32;
+    marv_sincos(t, &st, &ct);
+    s2 = st * st;
+    d = MARV_R(1.0) + s2;  /* >= 1 */
+    sq = marv_sqrt(d);     /* >= 1 */
+    d32 = d * sq;          /* >= 1 */
     o->x = marv_div(a * ct, d, MARV_R(0.0));
     o->y = marv_div(a * st * ct, d, MARV_R(0.0));
     o->tx = marv_div(-st * (MARV_R(3.0) - s2), d32, MARV_R(0.0));
@@ -58,8 +63,9 @@ static void lem_eval(marv_real a, marv_real t, marv_path_point *o)
 
 static void circle_eval(marv_real r, marv_real t, marv_path_point *o)
 {
-    const marv_real st = marv_sin(t);
-    const marv_real ct = marv_cos(t);
+    marv_real st;
+    marv_real ct;
+    marv_sincos(t, &st, &ct);
     o->x = r * ct;
     o->y = r * st;
     o->tx = -st;
@@ -101,8 +107,10 @@ static void poly_eval(const marv_path *p, marv_real s, marv_path_point *o)
     o->kappa = MARV_R(0.0);
 }
 
-/* Evaluation without argument checks (path type valid, t finite). */
-static void eval_raw(const marv_path *p, marv_real t, marv_path_point *o)
+/* Evaluation without argument checks (path type valid, t finite), without the heading: the
+ * closest-point searches only use the position and the tangent (atan2 would be ~17 % of a
+ * control step on the Cortex-M4F). o->heading is left unset. */
+static void eval_geom(const marv_path *p, marv_real t, marv_path_point *o)
 {
     switch (p->type) {
     case MARV_PATH_LEMNISCATE:
@@ -124,6 +132,12 @@ static void eval_raw(const marv_path *p, marv_real t, marv_path_point *o)
         poly_eval(p, t, o);
         break;
     }
+}
+
+/* Full evaluation without argument checks (path type valid, t finite). */
+static void eval_raw(const marv_path *p, marv_real t, marv_path_point *o)
+{
+    eval_geom(p, t, o);
     o->heading = marv_atan2(o->ty, o->tx);
 }
 
@@ -243,7 +257,12 @@ int marv_path_init_line_heading(marv_path *path, marv_real x0, marv_real y0, mar
         path_clear(path);
         return MARV_PATH_E_NONFINITE;
     }
-    return marv_path_init_line(path, x0, y0, marv_cos(heading), marv_sin(heading));
+    {
+        marv_real sh;
+        marv_real ch;
+        marv_sincos(heading, &sh, &ch);
+        return marv_path_init_line(path, x0, y0, ch, sh);
+    }
 }
 
 int marv_path_init_polyline(marv_path *path, const marv_real *x, const marv_real *y, size_t n)
@@ -304,7 +323,7 @@ static marv_real dist2_at(const marv_path *p, marv_real t, marv_real qx, marv_re
     marv_path_point e;
     marv_real ex;
     marv_real ey;
-    eval_raw(p, t, &e);
+    eval_geom(p, t, &e);
     ex = qx - e.x;
     ey = qy - e.y;
     return ex * ex + ey * ey;
@@ -314,7 +333,7 @@ static marv_real dist2_at(const marv_path *p, marv_real t, marv_real qx, marv_re
 static marv_real proj_at(const marv_path *p, marv_real t, marv_real qx, marv_real qy)
 {
     marv_path_point e;
-    eval_raw(p, t, &e);
+    eval_geom(p, t, &e);
     return (e.x - qx) * e.tx + (e.y - qy) * e.ty;
 }
 
@@ -359,7 +378,7 @@ static marv_real newton(const marv_path *p, marv_real lo, marv_real hi, marv_rea
         marv_real cte;
         marv_real tn;
         const marv_real mid = MARV_R(0.5) * (lo + hi);
-        eval_raw(p, t, &e);
+        eval_geom(p, t, &e);
         f = (e.x - qx) * e.tx + (e.y - qy) * e.ty;
         if (f == MARV_R(0.0)) {
             break;

@@ -6,6 +6,11 @@
  * later replace this one file. Guards: division by a value whose magnitude is below
  * MARV_EPS returns the caller's fallback; sqrt of a negative value returns 0; atan2(0,0)
  * returns 0.
+ *
+ * sin, cos, sincos and tanh are the core's own single-precision implementations
+ * (src/marv_math.c: Cody-Waite reduction and minimax polynomials; about 1e-7 absolute error,
+ * a few ulp). They keep newlib's sinf/cosf/tanhf, and with them fdlibm's large-argument
+ * reduction __kernel_rem_pio2f (a 416-byte stack frame), out of the image.
  */
 #ifndef MARV_MATH_H
 #define MARV_MATH_H
@@ -17,9 +22,19 @@
 /** Smallest magnitude accepted as a divisor. */
 #define MARV_EPS MARV_R(1e-6)
 
-static inline marv_real marv_sin(marv_real x) { return sinf(x); }
-static inline marv_real marv_cos(marv_real x) { return cosf(x); }
-static inline marv_real marv_tanh(marv_real x) { return tanhf(x); }
+/** Largest |x| (rad) for which marv_sin/marv_cos/marv_sincos reduce the argument exactly
+ * enough for ~1e-7 absolute accuracy. Beyond it the argument is first folded by
+ * fmodf(x, 2 pi as float), which adds a phase error below half an ulp of x. */
+#define MARV_TRIG_MAX_ARG MARV_R(1e5)
+
+/** sin x; NaN or infinite x gives 0. */
+marv_real marv_sin(marv_real x);
+/** cos x; NaN or infinite x gives 0. */
+marv_real marv_cos(marv_real x);
+/** Both sin x and cos x with one argument reduction; NaN or infinite x gives 0 for both. */
+void marv_sincos(marv_real x, marv_real *s, marv_real *c);
+/** tanh x; tanh(NaN) is NaN, tanh(+-Inf) is +-1. */
+marv_real marv_tanh(marv_real x);
 static inline marv_real marv_fabs(marv_real x) { return fabsf(x); }
 
 /** Non-zero when x is neither NaN nor infinite. */
