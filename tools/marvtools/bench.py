@@ -94,10 +94,10 @@ def live_timing(out: Path) -> dict[str, Any]:
 
     Period: the intervals between consecutive WHEEL_CMD frames as the simulator received them
     (bus time stamps: the kernel's on SocketCAN), against 100 ms. Schedule: the start of each
-    control step against its absolute deadline. Sensor-to-command: from the receive time stamp
-    of the newest sensor frame the step used to the sending of its command; the sensors run
-    free at 50 Hz and the controller on its own 10 Hz schedule, so this is the sensor data's
-    age at the command (0..20 ms by design), not a processing delay."""
+    control step against its absolute deadline (with the sensor-synchronised step, the default,
+    this includes the wait for the next sensor frames, up to one 20-ms sensor period).
+    Sensor-to-command: from the receive time stamp of the newest sensor frame the step used to
+    the sending of its command."""
     import lcm
 
     from marvtools import lcmtypes

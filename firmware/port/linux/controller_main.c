@@ -51,6 +51,9 @@ static const char usage[] =
     "  --case NAME      the case of a multi-case file (default: the first)\n"
     "  --method M       override the scenario's gain-adjustment method\n"
     "  --duration S     stop after S seconds (default: the scenario's duration + 1 s)\n"
+    "  --sync-ms MS     after each deadline wait at most MS for the next odometry and hitch\n"
+    "                   frames, so the command follows fresh sensor data at once (default 25,\n"
+    "                   a little more than the 20-ms sensor period; 0: free-running schedule)\n"
     "  --stale-periods N  sensor data older than N control periods stops the vehicle\n"
     "                   (default 3 = 300 ms; more only for slow emulated machines)\n"
     "  --timing FILE    one line per control step: deadline and start of the step (monotonic\n"
@@ -62,12 +65,14 @@ typedef struct {
     const char *can, *serial, *scenario, *case_name, *method, *timing;
     double duration;
     long stale_periods;
+    long sync_ms;
 } options;
 
 static int parse(int argc, char **argv, options *o)
 {
     int i;
     memset(o, 0, sizeof(*o));
+    o->sync_ms = 25;
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i];
         const int v = i + 1 < argc;
@@ -86,6 +91,13 @@ static int parse(int argc, char **argv, options *o)
             o->method = argv[++i];
         } else if (strcmp(a, "--timing") == 0 && v) {
             o->timing = argv[++i];
+        } else if (strcmp(a, "--sync-ms") == 0 && v) {
+            char *end;
+            o->sync_ms = strtol(argv[++i], &end, 10);
+            if (end == argv[i] || *end != '\0' || o->sync_ms < 0 || o->sync_ms > 50) {
+                fprintf(stderr, "marv_controller: --sync-ms: an integer 0..50: '%s'\n", argv[i]);
+                return 2;
+            }
         } else if (strcmp(a, "--stale-periods") == 0 && v) {
             char *end;
             o->stale_periods = strtol(argv[++i], &end, 10);
@@ -183,6 +195,7 @@ static void send_heartbeat(link_state *l, uint8_t state, uint32_t uptime_ms)
 typedef struct {
     marv_proto_checker chk_odom, chk_hitch;
     int have_odom, have_hitch, new_odom, new_hitch, stop;
+    uint32_t n_odom, n_hitch; /* frames accepted so far */
     uint32_t ticks[2], hitch[MARV_MAX_TRAILERS + 1];
     uint32_t odom_ms, hitch_ms;
     int64_t last_sensor_t_us; /* receive time stamp of the newest sensor frame */
@@ -198,6 +211,7 @@ static void take_frame(sensors *s, const marv_can_msg *m, uint32_t now_ms, int n
             s->ticks[0] = od.left_ticks;
             s->ticks[1] = od.right_ticks;
             s->have_odom = s->new_odom = 1;
+            s->n_odom++;
             s->odom_ms = now_ms;
             s->last_sensor_t_us = m->t_us;
         }
@@ -214,6 +228,7 @@ static void take_frame(sensors *s, const marv_can_msg *m, uint32_t now_ms, int n
                     s->hitch[i] = h.count[i - 1];
                 }
                 s->have_hitch = s->new_hitch = 1;
+                s->n_hitch++;
                 s->hitch_ms = now_ms;
                 s->last_sensor_t_us = m->t_us;
             }
@@ -249,6 +264,25 @@ static int pump(link_state *l, sensors *s, int64_t deadline_us, int64_t t0, int 
             take_frame(s, &m, (uint32_t)((mono_us() - t0) / 1000), n);
         }
     }
+}
+
+/* Receive at most one frame, waiting until `until_us`. 0 (a frame or a timeout), -1 on error. */
+static int pump_one(link_state *l, sensors *s, int64_t until_us, int64_t t0, int n)
+{
+    marv_can_msg m;
+    const int64_t now = mono_us();
+    int r;
+    if (now >= until_us) {
+        return 0;
+    }
+    r = marv_can_recv(&l->bus, &m, (int)((until_us - now + 999) / 1000));
+    if (r < 0) {
+        return -1;
+    }
+    if (r == 1) {
+        take_frame(s, &m, (uint32_t)((mono_us() - t0) / 1000), n);
+    }
+    return 0;
 }
 
 int main(int argc, char **argv)
@@ -407,6 +441,17 @@ int main(int argc, char **argv)
             fprintf(stderr, "marv_controller: bus: %s\n", marv_can_error(&l.bus));
             exit_code = 1;
             break;
+        }
+        if (o.sync_ms > 0) {
+            /* sensor-synchronised step: after the deadline, wait (at most sync_ms) for the next
+             * odometry and hitch frames, so the command follows fresh data at once */
+            const uint32_t n0 = s.n_odom, h0 = s.n_hitch;
+            const int64_t until = deadline + (int64_t)o.sync_ms * 1000;
+            while (!g_signal && (s.n_odom == n0 || s.n_hitch == h0) && mono_us() < until) {
+                if (pump_one(&l, &s, until, t0, n) != 0) {
+                    break;
+                }
+            }
         }
         if (g_signal) {
             break;
