@@ -8,17 +8,10 @@
 
 #include "marv/marv_chain.h"
 
+#include "test_util.h"
+
 #define PI_D 3.14159265358979323846
 
-/* Tiny seeded LCG (Numerical Recipes constants): uniform in [0, 1). */
-static uint32_t lcg_state;
-static void lcg_seed(uint32_t s) { lcg_state = s; }
-static double lcg_uniform(void)
-{
-    lcg_state = lcg_state * 1664525u + 1013904223u;
-    return (double)(lcg_state >> 8) / 16777216.0;
-}
-static double lcg_range(double lo, double hi) { return lo + (hi - lo) * lcg_uniform(); }
 
 static marv_chain_params paper(void)
 {

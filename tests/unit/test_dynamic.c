@@ -8,6 +8,8 @@
 
 #include "marv/marv_dynamic.h"
 
+#include "test_util.h"
+
 /* eq. (13), written again here (not taken from the module) */
 #define T1 0.23882
 #define T2 0.23938
@@ -16,14 +18,6 @@
 #define T5 (-0.007849)
 #define T6 0.92249
 
-static uint32_t lcg_state;
-static void lcg_seed(uint32_t s) { lcg_state = s; }
-static double lcg_uniform(void)
-{
-    lcg_state = lcg_state * 1664525u + 1013904223u;
-    return (double)(lcg_state >> 8) / 16777216.0;
-}
-static double lcg_range(double lo, double hi) { return lo + (hi - lo) * lcg_uniform(); }
 
 static marv_dyn_params paper(void)
 {
