@@ -72,13 +72,18 @@ def test_bad_arguments_are_usage_errors_before_any_setup(run_marv, args):
     assert "usage: tools/marv" in p.stderr
 
 
-@pytest.mark.parametrize("name,issue", sorted(PLANNED.items()) or [pytest.param(
-    "none", 0, marks=pytest.mark.skip(reason="every sub-command is implemented"))])
-def test_planned_subcommands_say_so_and_exit_2(run_marv, name, issue):
-    p = run_marv(name, "some-arg", "--some-option")
-    assert p.returncode == 2
-    assert f"not implemented yet (issue {issue})" in p.stderr
-    assert "[setup]" not in p.stdout + p.stderr
+if PLANNED:
+    @pytest.mark.parametrize("name,issue", sorted(PLANNED.items()))
+    def test_planned_subcommands_say_so_and_exit_2(run_marv, name, issue):
+        p = run_marv(name, "some-arg", "--some-option")
+        assert p.returncode == 2
+        assert f"not implemented yet (issue {issue})" in p.stderr
+        assert "[setup]" not in p.stdout + p.stderr
+
+
+def test_every_subcommand_has_a_handler_or_says_it_is_planned():
+    for c in cli.COMMANDS:
+        assert (c.handler is None) == (c.issue is not None), c.name
 
 
 def test_command_table_matches_the_issues():
