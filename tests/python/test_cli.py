@@ -111,8 +111,13 @@ def test_cli_imports_no_heavy_modules():
     code = ("import sys, marvtools.cli as c; c.build_parser(); "
             "heavy = {'numpy', 'lcm', 'matplotlib', 'can', 'cantools', 'dask'} & set(sys.modules); "
             "print(sorted(heavy))")
+    import os
+
+    from marvtools import ROOT
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "tools"))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.strip()
+                         check=True, env=env).stdout.strip()
     assert out == "[]"
 
 
