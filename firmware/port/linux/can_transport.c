@@ -1,6 +1,7 @@
 /* Linux CAN transport: common front end (options, dispatch, errors, clocks). */
 #define _GNU_SOURCE
 #include <errno.h>
+#include <poll.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -96,6 +97,32 @@ int64_t marv_can_mono_ms(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
+}
+
+int marv_can_wait_readable(int fd, int timeout_ms, int64_t deadline)
+{
+    struct pollfd p;
+    int wait_ms, pr;
+    if (timeout_ms == 0) {
+        return 0;
+    }
+    if (timeout_ms < 0) {
+        wait_ms = -1;
+    } else {
+        const int64_t left = deadline - marv_can_mono_ms();
+        if (left <= 0) {
+            return 0;
+        }
+        wait_ms = (int)left;
+    }
+    p.fd = fd;
+    p.events = POLLIN;
+    p.revents = 0;
+    pr = poll(&p, 1, wait_ms);
+    if (pr < 0) {
+        return errno == EINTR ? 0 : -1;
+    }
+    return pr > 0 ? 1 : 0;
 }
 
 void marv_can_sleep_us(long us)

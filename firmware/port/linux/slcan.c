@@ -608,32 +608,12 @@ int marv_slcan_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms)
             return marv_can_fail(t, MARV_CAN_E_IO, "read on %s: %s", t->name, strerror(errno));
         }
         {
-            struct pollfd p;
-            int wait_ms, pr;
-            if (timeout_ms == 0) {
-                return 0;
-            }
-            if (timeout_ms < 0) {
-                wait_ms = -1;
-            } else {
-                const int64_t left = deadline - marv_can_mono_ms();
-                if (left <= 0) {
-                    return 0;
-                }
-                wait_ms = (int)left;
-            }
-            p.fd = t->fd;
-            p.events = POLLIN;
-            p.revents = 0;
-            pr = poll(&p, 1, wait_ms);
-            if (pr < 0) {
-                if (errno == EINTR) {
-                    return 0;
-                }
+            const int w = marv_can_wait_readable(t->fd, timeout_ms, deadline);
+            if (w < 0) {
                 return marv_can_fail(t, MARV_CAN_E_IO, "poll on %s: %s", t->name,
                                      strerror(errno));
             }
-            if (pr == 0) {
+            if (w == 0) {
                 return 0;
             }
             /* readable or hung up: the next read() tells */

@@ -359,38 +359,18 @@ int marv_socketcan_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms)
         msg.msg_controllen = sizeof ctrl;
         n = recvmsg(t->fd, &msg, MSG_DONTWAIT);
         if (n < 0) {
-            int wait_ms;
-            struct pollfd p;
-            int pr;
+            int w;
             if (errno == EINTR) {
                 return 0;
             }
             if (errno != EAGAIN && errno != EWOULDBLOCK) {
                 return fail_errno(t, errno, "recvmsg");
             }
-            if (timeout_ms == 0) {
-                return 0;
-            }
-            if (timeout_ms < 0) {
-                wait_ms = -1;
-            } else {
-                const int64_t left = deadline - marv_can_mono_ms();
-                if (left <= 0) {
-                    return 0;
-                }
-                wait_ms = (int)left;
-            }
-            p.fd = t->fd;
-            p.events = POLLIN;
-            p.revents = 0;
-            pr = poll(&p, 1, wait_ms);
-            if (pr < 0) {
-                if (errno == EINTR) {
-                    return 0;
-                }
+            w = marv_can_wait_readable(t->fd, timeout_ms, deadline);
+            if (w < 0) {
                 return fail_errno(t, errno, "poll");
             }
-            if (pr == 0) {
+            if (w == 0) {
                 return 0;
             }
             continue; /* readable, or POLLERR: recvmsg reports the error */
