@@ -35,8 +35,10 @@ inject_bad_frames() {
     # WHEEL_CMD 0x100 with a wrong CRC byte, then with DLC 2, then the same frame twice
     cansend "$BUS" 100#E8030000018000AA
     cansend "$BUS" 100#0102
-    f=$(grep ' 100#' "$OUT/B.candump" | tail -1 | sed 's/.* 100#//')
-    [ -n "$f" ] && cansend "$BUS" "100#$f"
+    # replay the controller's latest command at once (a 4-bit alive counter can tell a replay
+    # only while it is less than 8 periods old; candump's file may lag behind by more)
+    f=$(timeout 2 candump -L -n 1 "$BUS,100:7FF" | sed -n 's/.* 100#\([0-9A-F]\{16\}\)$/\1/p')
+    if [ -n "$f" ]; then cansend "$BUS" "100#$f"; else echo "no WHEEL_CMD to replay" >&2; fi
     sleep 2
     cansend "$BUS" 010#01
     date +%s.%N > "$OUT/B.stop_time"

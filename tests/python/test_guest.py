@@ -7,7 +7,11 @@ from __future__ import annotations
 
 import lzma
 import os
+import platform
+import re
 import shlex
+import shutil
+import subprocess
 import sys
 import textwrap
 import time
@@ -15,6 +19,8 @@ import time
 import pytest
 
 from marvtools import guest
+
+SRC = guest._ROOT / "tests" / "guest"
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +73,52 @@ def test_cli_exits_77_without_a_backend(monkeypatch, capsys):
     assert "SKIP: " in capsys.readouterr().err
 
 
+def _compile(src: str, out, *extra: str):
+    if platform.machine() != "x86_64":
+        pytest.skip("the XSAVE checks are x86-64 code")
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    r = subprocess.run([cc, "-std=gnu99", "-O2", "-Wall", "-Wextra", "-Werror", *extra,
+                        "-o", str(out), str(SRC / src)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_uml_xstate_shim_makes_a_short_setregset_work(tmp_path):
+    """UML 6.1's ptrace path for vector registers, on the host: the host rejects a short
+    SETREGSET where its XSAVE area is larger than UML's buffer; with the shim it round-trips."""
+    prog = _compile("xstate_regset.c", tmp_path / "xstate_regset")
+    plain = subprocess.run([str(prog)], capture_output=True, text=True, timeout=30)
+    if plain.returncode == 77:
+        pytest.skip(plain.stdout.strip())
+    m = re.search(r"host XSAVE regset: (\d+) bytes; UML's buffer: (\d+) bytes", plain.stdout)
+    assert m, plain.stdout
+    host, uml = int(m.group(1)), int(m.group(2))
+    if host > uml:      # e.g. AMX: this is what makes linux.uml panic with errno 14
+        assert plain.returncode == 3 and "errno 14" in plain.stdout, plain.stdout
+    else:
+        assert plain.returncode == 0, plain.stdout
+    shim, why = guest._uml_xstate_shim()
+    assert shim is not None, why
+    env = dict(os.environ, LD_PRELOAD=shim)
+    r = subprocess.run([str(prog)], capture_output=True, text=True, timeout=30, env=env)
+    assert r.returncode == 0 and "OK: short GETREGSET/SETREGSET round trip" in r.stdout, \
+        r.stdout + r.stderr
+
+
 # --- in a guest ------------------------------------------------------------------------------
+
+def test_guest_threads_keep_their_own_vector_registers(backend, tmp_path):
+    """Two threads of one guest process, each with its own value in ymm0 (and zmm16 where
+    there is AVX-512), yielding to each other thousands of times: no check sees the other's."""
+    prog = _compile("xstate_threads.c", tmp_path / "xstate_threads", "-pthread")
+    r = guest.run(shlex.quote(str(prog)), timeout=180)
+    if r.returncode == 77:
+        pytest.skip(r.output.strip())
+    assert r.returncode == 0, r.output
+    m = re.search(r"ymm0: yields (\d+) checks (\d+) bad 0 0", r.output)
+    assert m and int(m.group(1)) > 1000 and int(m.group(2)) == 8000000, r.output
 
 def test_vcan0_is_up(backend):
     r = guest.run("cat /proc/net/can/version || ls /proc/net/can; ip -details link show vcan0",

@@ -82,6 +82,7 @@ KVM_MODULES = ("virtio_pci", "9pnet_virtio", "9p", "can", "can_raw", "can_dev", 
 #: Loaded too when present (SocketCAN extras python-can / can-utils may use).
 KVM_OPTIONAL_MODULES = ("can_bcm", "can_gw", "can_isotp", "slcan")
 UML_MODULES = ("can", "can-raw", "can-dev", "vcan")   # in load order
+UML_OPTIONAL_MODULES = ("can-bcm", "can-gw", "slcan")  # loaded after, where the build has them
 #: Bump when the initramfs (its /init or its content) changes: the cache is keyed by it.
 INITRAMFS_VERSION = 3
 NINEP_OPTS = "trans=virtio,version=9p2000.L,msize=512000"
@@ -389,6 +390,10 @@ def _uml_modules() -> list[str]:
         if not hits:
             return []
         paths.append(str(hits[0]))
+    for m in UML_OPTIONAL_MODULES:
+        hits = sorted(kdir.rglob(f"{m}.ko"))
+        if hits:
+            paths.append(str(hits[0]))
     return paths
 
 
@@ -466,7 +471,41 @@ def _probe_boot(name: str) -> tuple[bool, str]:
     return False, f"{name}: probe boot failed: {error or _tail(console, 2)}"
 
 
+UML_XSTATE_SRC = Path(__file__).with_name("uml_xstate.c")
+_uml_preload: str | None = None      # LD_PRELOAD for linux.uml, once a probe found it needed
+
+
+def _uml_xstate_shim() -> tuple[str | None, str]:
+    """Build (once, cached by source hash) the XSAVE-size shim for linux.uml: (path, why)."""
+    import hashlib
+    try:
+        src = UML_XSTATE_SRC.read_bytes()
+    except OSError as exc:
+        return None, f"cannot read {UML_XSTATE_SRC}: {exc.strerror}"
+    out = cache_dir() / f"uml_xstate-{hashlib.sha256(src).hexdigest()[:12]}.so"
+    if out.exists():
+        return str(out), "cached"
+    cc = _which("cc") or _which("gcc")
+    if not cc:
+        return None, "no C compiler (cc) to build the XSAVE shim (Debian package gcc)"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f"{out.stem}.{os.getpid()}.tmp.so")
+    try:
+        r = subprocess.run([cc, "-std=gnu99", "-O2", "-shared", "-fPIC", "-Wall", "-Wextra",
+                            "-Werror", "-o", str(tmp), str(UML_XSTATE_SRC), "-ldl"],
+                           capture_output=True, text=True, stdin=subprocess.DEVNULL,
+                           timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return None, f"building the XSAVE shim failed: {exc}"
+    if r.returncode != 0:
+        return None, f"building the XSAVE shim failed: {_tail(r.stderr, 3)}"
+    tmp.replace(out)
+    return str(out), "built"
+
+
 def _uml_available() -> tuple[bool, str]:
+    """Probe linux.uml; where it panics on the host's XSAVE size, probe it with the shim."""
+    global _uml_preload
     mode = "uml"
     path = _which(UML_BINARY)
     if not path:
@@ -475,8 +514,26 @@ def _uml_available() -> tuple[bool, str]:
         return False, f"{mode}: no CAN modules under {UML_MODULE_ROOT}"
     if not _which("ip"):
         return False, f"{mode}: no ip command (Debian package iproute2)"
-    key = f"{_boot_id()}|{mode}|{_file_id(path)}|{INITRAMFS_VERSION}"
-    return _probe_cached(key, lambda: _probe_boot(mode))
+    if os.environ.get("MARV_GUEST_UML_SHIM", "auto") != "always":
+        _uml_preload = None
+        key = f"{_boot_id()}|{mode}|{_file_id(path)}|{INITRAMFS_VERSION}"
+        ok, why = _probe_cached(key, lambda: _probe_boot(mode))
+        if ok or "ptrace set fp regs failed" not in why or \
+                os.environ.get("MARV_GUEST_UML_SHIM") == "never":
+            return ok, why
+        plain = why
+    else:
+        plain = f"{mode}: plain boot not tried (MARV_GUEST_UML_SHIM=always)"
+    shim, built = _uml_xstate_shim()
+    if shim is None:
+        return False, f"{plain}; {mode}+xstate-shim: {built}"
+    key = f"{_boot_id()}|{mode}+xstate|{_file_id(path)}|{_file_id(shim)}|{INITRAMFS_VERSION}"
+    _uml_preload = shim
+    ok, why = _probe_cached(key, lambda: _probe_boot(mode))
+    if not ok:
+        _uml_preload = None
+        return False, f"{plain}; with the XSAVE shim: {why}"
+    return True, f"{why} with the XSAVE shim {Path(shim).name} ({plain.split(': ', 1)[-1]})"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -833,9 +890,14 @@ def _session(name: str, cmd: str, cwd: str, env: dict, timeout: float,
         abort_pat = re.compile(abort_re.encode()) if abort_re else None
 
         try:
+            penv = None
+            if kernel is None and _uml_preload:
+                penv = dict(os.environ)
+                penv["LD_PRELOAD"] = " ".join(x for x in (_uml_preload,
+                                                          penv.get("LD_PRELOAD")) if x)
             proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                     stderr=subprocess.STDOUT, cwd=str(ctl),
-                                    start_new_session=True,
+                                    start_new_session=True, env=penv,
                                     preexec_fn=_child_setup)
         except OSError as exc:
             return None, "", f"{name}: cannot start {argv[0]}: {exc.strerror}"
