@@ -13,11 +13,13 @@
 #include "marv_sim/batch.h"
 #include "marv_sim/lcmlog.h"
 #include "marv_sim/live.h"
+#include "marv_linux/realtime.h"
 
 static const char usage[] =
     "usage: marv_sim batch SCENARIO.json [options]\n"
     "       marv_sim live SCENARIO.json --bus IFACE|slcan:DEV|pty [--lcm URL] [--duration S]\n"
     "                     [--case NAME|--index I] [--method M] [--json OUT] [--stats]\n"
+    "                     [--rt-priority N]\n"
     "\n"
     "Runs every case of SCENARIO.json (one scenario or {\"cases\": [...]}) with the controller\n"
     "core in lockstep with the plant (RK4, 10 Hz control), prints one summary line per case.\n"
@@ -39,6 +41,8 @@ static const char usage[] =
     "  --lcm URL        LCM provider (default $LCM_DEFAULT_URL, else udpm ttl=0)\n"
     "  --duration S     override the scenario's duration\n"
     "  --stats          print the bus statistics as JSON on stderr at the end\n"
+    "  --rt-priority N  run as a real-time task (SCHED_FIFO priority N, 1..99, memory\n"
+    "                   locked); exit 1 with the reason if that is not permitted\n"
     "exit: 0 ok, 1 a run failed, 2 bad usage or an invalid scenario\n";
 
 typedef struct {
@@ -50,6 +54,7 @@ typedef struct {
     long index;
     int have_speed, jsonl, quiet, memory;
     double speed;
+    long rt_priority;
 } options;
 
 static int parse_args(int argc, char **argv, options *o)
@@ -108,6 +113,14 @@ static int parse_args(int argc, char **argv, options *o)
                 fprintf(stderr, "marv_sim: --index: not a non-negative integer: '%s'\n", argv[i]);
                 return 2;
             }
+        } else if (strcmp(a, "--rt-priority") == 0 && has_val) {
+            errno = 0;
+            o->rt_priority = strtol(argv[++i], &end, 10);
+            if (errno != 0 || end == argv[i] || *end != '\0' ||
+                o->rt_priority < MARV_RT_PRIO_MIN || o->rt_priority > MARV_RT_PRIO_MAX) {
+                fprintf(stderr, "marv_sim: --rt-priority: an integer 1..99: '%s'\n", argv[i]);
+                return 2;
+            }
         } else if (strcmp(a, "--speed") == 0 && has_val) {
             errno = 0;
             o->speed = strtod(argv[++i], &end);
@@ -134,8 +147,10 @@ static int parse_args(int argc, char **argv, options *o)
         fprintf(stderr, "marv_sim live: --bus is required (vcan0, slcan:/dev/ttyX or pty)\n");
         return 2;
     }
-    if (!o->live && (o->bus != NULL || o->lcm != NULL || o->duration > 0.0)) {
-        fprintf(stderr, "marv_sim batch: --bus, --lcm and --duration are live-mode options\n");
+    if (!o->live && (o->bus != NULL || o->lcm != NULL || o->duration > 0.0 ||
+                     o->rt_priority > 0)) {
+        fprintf(stderr, "marv_sim batch: --bus, --lcm, --duration and --rt-priority are "
+                        "live-mode options\n");
         return 2;
     }
     if (o->live && o->log != NULL) {
@@ -296,6 +311,15 @@ int main(int argc, char **argv)
                 lo.lcm_url = o.lcm;
                 lo.duration_s = o.duration;
                 lo.stats_out = o.stats ? stderr : NULL;
+                if (o.rt_priority > 0) {
+                    if (marv_linux_realtime((int)o.rt_priority, err, sizeof(err)) != 0) {
+                        fprintf(stderr, "marv_sim: --rt-priority: %s\n", err);
+                        exit_code = 1;
+                        break;
+                    }
+                    fprintf(stderr, "marv_sim: running as SCHED_FIFO priority %ld, memory "
+                                    "locked\n", o.rt_priority);
+                }
                 if (strcmp(o.bus, "pty") == 0) {
                     lo.pty_fd = open_pty_master();
                     if (lo.pty_fd < 0) {

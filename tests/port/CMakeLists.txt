@@ -17,6 +17,21 @@ foreach(name test_slcan test_socketcan test_slcand)
                                                ENVIRONMENT "CK_FORK=yes")
 endforeach()
 
+# Where this host's kernel has no SocketCAN, port.test_socketcan and port.test_slcand skip (77);
+# these run the same two suites inside a Linux guest that has vcan0 and slcan
+# (tools/marvtools/guest.py: user-mode Linux, else QEMU); 77 (skip) when no guest can start.
+if(EXISTS "${MARV_VENV}/bin/python")
+  foreach(name test_socketcan test_slcand)
+    add_test(NAME guest.port_${name}
+             COMMAND "${MARV_VENV}/bin/python" -m marvtools.guest --timeout 300 --
+                     "./port_${name}"
+             WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(guest.port_${name} PROPERTIES LABELS "port;guest" SKIP_RETURN_CODE 77
+                         TIMEOUT 360
+                         ENVIRONMENT "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools;CK_FORK=yes")
+  endforeach()
+endif()
+
 # The protocol packer must be integer-only: compile marv_protocol.c once more with the FPU/SSE
 # registers forbidden, so any floating-point operation in it breaks the build.
 include(CheckCCompilerFlag)

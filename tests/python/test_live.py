@@ -141,3 +141,68 @@ def test_run_rejects_a_broken_scenario(tmp_path: Path) -> None:
     r = marv_run(str(f), "--bus", "pty", "--out", str(tmp_path / "o"))
     assert r.returncode == 2, r.stdout + r.stderr
     assert "scenario error" in r.stderr and "Traceback" not in r.stderr
+
+
+def _vmlck_kb(pid: int) -> int:
+    for ln in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if ln.startswith("VmLck:"):
+            return int(ln.split()[1])
+    return -1
+
+
+def test_rt_priority_makes_both_programs_real_time_tasks(tmp_path: Path) -> None:
+    """--rt-priority N: while the loop runs, both processes are SCHED_FIFO at N with their
+    memory locked (the kernel's own view: sched_getscheduler, /proc/PID/status VmLck)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except PermissionError:
+        pytest.skip("this user may not use SCHED_FIFO (not root, no CAP_SYS_NICE)")
+    scen = tmp_path / "circle.json"
+    scen.write_text(json.dumps({**CIRCLE, "duration_s": 3}))
+    sim = subprocess.Popen([str(SIM), "live", str(scen), "--bus", "pty", "--lcm", "memq://",
+                            "--rt-priority", "12"], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    ctl = None
+    try:
+        assert sim.stdout is not None
+        pty = sim.stdout.readline().split()[1]
+        ctl = subprocess.Popen([str(CTL), "--serial", pty, "--scenario", str(scen),
+                                "--rt-priority", "11"], stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True)
+        time.sleep(1.5)
+        assert ctl.poll() is None and sim.poll() is None
+        for p, prio in ((sim, 12), (ctl, 11)):
+            assert os.sched_getscheduler(p.pid) == os.SCHED_FIFO
+            assert os.sched_getparam(p.pid).sched_priority == prio
+            assert _vmlck_kb(p.pid) > 100, _vmlck_kb(p.pid)   # its pages are locked
+        _, err = sim.communicate(timeout=30)
+        assert sim.returncode == 0, err
+        assert "running as SCHED_FIFO priority 12, memory locked" in err
+    finally:
+        for p in (ctl, sim):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
+    ctl_out = ctl.stdout.read() if ctl.stdout else ""
+    assert "running as SCHED_FIFO priority 11, memory locked" in ctl_out
+
+
+def test_rt_priority_refused_is_a_clear_error(tmp_path: Path) -> None:
+    scen = ROOT / "scenarios" / "paper_a_perp.json"
+    for prog, args in ((CTL, ["--serial", "/dev/null", "--scenario", str(scen)]),
+                       (SIM, ["live", str(scen), "--bus", "pty"])):
+        r = subprocess.run([str(prog), *args, "--rt-priority", "0"], capture_output=True,
+                           text=True, timeout=30)
+        assert r.returncode == 2 and "--rt-priority: an integer 1..99" in r.stderr, r.stderr
+        if os.geteuid() != 0:
+            continue
+        # without the privilege (as nobody): the reason and what would permit it, exit 1
+        r = subprocess.run([str(prog), *args, "--rt-priority", "20"], capture_output=True,
+                           text=True, timeout=30, user=65534, group=65534, extra_groups=[])
+        assert r.returncode == 1, r.stdout + r.stderr
+        assert "cannot switch to SCHED_FIFO (priority 20): Operation not permitted" in r.stderr
+        assert "CAP_SYS_NICE" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run([str(SIM), "batch", str(scen), "--rt-priority", "5"],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and "live-mode options" in r.stderr

@@ -118,19 +118,3 @@ def test_a_stop_frame_from_cansend_stops_the_vehicle(guest_run: Path) -> None:
     assert tick_rate(moving) > 10000            # > 8 cm/s at 125,038 ticks/m before the STOP
     assert tick_rate(settled) < 0.01 * tick_rate(moving), (tick_rate(settled), tick_rate(moving))
     assert "STOP frame received" in (guest_run / "B.sim.err").read_text()
-
-
-def test_socketcan_and_slcand_suites_pass_in_the_guest() -> None:
-    """The C suites that need SocketCAN (skipped on a host without it) run in the guest."""
-    from marvtools import guest
-
-    backend, why = guest.available()
-    if backend is None:
-        pytest.skip(f"no Linux guest with vcan can start here: {why}")
-    port = build_dir() / "tests" / "port"
-    if not (port / "port_test_socketcan").exists():
-        pytest.skip("tests/port not built")
-    r = guest.run(f"cd {port} && ./port_test_socketcan && ./port_test_slcand", timeout=300)
-    assert r.returncode == 0, r.output[-2000:]
-    assert "100%: Checks: 6, Failures: 0" in r.output      # SocketCAN: filters, stamps, ...
-    assert "100%: Checks: 1, Failures: 0" in r.output      # slcand attaches our SLCAN line

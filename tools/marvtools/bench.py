@@ -38,8 +38,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--live-duration", type=float, default=60.0, metavar="S",
                    help="length of the live timing runs (default 60 s)")
     p.add_argument("--live-bus", action="append", metavar="BUS",
-                   help="buses for the live timing runs (default: pty, and a guest's vcan0 when "
-                        "one can be started; repeatable)")
+                   help="buses for the live timing runs (default: a host CAN interface (vcan0) "
+                        "where the kernel has SocketCAN, pty, and a guest's vcan0 when one can "
+                        "be started; repeatable)")
+    p.add_argument("--live-rt-priority", type=int, metavar="N",
+                   default=50 if os.geteuid() == 0 else 0,
+                   help="real-time priority of marv_sim and marv_controller in the live runs "
+                        "(SCHED_FIFO; default 50 as root, else 0 = normal scheduling)")
     p.add_argument("--no-live", action="store_true", help="skip the live timing runs")
 
 
@@ -97,7 +102,11 @@ def live_timing(out: Path) -> dict[str, Any]:
     control step against its absolute deadline (with the sensor-synchronised step, the default,
     this includes the wait for the next sensor frames, up to one 20-ms sensor period).
     Sensor-to-command: from the receive time stamp of the newest sensor frame the step used to
-    the sending of its command."""
+    the sending of its command; and, on the bus's own time stamps, to the simulator's receive
+    time stamp of that command (the first WHEEL_CMD received at or after the send, within 50
+    ms; on SocketCAN both ends are kernel stamps)."""
+    import bisect
+
     import lcm
 
     from marvtools import lcmtypes
@@ -112,6 +121,12 @@ def live_timing(out: Path) -> dict[str, Any]:
             if ln.strip()]
     sched = [(r[1] - r[0]) / 1000.0 for r in rows]
     lat = [(r[2] - r[3]) / 1000.0 for r in rows if r[3] > 0]
+    lat_bus = []
+    rx = sorted(utimes)
+    for r in rows:
+        i = bisect.bisect_left(rx, r[2])
+        if r[3] > 0 and i < len(rx) and rx[i] - r[2] <= 50000:
+            lat_bus.append((rx[i] - r[3]) / 1000.0)
     res = json.loads((out / "result.json").read_text())
     return {
         "bus": res.get("bus"), "commands": len(utimes),
@@ -120,6 +135,8 @@ def live_timing(out: Path) -> dict[str, Any]:
         "schedule_lateness_ms": {"p50": _pct(sched, 50), "p99": _pct(sched, 99),
                                  "max": round(max(sched), 3) if sched else None},
         "sensor_to_command_ms": {"p50": _pct(lat, 50), "p99": _pct(lat, 99)},
+        "sensor_to_command_bus_ms": {"p50": _pct(lat_bus, 50), "p99": _pct(lat_bus, 99),
+                                     "n": len(lat_bus)},
         "frames_lost": {k: v for k, v in res.get("bus_stats", {}).get("wheel_cmd", {}).items()
                         if k != "accepted"},
         "commands_accepted": res.get("bus_stats", {}).get("wheel_cmd", {}).get("accepted"),
@@ -127,20 +144,40 @@ def live_timing(out: Path) -> dict[str, Any]:
     }
 
 
-def bench_live(duration: float, buses: list[str] | None) -> dict[str, Any]:
+def host_can_bus() -> tuple[str | None, str]:
+    """A CAN interface of this machine's own kernel for the timing runs: (name or None, why)."""
+    from marvtools import liverun
+
+    ifaces = liverun._can_interfaces()
+    if ifaces:
+        return ifaces[0], f"host interface {ifaces[0]}"
+    if liverun._try_create_vcan():
+        return "vcan0", "vcan0 created on the host"
+    return None, ("no host vcan: this kernel has no SocketCAN (CONFIG_CAN), or vcan0 cannot be "
+                  "created (not root, no vcan module)")
+
+
+def bench_live(duration: float, buses: list[str] | None, rt_priority: int = 0) -> dict[str, Any]:
     from marvtools import guest
 
+    figures: dict[str, Any] = {}
     if not buses:
-        buses = ["pty"]
+        buses = []
+        host, why = host_can_bus()
+        if host is not None:
+            buses.append(host)
+        else:
+            figures["host_vcan"] = {"error": why}
+        buses.append("pty")
         backend, _ = guest.available()
         if backend is not None:
             buses.append(backend)
-    figures: dict[str, Any] = {}
     for bus in buses:
         out = ROOT / "out" / "bench" / f"live_{bus}"
+        rt = ["--rt-priority", str(rt_priority)] if rt_priority > 0 else []
         r = subprocess.run([sys.executable, "-m", "marvtools", "run",
                             str(ROOT / "scenarios" / "bench_lemniscate.json"), "--bus", bus,
-                            "--duration", str(duration), "--out", str(out)],
+                            "--duration", str(duration), "--out", str(out), *rt],
                            capture_output=True, text=True,
                            env=dict(os.environ, MARV_NO_SETUP="1",
                                     PYTHONPATH=str(ROOT / "tools")))
@@ -148,6 +185,7 @@ def bench_live(duration: float, buses: list[str] | None) -> dict[str, Any]:
             figures[bus] = {"error": (r.stderr or r.stdout).strip()[-400:]}
             continue
         figures[bus] = live_timing(out)
+        figures[bus]["rt_priority"] = rt_priority
     return figures
 
 
@@ -183,7 +221,13 @@ def main(args: argparse.Namespace) -> int:
               f"(goal <= 20 MiB)")
     if not args.no_live:
         print(f"[bench] live timing: {args.live_duration:.0f}-s closed-loop runs on the bus ...")
-        figures["live"] = bench_live(args.live_duration, args.live_bus)
+        if not 0 <= args.live_rt_priority <= 99:
+            print("tools/marv bench: --live-rt-priority: 0..99", file=sys.stderr)
+            return 2
+        rt = args.live_rt_priority
+        print(f"  (marv_sim and marv_controller "
+              f"{'as SCHED_FIFO priority ' + str(rt) if rt else 'at normal priority'})")
+        figures["live"] = bench_live(args.live_duration, args.live_bus, rt)
         for bus, f in figures["live"].items():
             if "error" in f:
                 print(f"  {bus}: {f['error']}")
@@ -192,7 +236,9 @@ def main(args: argparse.Namespace) -> int:
             print(f"  {bus} ({f['bus']}): {f['commands']} commands; period jitter vs 100 ms p50 "
                   f"{pj['p50']} p99 {pj['p99']} max {pj['max']} ms (goal p99 <= 1 ms on a host "
                   f"vcan); step lateness p50 {sl['p50']} p99 {sl['p99']} ms; sensor-to-command "
-                  f"p50 {lt['p50']} p99 {lt['p99']} ms (goal p99 <= 2 ms); rejected frames "
+                  f"p50 {lt['p50']} p99 {lt['p99']} ms (goal p99 <= 2 ms), on bus stamps p50 "
+                  f"{f['sensor_to_command_bus_ms']['p50']} p99 "
+                  f"{f['sensor_to_command_bus_ms']['p99']} ms; rejected frames "
                   f"{f['frames_lost']}")
     cross = bench_cross()
     if cross is not None:

@@ -46,6 +46,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--log", metavar="FILE", help="the LCM log (default: OUT/run.lcmlog)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/run/NAME_METHOD)")
     p.add_argument("--lcm", metavar="URL", help=f"LCM URL (default $LCM_DEFAULT_URL or {DEFAULT_LCM})")
+    p.add_argument("--rt-priority", type=_rt_priority, metavar="N",
+                   help="run marv_sim and marv_controller as real-time tasks (SCHED_FIFO "
+                        "priority N, 1..99, memory locked; needs root or CAP_SYS_NICE)")
+
+
+def _rt_priority(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 1 <= v <= 99:
+        raise argparse.ArgumentTypeError(f"a real-time priority is 1..99, not {v}")
+    return v
 
 
 def _can_interfaces() -> list[str]:
@@ -132,7 +145,8 @@ def _stop(proc: subprocess.Popen[Any] | None, sig: int = signal.SIGTERM, timeout
 
 
 def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_url: str,
-              duration: float | None, method: str | None, case: str | None) -> dict[str, Any]:
+              duration: float | None, method: str | None, case: str | None,
+              rt_priority: int | None = None) -> dict[str, Any]:
     """The closed loop on a bus this machine has (SocketCAN interface or a pty pair)."""
     sim, ctl, logger = _programs()
     out.mkdir(parents=True, exist_ok=True)
@@ -144,6 +158,8 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         common += ["--method", method]
     if case:
         common += ["--case", case]
+    if rt_priority:
+        common += ["--rt-priority", str(rt_priority)]
     env = dict(os.environ, LCM_DEFAULT_URL=lcm_url)
     procs: list[subprocess.Popen[Any]] = []
     sim_p = ctl_p = log_p = None
@@ -202,6 +218,7 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         if stats:
             res["bus_stats"] = json.loads(stats[-1])
         res["bus"] = spec if kind == "socketcan" else "pty (SLCAN)"
+        res["rt_priority"] = rt_priority or 0
         res["log"] = str(log)
         res["controller_exit"] = ctl_p.returncode
         result_file.write_text(json.dumps(res, indent=1) + "\n")
@@ -237,7 +254,7 @@ def main(args: argparse.Namespace) -> int:
             inner = [sys.executable, "-m", "marvtools", "run", scenario, "--bus", "vcan0",
                      "--out", str(out), "--log", str(log), "--lcm", lcm_url]
             for opt, val in (("--duration", args.duration), ("--method", args.method),
-                             ("--case", args.case)):
+                             ("--case", args.case), ("--rt-priority", args.rt_priority)):
                 if val is not None:
                     inner += [opt, str(val)]
             env = {"PYTHONPATH": str(ROOT / "tools"), "MARV_NO_SETUP": "1",
@@ -246,7 +263,7 @@ def main(args: argparse.Namespace) -> int:
             sys.stdout.write(r.output)
             return r.returncode
         run_local(scenario, kind, spec, out, log, lcm_url=lcm_url, duration=args.duration,
-                  method=args.method, case=args.case)
+                  method=args.method, case=args.case, rt_priority=args.rt_priority)
         print(f"[run] result {out / 'result.json'}; log {log}")
         return 0
     except RunError as e:

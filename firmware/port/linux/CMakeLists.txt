@@ -1,7 +1,7 @@
 # Linux port of the firmware (host only): CAN transports (SocketCAN, SLCAN) and marv_codec.
 # C11 because <linux/can.h> uses an anonymous union (struct can_frame), which -pedantic
 # rejects in C99; the core (marv_core) stays C99.
-add_library(marv_linux_port STATIC can_transport.c socketcan.c slcan.c)
+add_library(marv_linux_port STATIC can_transport.c socketcan.c slcan.c realtime.c)
 target_include_directories(marv_linux_port PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(marv_linux_port PUBLIC marv_core)
 set_target_properties(marv_linux_port PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON

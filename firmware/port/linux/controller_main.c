@@ -5,7 +5,7 @@
  * commands a stop (enable = 0, zero speeds) and exits 0.
  *
  *   marv_controller --can IFACE | --serial DEV  --scenario FILE [--case NAME] [--method M]
- *                   [--duration S] [--timing FILE]
+ *                   [--duration S] [--timing FILE] [--rt-priority N]
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -19,6 +19,7 @@
 #include "marv/marv_controller.h"
 #include "marv/marv_protocol.h"
 #include "marv_linux/can_transport.h"
+#include "marv_linux/realtime.h"
 #include "marv_sim/batch.h"
 
 static volatile sig_atomic_t g_signal = 0;
@@ -59,6 +60,9 @@ static const char usage[] =
     "  --timing FILE    one line per control step: deadline and start of the step (monotonic\n"
     "                   us), the command's send time and the newest sensor frame's receive time\n"
     "                   stamp (realtime us, kernel stamp on SocketCAN): jitter and latency\n"
+    "  --rt-priority N  run as a real-time task: SCHED_FIFO priority N (1..99) and memory\n"
+    "                   locked (mlockall); needs root or CAP_SYS_NICE + CAP_IPC_LOCK; if it\n"
+    "                   cannot be had the program says why and exits 1 (default: off)\n"
     "exit: 0 ok or stopped by a signal, 1 a bus or controller failure, 2 bad usage/scenario\n";
 
 typedef struct {
@@ -66,6 +70,7 @@ typedef struct {
     double duration;
     long stale_periods;
     long sync_ms;
+    long rt_priority;
 } options;
 
 static int parse(int argc, char **argv, options *o)
@@ -96,6 +101,14 @@ static int parse(int argc, char **argv, options *o)
             o->sync_ms = strtol(argv[++i], &end, 10);
             if (end == argv[i] || *end != '\0' || o->sync_ms < 0 || o->sync_ms > 50) {
                 fprintf(stderr, "marv_controller: --sync-ms: an integer 0..50: '%s'\n", argv[i]);
+                return 2;
+            }
+        } else if (strcmp(a, "--rt-priority") == 0 && v) {
+            char *end;
+            o->rt_priority = strtol(argv[++i], &end, 10);
+            if (end == argv[i] || *end != '\0' || o->rt_priority < MARV_RT_PRIO_MIN ||
+                o->rt_priority > MARV_RT_PRIO_MAX) {
+                fprintf(stderr, "marv_controller: --rt-priority: an integer 1..99: '%s'\n", argv[i]);
                 return 2;
             }
         } else if (strcmp(a, "--stale-periods") == 0 && v) {
@@ -370,6 +383,16 @@ int main(int argc, char **argv)
     marv_sim_scenario_set_free(&set);
     sc = NULL;
 
+    if (o.rt_priority > 0) {
+        /* before the bus is opened: a refusal needs no clean-up, and every page the run
+         * touches later is locked as it is mapped (MCL_FUTURE) */
+        if (marv_linux_realtime((int)o.rt_priority, err, sizeof(err)) != 0) {
+            fprintf(stderr, "marv_controller: --rt-priority: %s\n", err);
+            return 1;
+        }
+        fprintf(stderr, "marv_controller: running as SCHED_FIFO priority %ld, memory locked\n",
+                o.rt_priority);
+    }
     marv_can_default_options(&co);
     memset(&l, 0, sizeof(l));
     rc = o.can != NULL ? marv_can_open_socketcan(&l.bus, o.can, &co)
