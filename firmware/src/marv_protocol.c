@@ -498,6 +498,7 @@ int marv_proto_checker_check(marv_proto_checker *c, const marv_can_frame *f, uin
             c->stats.jump++;
             return MARV_PROTO_E_JUMP;
         }
+        c->stats.missed += d - 1u;
     }
     c->have_last = 1u;
     c->last_counter = counter;

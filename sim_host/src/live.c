@@ -424,11 +424,12 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
         const marv_can_stats *cs = marv_can_get_stats(&bus);
         fprintf(opt->stats_out,
                 "{\"wheel_cmd\": {\"accepted\": %u, \"bad_len\": %u, \"bad_crc\": %u, "
-                "\"repeated\": %u, \"stale\": %u, \"jump\": %u}, \"can\": {\"tx\": %llu, "
+                "\"repeated\": %u, \"stale\": %u, \"jump\": %u, \"missed\": %u}, "
+                "\"can\": {\"tx\": %llu, "
                 "\"rx\": %llu, \"tx_dropped\": %llu, \"tx_errors\": %llu}, \"estop\": %d}\n",
                 chk_cmd.stats.accepted, chk_cmd.stats.bad_len, chk_cmd.stats.bad_crc,
                 chk_cmd.stats.repeated, chk_cmd.stats.stale, chk_cmd.stats.jump,
-                (unsigned long long)cs->tx_frames, (unsigned long long)cs->rx_frames,
+                chk_cmd.stats.missed, (unsigned long long)cs->tx_frames, (unsigned long long)cs->rx_frames,
                 (unsigned long long)cs->tx_dropped, (unsigned long long)io.can_tx_errors, estop);
     }
     /* On a pty the controller is the only peer: keep the line open (and the wheels stopped)

@@ -75,6 +75,9 @@ def test_live_over_pty_matches_batch(tmp_path: Path) -> None:
     stats = live["bus_stats"]["wheel_cmd"]
     assert stats["accepted"] >= 115                    # 10 Hz for 12 s
     assert stats["bad_crc"] == stats["bad_len"] == stats["stale"] == stats["repeated"] == 0
+    assert stats["missed"] == 0                        # no command lost on the line
+    ctl_out = (tmp_path / "run" / "controller.txt").read_text()
+    assert "WHEEL_ODOM" in ctl_out and ctl_out.count(", 0 missed") == 2, ctl_out
     assert live["controller_exit"] == 0                # stopped by SIGTERM, commanded a stop
     # the log holds the whole run and the plotting tools read it
     log = read_log(tmp_path / "run" / "run.lcmlog")

@@ -678,6 +678,33 @@ START_TEST(test_checker_counter_boundaries)
 }
 END_TEST
 
+START_TEST(test_checker_counts_missed_frames)
+{
+    /* max_delta 5, one frame every 20 ms (never a 100-ms timeout): accepted steps of 2, 4, 2,
+     * 5 and 2 (the last across the wrap 15 -> 1) skip 1 + 3 + 1 + 4 + 1 frames; a repeated, a
+     * stale and two jumping frames are rejections and leave the count alone */
+    static const uint8_t seq[] = {0u, 1u, 3u, 4u, 4u, 2u, 8u, 15u, 10u, 0u, 15u, 1u};
+    static const int want[] = {MARV_OK, MARV_OK, MARV_OK, MARV_OK,
+                               MARV_PROTO_E_REPEATED, MARV_PROTO_E_STALE, MARV_OK,
+                               MARV_PROTO_E_JUMP, MARV_OK, MARV_PROTO_E_JUMP, MARV_OK, MARV_OK};
+    marv_proto_checker c;
+    marv_can_frame f;
+    size_t i;
+    ck_assert_int_eq(marv_proto_checker_init(&c, MARV_PROTO_ID_HITCH, 5u, 100u), MARV_OK);
+    for (i = 0; i < sizeof(seq); ++i) {
+        const marv_msg_hitch h = {{1u, 2u, 3u, 4u}, 3u, seq[i]};
+        ck_assert_int_eq(marv_proto_pack_hitch(&h, &f), MARV_OK);
+        ck_assert_int_eq(marv_proto_checker_check(&c, &f, (uint32_t)(20u * i)), want[i]);
+    }
+    ck_assert_uint_eq(c.stats.accepted, 8u);
+    ck_assert_uint_eq(c.stats.missed, 1u + 3u + 1u + 4u + 1u);
+    ck_assert_uint_eq(c.stats.repeated, 1u);
+    ck_assert_uint_eq(c.stats.stale, 1u);
+    ck_assert_uint_eq(c.stats.jump, 2u);
+    ck_assert_uint_eq(c.stats.resyncs, 1u);
+}
+END_TEST
+
 START_TEST(test_checker_timeout_resync)
 {
     marv_proto_checker c;
@@ -801,6 +828,7 @@ static Suite *protocol_suite(void)
     tcase_add_test(tc, test_any_input_is_safe);
     tcase_add_test(tc, test_checker_counts_each_reason);
     tcase_add_test(tc, test_checker_counter_boundaries);
+    tcase_add_test(tc, test_checker_counts_missed_frames);
     tcase_add_test(tc, test_checker_timeout_resync);
     tcase_add_test(tc, test_checker_stop_and_init_errors);
     tcase_add_test(tc, test_watchdog);

@@ -221,6 +221,9 @@ typedef struct {
     uint32_t stale;    /**< counter behind the last accepted (an old or replayed frame) */
     uint32_t jump;     /**< counter more than max_delta ahead (too many frames lost) */
     uint32_t resyncs;  /**< frames accepted without a counter check (first, after a timeout) */
+    uint32_t missed;   /**< frames the counter says were skipped between two accepted frames
+                            (d - 1 for each accepted frame with d > 1): frames lost on the way,
+                            as far as a 4-bit counter can tell; not a rejection */
 } marv_proto_rx_stats;
 
 /**

@@ -524,12 +524,12 @@ int main(int argc, char **argv)
         const marv_proto_rx_stats *a = &s.chk_odom.stats, *b = &s.chk_hitch.stats;
         const marv_can_stats *cs = marv_can_get_stats(&l.bus);
         fprintf(stderr,
-                "marv_controller: received WHEEL_ODOM %u ok (rejected: %u length, %u CRC, %u "
-                "repeated, %u stale, %u jump), HITCH %u ok (rejected: %u length, %u CRC, %u "
-                "repeated, %u stale, %u jump); bus rx %llu, malformed %llu, garbage bytes %llu; "
-                "%u control periods skipped after overruns\n",
-                a->accepted, a->bad_len, a->bad_crc, a->repeated, a->stale, a->jump, b->accepted,
-                b->bad_len, b->bad_crc, b->repeated, b->stale, b->jump,
+                "marv_controller: received WHEEL_ODOM %u ok, %u missed (rejected: %u length, "
+                "%u CRC, %u repeated, %u stale, %u jump), HITCH %u ok, %u missed (rejected: %u "
+                "length, %u CRC, %u repeated, %u stale, %u jump); bus rx %llu, malformed %llu, "
+                "garbage bytes %llu; %u control periods skipped after overruns\n",
+                a->accepted, a->missed, a->bad_len, a->bad_crc, a->repeated, a->stale, a->jump,
+                b->accepted, b->missed, b->bad_len, b->bad_crc, b->repeated, b->stale, b->jump,
                 (unsigned long long)cs->rx_frames, (unsigned long long)cs->rx_malformed,
                 (unsigned long long)cs->rx_garbage_bytes, overruns);
         if (out.faults != 0u) {
