@@ -39,12 +39,8 @@ static void on_signal(int sig)
     g_stop = 1;
 }
 
-static int64_t mono_us(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
-}
+/* CLOCK_MONOTONIC in us: the clock of the transport's receive deadlines */
+static int64_t mono_us(void) { return marv_can_mono_us(); }
 
 static int64_t wall_us(void)
 {
@@ -246,14 +242,13 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
         /* 1. the bus until the next tick */
         if (now < next) {
             marv_can_msg m;
-            int timeout = (int)((next - now + 999) / 1000);
             int r;
             if (line_closed) {
                 struct timespec ts = {0, (long)((next - now) * 1000)};
                 nanosleep(&ts, NULL);
                 continue;
             }
-            r = marv_can_recv(&bus, &m, timeout);
+            r = marv_can_recv_until(&bus, &m, next); /* to the microsecond of the tick */
             if (r == MARV_CAN_E_CLOSED) {
                 /* the controller's end of the serial line went away: a lost link; the drive
                  * stops the wheels through its command timeout and the run goes on */

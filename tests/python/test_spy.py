@@ -127,3 +127,41 @@ def test_spy_check_command():
     assert "ok: lcm-spy decodes every marv type" in r.stdout
     for t in TYPES:
         assert t in r.stdout
+
+
+@needs_xvfb
+def test_lcm_spy_decodes_a_live_runs_log_played_by_lcm_logplayer(tmp_path):
+    """The whole chain of the real clients: a live closed loop (SLCAN on a pty) recorded by
+    lcm-logger, played back by lcm-logplayer, shown by lcm-spy: every channel of the log
+    decoded, none undecodable."""
+    import json
+
+    import lcm
+
+    scen = tmp_path / "line.json"
+    scen.write_text(json.dumps({
+        "name": "spy_live", "path": {"type": "circle", "r_m": 3.0}, "speed_mps": -0.35,
+        "duration_s": 3, "method": "paper",
+        "initial": {"x_m": 3.0, "y_m": 0.0, "heading_deg": 90.0, "gamma1_deg": 0.0,
+                    "gamma2_deg": 0.0}}))
+    url_run = f"udpm://239.255.76.67:{7900 + os.getpid() % 50}?ttl=0"
+    env = dict(os.environ, MARV_NO_SETUP="1", PYTHONPATH=str(ROOT / "tools"))
+    r = subprocess.run([sys.executable, "-m", "marvtools", "run", str(scen), "--bus", "pty",
+                        "--out", str(tmp_path / "run"), "--lcm", url_run], capture_output=True,
+                       text=True, env=env, cwd=ROOT, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    log = tmp_path / "run" / "run.lcmlog"
+    channels = {ev.channel for ev in lcm.EventLog(str(log), "r")}
+    assert set(lcmtypes.CHANNELS) <= channels, channels      # the log holds every channel
+    url = spy.private_url()
+    with spy.spy_session(lcmtypes.jar_path(), url) as s:
+        player = subprocess.run([str(spy.lcm_tool("lcm-logplayer")), "-s", "4", "-l", url,
+                                 str(log)], capture_output=True, text=True, timeout=60)
+        assert player.returncode == 0, player.stderr
+        rows = spy.wait_for_rows(s, set(lcmtypes.CHANNELS))
+    by_channel = {row["channel"]: row for row in rows}
+    for ch, t in lcmtypes.CHANNELS.items():
+        assert ch in by_channel, (ch, rows)
+        assert by_channel[ch]["type"] == t, by_channel[ch]
+        assert by_channel[ch]["undecodable"] in ("0", ""), by_channel[ch]
+        assert int(by_channel[ch]["messages"]) >= 1

@@ -15,18 +15,20 @@ int marv_can_id_wanted(const marv_can_transport *t, uint32_t id, uint32_t flags)
 int64_t marv_can_mono_ms(void);
 /* Sleep us microseconds (interrupted sleeps just return). */
 void marv_can_sleep_us(long us);
-/* Wait until fd is readable: timeout_ms 0 = do not wait, < 0 = forever, else until `deadline`
- * (marv_can_mono_ms()). Returns 1 readable (or hung up / error pending: the next read tells),
- * 0 nothing (time out, or interrupted by a signal), -1 poll() failed (errno kept). */
-int marv_can_wait_readable(int fd, int timeout_ms, int64_t deadline);
+/* Wait until fd is readable or CLOCK_MONOTONIC reaches deadline_us (marv_can_mono_us();
+ * MARV_CAN_FOREVER: no limit; a deadline already past: do not wait). ppoll(), so the wait
+ * ends at the microsecond asked, not at the next whole millisecond. Returns 1 readable (or
+ * hung up / error pending: the next read tells), 0 nothing (time out, or interrupted by a
+ * signal), -1 ppoll() failed (errno kept). */
+int marv_can_wait_readable(int fd, int64_t deadline_us);
 
 int marv_socketcan_send(marv_can_transport *t, const marv_can_frame *f);
-int marv_socketcan_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms);
+int marv_socketcan_recv(marv_can_transport *t, marv_can_msg *m, int64_t deadline_us);
 int marv_socketcan_link_up(marv_can_transport *t);
 void marv_socketcan_close(marv_can_transport *t);
 
 int marv_slcan_send(marv_can_transport *t, const marv_can_frame *f);
-int marv_slcan_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms);
+int marv_slcan_recv(marv_can_transport *t, marv_can_msg *m, int64_t deadline_us);
 void marv_slcan_close(marv_can_transport *t);
 
 #endif

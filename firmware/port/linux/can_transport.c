@@ -99,26 +99,31 @@ int64_t marv_can_mono_ms(void)
     return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
 }
 
-int marv_can_wait_readable(int fd, int timeout_ms, int64_t deadline)
+int64_t marv_can_mono_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+int marv_can_wait_readable(int fd, int64_t deadline_us)
 {
     struct pollfd p;
-    int wait_ms, pr;
-    if (timeout_ms == 0) {
-        return 0;
-    }
-    if (timeout_ms < 0) {
-        wait_ms = -1;
-    } else {
-        const int64_t left = deadline - marv_can_mono_ms();
+    struct timespec ts, *tsp = NULL;
+    int pr;
+    if (deadline_us != MARV_CAN_FOREVER) {
+        const int64_t left = deadline_us - marv_can_mono_us();
         if (left <= 0) {
             return 0;
         }
-        wait_ms = (int)left;
+        ts.tv_sec = (time_t)(left / 1000000);
+        ts.tv_nsec = (long)(left % 1000000) * 1000L;
+        tsp = &ts;
     }
     p.fd = fd;
     p.events = POLLIN;
     p.revents = 0;
-    pr = poll(&p, 1, wait_ms);
+    pr = ppoll(&p, 1, tsp, NULL);
     if (pr < 0) {
         return errno == EINTR ? 0 : -1;
     }
@@ -188,14 +193,22 @@ int marv_can_send(marv_can_transport *t, const marv_can_frame *f)
 
 int marv_can_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms)
 {
+    const int64_t deadline = timeout_ms < 0   ? MARV_CAN_FOREVER
+                             : timeout_ms == 0 ? 0
+                                               : marv_can_mono_us() + (int64_t)timeout_ms * 1000;
+    return marv_can_recv_until(t, m, deadline);
+}
+
+int marv_can_recv_until(marv_can_transport *t, marv_can_msg *m, int64_t deadline_us)
+{
     if (t == NULL || m == NULL) {
         return MARV_CAN_E_PARAM;
     }
     switch (t->kind) {
     case MARV_CAN_SOCKETCAN:
-        return marv_socketcan_recv(t, m, timeout_ms);
+        return marv_socketcan_recv(t, m, deadline_us);
     case MARV_CAN_SLCAN:
-        return marv_slcan_recv(t, m, timeout_ms);
+        return marv_slcan_recv(t, m, deadline_us);
     default:
         return marv_can_fail(t, MARV_CAN_E_NOTOPEN, "recv: transport not open");
     }

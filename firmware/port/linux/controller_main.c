@@ -33,12 +33,8 @@ static int64_t wall_us(void)
     return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
 }
 
-static int64_t mono_us(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
-}
+/* CLOCK_MONOTONIC in us: the same clock as the transport's receive deadlines */
+static int64_t mono_us(void) { return marv_can_mono_us(); }
 
 static const char usage[] =
     "usage: marv_controller (--can IFACE | --serial DEV) --scenario FILE [options]\n"
@@ -52,9 +48,13 @@ static const char usage[] =
     "  --case NAME      the case of a multi-case file (default: the first)\n"
     "  --method M       override the scenario's gain-adjustment method\n"
     "  --duration S     stop after S seconds (default: the scenario's duration + 1 s)\n"
-    "  --sync-ms MS     after each deadline wait at most MS for the next odometry and hitch\n"
-    "                   frames, so the command follows fresh sensor data at once (default 25,\n"
-    "                   a little more than the 20-ms sensor period; 0: free-running schedule)\n"
+    "  --sync-ms MS     sensor-synchronised step: wait for the first odometry and hitch\n"
+    "                   frames that arrive after (deadline - lead), at most until\n"
+    "                   (deadline + MS), and step at once (default 25, a little more than\n"
+    "                   the 20-ms sensor period; 0: free-running, step at each deadline)\n"
+    "  --sync-lead-ms MS  the lead (default 10, half the sensor period, 0..50): frames that\n"
+    "                   come just before the deadline are used at once instead of waiting\n"
+    "                   a whole sensor period for the next ones\n"
     "  --stale-periods N  sensor data older than N control periods stops the vehicle\n"
     "                   (default 3 = 300 ms; more only for slow emulated machines)\n"
     "  --timing FILE    one line per control step: deadline and start of the step (monotonic\n"
@@ -70,6 +70,7 @@ typedef struct {
     double duration;
     long stale_periods;
     long sync_ms;
+    long sync_lead_ms;
     long rt_priority;
 } options;
 
@@ -78,6 +79,7 @@ static int parse(int argc, char **argv, options *o)
     int i;
     memset(o, 0, sizeof(*o));
     o->sync_ms = 25;
+    o->sync_lead_ms = 10;
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i];
         const int v = i + 1 < argc;
@@ -101,6 +103,14 @@ static int parse(int argc, char **argv, options *o)
             o->sync_ms = strtol(argv[++i], &end, 10);
             if (end == argv[i] || *end != '\0' || o->sync_ms < 0 || o->sync_ms > 50) {
                 fprintf(stderr, "marv_controller: --sync-ms: an integer 0..50: '%s'\n", argv[i]);
+                return 2;
+            }
+        } else if (strcmp(a, "--sync-lead-ms") == 0 && v) {
+            char *end;
+            o->sync_lead_ms = strtol(argv[++i], &end, 10);
+            if (end == argv[i] || *end != '\0' || o->sync_lead_ms < 0 || o->sync_lead_ms > 50) {
+                fprintf(stderr, "marv_controller: --sync-lead-ms: an integer 0..50: '%s'\n",
+                        argv[i]);
                 return 2;
             }
         } else if (strcmp(a, "--rt-priority") == 0 && v) {
@@ -266,7 +276,7 @@ static int pump(link_state *l, sensors *s, int64_t deadline_us, int64_t t0, int 
         if (g_signal) {
             return 0;
         }
-        r = marv_can_recv(&l->bus, &m, late ? 0 : (int)((deadline_us - now + 999) / 1000));
+        r = marv_can_recv_until(&l->bus, &m, late ? 0 : deadline_us);
         if (late && r == 0) {
             return 0;
         }
@@ -288,7 +298,7 @@ static int pump_one(link_state *l, sensors *s, int64_t until_us, int64_t t0, int
     if (now >= until_us) {
         return 0;
     }
-    r = marv_can_recv(&l->bus, &m, (int)((until_us - now + 999) / 1000));
+    r = marv_can_recv_until(&l->bus, &m, until_us);
     if (r < 0) {
         return -1;
     }
@@ -430,6 +440,21 @@ int main(int argc, char **argv)
             return 1;
         }
     }
+    /* lock the schedule to the sensors' phase: the frames above may have waited in a buffer,
+     * so take one more fresh odometry + hitch pair and start the clock when it is complete.
+     * Each later step then finds its frames near its deadline, in the middle of the window
+     * (deadline - lead, deadline + sync_ms), far from either edge. */
+    if (o.sync_ms > 0 && !g_signal) {
+        const uint32_t n0 = s.n_odom, h0 = s.n_hitch;
+        const int64_t until = mono_us() + 200000;
+        while (!g_signal && (s.n_odom == n0 || s.n_hitch == h0) && mono_us() < until) {
+            if (pump_one(&l, &s, until, t0, n) != 0) {
+                fprintf(stderr, "marv_controller: bus: %s\n", marv_can_error(&l.bus));
+                marv_can_close(&l.bus);
+                return 1;
+            }
+        }
+    }
     if (g_signal) {
         marv_can_close(&l.bus);
         return 0;
@@ -460,14 +485,20 @@ int main(int argc, char **argv)
             k = k_now;
             deadline = t0 + (int64_t)k * period_us;
         }
-        if (pump(&l, &s, deadline, t0, n) != 0) {
-            fprintf(stderr, "marv_controller: bus: %s\n", marv_can_error(&l.bus));
-            exit_code = 1;
-            break;
+        {
+            /* sensor-synchronised: take the frames up to (deadline - lead); the step then waits
+             * for the first odometry and hitch frames after that point. With the sensors'
+             * phase anywhere but right at (deadline - lead) the step starts when they come,
+             * whether just before or just after the deadline; without a lead, frames arriving
+             * a little early would make it wait a whole sensor period for the next ones. */
+            const int64_t lead = o.sync_ms > 0 ? (int64_t)o.sync_lead_ms * 1000 : 0;
+            if (pump(&l, &s, deadline - lead, t0, n) != 0) {
+                fprintf(stderr, "marv_controller: bus: %s\n", marv_can_error(&l.bus));
+                exit_code = 1;
+                break;
+            }
         }
-        if (o.sync_ms > 0) {
-            /* sensor-synchronised step: after the deadline, wait (at most sync_ms) for the next
-             * odometry and hitch frames, so the command follows fresh data at once */
+        if (o.sync_ms > 0 && k > 0u) { /* step 0 uses the frames that started the clock */
             const uint32_t n0 = s.n_odom, h0 = s.n_hitch;
             const int64_t until = deadline + (int64_t)o.sync_ms * 1000;
             while (!g_signal && (s.n_odom == n0 || s.n_hitch == h0) && mono_us() < until) {

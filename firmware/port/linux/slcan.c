@@ -577,9 +577,8 @@ static int process(marv_can_transport *t, marv_can_msg *m)
     return 0;
 }
 
-int marv_slcan_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms)
+int marv_slcan_recv(marv_can_transport *t, marv_can_msg *m, int64_t deadline_us)
 {
-    const int64_t deadline = marv_can_mono_ms() + (timeout_ms > 0 ? timeout_ms : 0);
     for (;;) {
         ssize_t n;
         int r = process(t, m);
@@ -608,7 +607,7 @@ int marv_slcan_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms)
             return marv_can_fail(t, MARV_CAN_E_IO, "read on %s: %s", t->name, strerror(errno));
         }
         {
-            const int w = marv_can_wait_readable(t->fd, timeout_ms, deadline);
+            const int w = marv_can_wait_readable(t->fd, deadline_us);
             if (w < 0) {
                 return marv_can_fail(t, MARV_CAN_E_IO, "poll on %s: %s", t->name,
                                      strerror(errno));

@@ -338,9 +338,8 @@ size_t marv_can_describe_error(uint32_t err_class, const uint8_t data[8], char *
     return len;
 }
 
-int marv_socketcan_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms)
+int marv_socketcan_recv(marv_can_transport *t, marv_can_msg *m, int64_t deadline_us)
 {
-    const int64_t deadline = marv_can_mono_ms() + (timeout_ms > 0 ? timeout_ms : 0);
     for (;;) {
         struct can_frame cf;
         struct iovec iov;
@@ -366,7 +365,7 @@ int marv_socketcan_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms)
             if (errno != EAGAIN && errno != EWOULDBLOCK) {
                 return fail_errno(t, errno, "recvmsg");
             }
-            w = marv_can_wait_readable(t->fd, timeout_ms, deadline);
+            w = marv_can_wait_readable(t->fd, deadline_us);
             if (w < 0) {
                 return fail_errno(t, errno, "poll");
             }

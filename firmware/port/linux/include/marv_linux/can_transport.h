@@ -163,6 +163,15 @@ int marv_can_send(marv_can_transport *t, const marv_can_frame *f);
  *         marv_can_status()); 0: nothing (timeout or interrupted by a signal); < 0: error code.
  */
 int marv_can_recv(marv_can_transport *t, marv_can_msg *m, int timeout_ms);
+/**
+ * The same, waiting at most until CLOCK_MONOTONIC reaches deadline_us (microseconds, the clock
+ * of marv_can_mono_us(); MARV_CAN_FOREVER: no limit; a time already past: do not wait). For
+ * absolute-time schedules: the wait ends at that microsecond (ppoll), not at a whole ms.
+ */
+int marv_can_recv_until(marv_can_transport *t, marv_can_msg *m, int64_t deadline_us);
+/** CLOCK_MONOTONIC in microseconds: the clock of marv_can_recv_until's deadlines. */
+int64_t marv_can_mono_us(void);
+#define MARV_CAN_FOREVER INT64_MAX
 /** 1 when the link is usable (SocketCAN: IFF_UP; SLCAN: open), 0 when down, < 0 on error. */
 int marv_can_link_up(marv_can_transport *t);
 /** The descriptor to poll() on (-1 when closed). Note SLCAN may hold buffered frames. */
