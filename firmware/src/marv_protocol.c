@@ -507,6 +507,81 @@ int marv_proto_checker_check(marv_proto_checker *c, const marv_can_frame *f, uin
     return MARV_OK;
 }
 
+/* ---------------------------------------------------------------- sample times */
+int marv_proto_stamper_init(marv_proto_stamper *s, uint32_t period_ms, uint32_t max_lag_ms)
+{
+    if (s == NULL) {
+        return MARV_E_NULL;
+    }
+    if (period_ms == 0u || period_ms > 10000u || max_lag_ms == 0u || max_lag_ms > (1u << 30)) {
+        return MARV_E_RANGE;
+    }
+    s->period_ms = period_ms;
+    s->max_lag_ms = max_lag_ms;
+    s->t_ms = 0u;
+    s->have = 0u;
+    s->last_counter = 0u;
+    s->reanchors = 0u;
+    return MARV_OK;
+}
+
+int marv_proto_stamper_init_default(marv_proto_stamper *s, uint32_t id)
+{
+    const marv_proto_frame_info *fi = marv_proto_frame_info_find(id);
+    if (s == NULL) {
+        return MARV_E_NULL;
+    }
+    if (fi == NULL || fi->period_ms == 0u || !fi->has_crc) {
+        return MARV_PROTO_E_UNKNOWN_ID;
+    }
+    /* 14 periods: below the 16 a 4-bit counter can tell apart */
+    return marv_proto_stamper_init(s, fi->period_ms, 14u * fi->period_ms);
+}
+
+uint32_t marv_proto_stamper_update(marv_proto_stamper *s, const marv_can_frame *f, uint32_t rx_ms)
+{
+    uint8_t counter;
+    uint32_t d, predicted, t;
+    int32_t lag;
+    if (s == NULL || f == NULL) {
+        return rx_ms;
+    }
+    counter = frame_counter(f);
+    if (!s->have) {
+        s->have = 1u;
+        s->last_counter = counter;
+        s->t_ms = rx_ms;
+        return rx_ms;
+    }
+    d = ((uint32_t)counter - (uint32_t)s->last_counter) & 0x0Fu;
+    if (d == 0u) {
+        d = 1u; /* not an accepted frame of this stream: treat it as the next one */
+    }
+    predicted = s->t_ms + d * s->period_ms;
+    /* signed difference modulo 2^32, without relying on implementation-defined conversion */
+    {
+        const uint32_t u = rx_ms - predicted;
+        lag = (u & 0x80000000u) != 0u ? -(int32_t)(~u) - 1 : (int32_t)u;
+    }
+    if (lag > (int32_t)s->max_lag_ms || lag < -(int32_t)s->max_lag_ms) {
+        t = rx_ms;
+        s->reanchors++;
+    } else {
+        /* a pull of at most 1 ms per frame (5 % of a 20-ms period), and only while the lag
+         * is small (up to two periods): enough to follow any real clock drift; a frame later
+         * than that was delayed, and does not move the grid */
+        const int32_t two_p = (int32_t)(2u * s->period_ms);
+        const int32_t pull = (lag >= 8 && lag <= two_p) ? 1 : (lag <= -8 ? -1 : 0);
+        t = predicted + (uint32_t)pull;
+    }
+    if (((rx_ms - t) & 0x80000000u) != 0u) {
+        t = rx_ms; /* never after the reception */
+    }
+    s->t_ms = t;
+    s->last_counter = counter;
+    return t;
+}
+
 /* ---------------------------------------------------------------- command watchdog */
 int marv_cmd_watchdog_init(marv_cmd_watchdog *w, uint32_t timeout_ms)
 {

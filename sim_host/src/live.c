@@ -83,6 +83,36 @@ static void bus_send(live_io *io, const marv_can_frame *f)
     publish_can(io, f, 0, wall_us());
 }
 
+/* Sensor frames held back during an injected stall (see marv_sim_live_options). */
+#define HELD_MAX 64
+typedef struct {
+    marv_can_frame f[HELD_MAX];
+    int n;
+    uint32_t stalls, held_total;
+} held_frames;
+
+static void sensor_send(live_io *io, held_frames *h, int stalled, const marv_can_frame *f)
+{
+    if (stalled && h->n < HELD_MAX) {
+        h->f[h->n++] = *f;
+        h->held_total++;
+        return;
+    }
+    bus_send(io, f);
+}
+
+static void sensor_flush(live_io *io, held_frames *h)
+{
+    int i;
+    for (i = 0; i < h->n; ++i) {
+        bus_send(io, &h->f[i]);
+    }
+    if (h->n > 0) {
+        h->stalls++;
+    }
+    h->n = 0;
+}
+
 static void publish_state(live_io *io, const marv_sim_plant *pl, double t_run)
 {
     marv_sim_plant_output o;
@@ -168,8 +198,17 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     struct sigaction sa;
     uint32_t cmds_accepted = 0;
     const int64_t tick_us = (int64_t)opt->tick_ms * 1000;
+    held_frames held;
+    int stalled = 0;
 
     memset(&io, 0, sizeof(io));
+    memset(&held, 0, sizeof(held));
+    if (opt->stall_ms < 0 || opt->stall_every_ms < 0 ||
+        (opt->stall_ms > 0 && opt->stall_ms >= opt->stall_every_ms)) {
+        snprintf(err, errlen, "sensor stall: %d ms every %d ms (needs 0 < stall < every)",
+                 opt->stall_ms, opt->stall_every_ms);
+        return MARV_SIM_BATCH_E_CONFIG;
+    }
     rc = marv_sim_controller_config(sc, &cfg, err, errlen); /* for the path and the metrics */
     if (rc != MARV_OK) {
         return rc;
@@ -350,7 +389,14 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
             }
         }
         next += tick_us;
-        /* 3. sensors at 50 Hz */
+        /* 3. sensors at 50 Hz (held back during an injected stall, then sent in a burst) */
+        if (opt->stall_ms > 0) {
+            stalled = (int)(((now - t0) / 1000) % opt->stall_every_ms) >= opt->stall_every_ms -
+                                                                            opt->stall_ms;
+            if (!stalled) {
+                sensor_flush(&io, &held);
+            }
+        }
         if (now >= next_sensor) {
             marv_can_frame f;
             marv_msg_wheel_odom od;
@@ -365,7 +411,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
             od.counter = c_odom;
             c_odom = marv_proto_counter_next(c_odom);
             if (marv_proto_pack_wheel_odom(&od, &f) == MARV_OK) {
-                bus_send(&io, &f);
+                sensor_send(&io, &held, stalled, &f);
             }
             memset(&h, 0, sizeof(h));
             for (i = 1; i <= n && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
@@ -375,7 +421,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
             h.counter = c_hitch;
             c_hitch = marv_proto_counter_next(c_hitch);
             if (marv_proto_pack_hitch(&h, &f) == MARV_OK) {
-                bus_send(&io, &f);
+                sensor_send(&io, &held, stalled, &f);
             }
             next_sensor += (int64_t)opt->sensor_period_ms * 1000;
         }
@@ -421,11 +467,13 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
                 "{\"wheel_cmd\": {\"accepted\": %u, \"bad_len\": %u, \"bad_crc\": %u, "
                 "\"repeated\": %u, \"stale\": %u, \"jump\": %u, \"missed\": %u}, "
                 "\"can\": {\"tx\": %llu, "
-                "\"rx\": %llu, \"tx_dropped\": %llu, \"tx_errors\": %llu}, \"estop\": %d}\n",
+                "\"rx\": %llu, \"tx_dropped\": %llu, \"tx_errors\": %llu}, \"estop\": %d, "
+                "\"sensor_stalls\": {\"stalls\": %u, \"frames_held\": %u}}\n",
                 chk_cmd.stats.accepted, chk_cmd.stats.bad_len, chk_cmd.stats.bad_crc,
                 chk_cmd.stats.repeated, chk_cmd.stats.stale, chk_cmd.stats.jump,
-                chk_cmd.stats.missed, (unsigned long long)cs->tx_frames, (unsigned long long)cs->rx_frames,
-                (unsigned long long)cs->tx_dropped, (unsigned long long)io.can_tx_errors, estop);
+                chk_cmd.stats.missed, (unsigned long long)cs->tx_frames,
+                (unsigned long long)cs->rx_frames, (unsigned long long)cs->tx_dropped,
+                (unsigned long long)io.can_tx_errors, estop, held.stalls, held.held_total);
     }
     /* On a pty the controller is the only peer: keep the line open (and the wheels stopped)
      * until it has stopped and closed its end, or 3 s, so it is not cut off mid-run. */

@@ -41,6 +41,9 @@ static const char usage[] =
     "  --lcm URL        LCM provider (default $LCM_DEFAULT_URL, else udpm ttl=0)\n"
     "  --duration S     override the scenario's duration\n"
     "  --stats          print the bus statistics as JSON on stderr at the end\n"
+    "  --sensor-stall EVERY_MS:STALL_MS  fault injection: every EVERY_MS hold the sensor\n"
+    "                   frames back for STALL_MS, then send them in one burst (a stalled\n"
+    "                   drive, bus or USB adapter)\n"
     "  --rt-priority N  run as a real-time task (SCHED_FIFO priority N, 1..99, memory\n"
     "                   locked); exit 1 with the reason if that is not permitted\n"
     "exit: 0 ok, 1 a run failed, 2 bad usage or an invalid scenario\n";
@@ -55,6 +58,7 @@ typedef struct {
     int have_speed, jsonl, quiet, memory;
     double speed;
     long rt_priority;
+    int stall_every_ms, stall_ms;
 } options;
 
 static int parse_args(int argc, char **argv, options *o)
@@ -113,6 +117,20 @@ static int parse_args(int argc, char **argv, options *o)
                 fprintf(stderr, "marv_sim: --index: not a non-negative integer: '%s'\n", argv[i]);
                 return 2;
             }
+        } else if (strcmp(a, "--sensor-stall") == 0 && has_val) {
+            long every, len;
+            char *mid;
+            errno = 0;
+            every = strtol(argv[++i], &mid, 10);
+            if (errno != 0 || mid == argv[i] || *mid != ':' ||
+                (len = strtol(mid + 1, &end, 10), errno != 0) || end == mid + 1 ||
+                *end != '\0' || len <= 0 || every <= len || every > 3600000) {
+                fprintf(stderr, "marv_sim: --sensor-stall: EVERY_MS:STALL_MS with "
+                                "0 < STALL_MS < EVERY_MS: '%s'\n", argv[i]);
+                return 2;
+            }
+            o->stall_every_ms = (int)every;
+            o->stall_ms = (int)len;
         } else if (strcmp(a, "--rt-priority") == 0 && has_val) {
             errno = 0;
             o->rt_priority = strtol(argv[++i], &end, 10);
@@ -148,9 +166,9 @@ static int parse_args(int argc, char **argv, options *o)
         return 2;
     }
     if (!o->live && (o->bus != NULL || o->lcm != NULL || o->duration > 0.0 ||
-                     o->rt_priority > 0)) {
-        fprintf(stderr, "marv_sim batch: --bus, --lcm, --duration and --rt-priority are "
-                        "live-mode options\n");
+                     o->rt_priority > 0 || o->stall_ms > 0)) {
+        fprintf(stderr, "marv_sim batch: --bus, --lcm, --duration, --sensor-stall and "
+                        "--rt-priority are live-mode options\n");
         return 2;
     }
     if (o->live && o->log != NULL) {
@@ -311,6 +329,8 @@ int main(int argc, char **argv)
                 lo.lcm_url = o.lcm;
                 lo.duration_s = o.duration;
                 lo.stats_out = o.stats ? stderr : NULL;
+                lo.stall_every_ms = o.stall_every_ms;
+                lo.stall_ms = o.stall_ms;
                 if (o.rt_priority > 0) {
                     if (marv_linux_realtime((int)o.rt_priority, err, sizeof(err)) != 0) {
                         fprintf(stderr, "marv_sim: --rt-priority: %s\n", err);

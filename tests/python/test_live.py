@@ -209,3 +209,43 @@ def test_rt_priority_refused_is_a_clear_error(tmp_path: Path) -> None:
     r = subprocess.run([str(SIM), "batch", str(scen), "--rt-priority", "5"],
                        capture_output=True, text=True, timeout=30)
     assert r.returncode == 2 and "live-mode options" in r.stderr
+
+
+def test_bursts_of_late_sensor_frames_do_not_trip_the_controller(tmp_path: Path) -> None:
+    """Fault injection: every second the simulator holds its sensor frames back for 60 ms and
+    then sends them in one burst (a stalled drive or USB adapter). The controller keeps its
+    sample times on the sensors' grid (the frames' counters), so it neither faults nor
+    drifts from the batch outcome."""
+    scen = tmp_path / "circle.json"
+    scen.write_text(json.dumps(CIRCLE))
+    res = tmp_path / "live.json"
+    sim = subprocess.Popen([str(SIM), "live", str(scen), "--bus", "pty", "--lcm", "memq://",
+                            "--json", str(res), "--stats", "--sensor-stall", "1000:60"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ctl = None
+    try:
+        assert sim.stdout is not None
+        pty = sim.stdout.readline().split()[1]
+        ctl = subprocess.Popen([str(CTL), "--serial", pty, "--scenario", str(scen)],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for line in sim.stdout:
+            if line.startswith("marv_sim: run over"):
+                ctl.send_signal(signal.SIGTERM)
+        _, err = sim.communicate(timeout=60)
+        ctl_out, _ = ctl.communicate(timeout=10)
+    finally:
+        for p in (ctl, sim):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
+    assert sim.returncode == 0, err
+    stats = json.loads([ln for ln in err.splitlines() if ln.startswith("{")][-1])
+    assert stats["sensor_stalls"]["stalls"] >= 10 and stats["sensor_stalls"]["frames_held"] >= 40
+    assert "faults" not in ctl_out, ctl_out             # never stopped by the supervisor
+    live = json.loads(res.read_text())
+    batch = simrun.run_case(str(scen), 0, None)
+    assert live["jackknife"] == batch["jackknife"] is False
+    assert live["final_mode"] == "following", live
+    for g_live, g_batch in zip(live["max_abs_gamma_deg"], batch["max_abs_gamma_deg"]):
+        assert abs(g_live - g_batch) <= 3.0, (live, batch)
+    assert abs(live["final_cross_track_m"] - batch["final_cross_track_m"]) <= 0.05

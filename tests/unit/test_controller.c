@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "marv/marv_controller.h"
+#include "marv/marv_protocol.h"
 
 #define N_TR 2
 static const double TH[6] = {0.23882, 0.23938, 0.0038418, 0.9435, -0.007849, 0.92249};
@@ -373,6 +374,85 @@ START_TEST(test_step_before_init)
 }
 END_TEST
 
+/* The whole receive path of the Linux port (frames -> checker -> sample time -> step) with a
+ * receiver that stalls: the vehicle backs straight at 0.35 m/s (875.3 ticks per 20-ms frame at
+ * 125,038 ticks/m), frames are sampled every 20 ms and processed 1 ms later, steps run 1 ms
+ * after every fifth frame; from 480 to 599 ms the receiver is stalled, so frames 24..29 are
+ * processed at 599, where the late step 5 runs, and step 6 follows at 601 with frame 30.
+ * Returns the faults seen; *u_lo, *u_hi: the range of the estimated u0 over the steps. */
+static uint32_t run_stalled_receiver(int counter_stamps, double *u_lo, double *u_hi)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    marv_proto_checker chk;
+    marv_proto_stamper st;
+    marv_pose tr = {0.0f, 0.0f, 0.0f};
+    uint32_t ticks[2], hitch[N_TR + 1] = {0u, 0u, 0u};
+    uint32_t faults = 0u, frame = 0u, k;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    ticks[0] = ticks[1] = 1000000u;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, ticks, hitch), MARV_OK);
+    ck_assert_int_eq(marv_controller_start(&c), MARV_OK);
+    ck_assert_int_eq(marv_proto_checker_init_default(&chk, MARV_PROTO_ID_WHEEL_ODOM), MARV_OK);
+    ck_assert_int_eq(marv_proto_stamper_init_default(&st, MARV_PROTO_ID_WHEEL_ODOM), MARV_OK);
+    *u_lo = 1e9;
+    *u_hi = -1e9;
+    for (k = 1u; k <= 30u; ++k) {
+        const uint32_t step_ms = (k == 5u) ? 599u : (k == 6u) ? 601u : 100u * k + 1u;
+        marv_controller_inputs in;
+        uint32_t stamp = 0u, last_ticks = 0u;
+        int i;
+        /* every frame sampled up to the step and processed before it */
+        for (; 20u * frame + 1u <= step_ms; ++frame) {
+            const uint32_t sample = 20u * frame;
+            const uint32_t proc = (sample >= 480u && sample < 600u) ? 599u : sample + 1u;
+            marv_msg_wheel_odom od;
+            marv_can_frame f;
+            if (proc > step_ms) {
+                break;
+            }
+            memset(&od, 0, sizeof(od));
+            last_ticks = 1000000u - (uint32_t)lround(875.3 * (double)frame);
+            od.left_ticks = od.right_ticks = last_ticks & MARV_PROTO_TICKS_MASK;
+            od.counter = (uint8_t)(frame & 15u);
+            ck_assert_int_eq(marv_proto_pack_wheel_odom(&od, &f), MARV_OK);
+            ck_assert_int_eq(marv_proto_checker_check(&chk, &f, proc), MARV_OK);
+            stamp = counter_stamps ? marv_proto_stamper_update(&st, &f, proc) : proc;
+        }
+        memset(&in, 0, sizeof(in));
+        in.have_wheel = in.have_hitch = 1;
+        in.wheel_time_ms = in.hitch_time_ms = stamp;
+        in.left_ticks = in.right_ticks = last_ticks;
+        for (i = 1; i <= N_TR; ++i) {
+            in.hitch_counts[i] = 0u;
+        }
+        (void)marv_controller_step(&c, step_ms, &in, &out);
+        faults |= out.faults;
+        {
+            const double u = (double)marv_estimator_state(&c.est)->u0;
+            *u_lo = u < *u_lo ? u : *u_lo;
+            *u_hi = u > *u_hi ? u : *u_hi;
+        }
+    }
+    return faults;
+}
+
+START_TEST(test_a_stalled_receiver_needs_sample_times_from_the_counter)
+{
+    double lo, hi;
+    /* stamped by the time they were processed, frame 30 comes 2 ms after frame 29: a speed of
+     * 3.5 m/s, an implausible input, and the controller stops the vehicle */
+    ck_assert_uint_ne(run_stalled_receiver(0, &lo, &hi) & MARV_FAULT_RANGE, 0u);
+    ck_assert_double_lt(lo, -2.0);
+    /* on the counter's grid the same frames give 0.35 m/s within 0.05 m/s (the two frames
+     * nearest the stall's end pull their stamps by 1 ms each), and no fault at all */
+    ck_assert_uint_eq(run_stalled_receiver(1, &lo, &hi), MARV_FAULT_NONE);
+    ck_assert_double_ge(lo, -0.40);
+    ck_assert_double_le(hi, -0.30);
+}
+END_TEST
+
 static Suite *controller_suite(void)
 {
     Suite *su = suite_create("controller");
@@ -388,6 +468,7 @@ static Suite *controller_suite(void)
     tcase_add_test(tc, test_deterministic);
     tcase_add_test(tc, test_invalid_config);
     tcase_add_test(tc, test_step_before_init);
+    tcase_add_test(tc, test_a_stalled_receiver_needs_sample_times_from_the_counter);
     suite_add_tcase(su, tc);
     return su;
 }

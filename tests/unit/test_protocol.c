@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "marv/marv_protocol.h"
+#include "test_util.h"
 
 /* Deterministic xorshift32 (seeded): the round trips must be reproducible. */
 static uint32_t rng_state;
@@ -802,6 +803,131 @@ START_TEST(test_watchdog)
 }
 END_TEST
 
+/* ---------------------------------------------------------------- sample times */
+static marv_can_frame odom_frame(uint8_t counter)
+{
+    marv_can_frame f;
+    marv_msg_wheel_odom m;
+    memset(&m, 0, sizeof m);
+    m.counter = (uint8_t)(counter & 15u);
+    ck_assert_int_eq(marv_proto_pack_wheel_odom(&m, &f), MARV_OK);
+    return f;
+}
+
+/* Feeds frames k = 0..n-1 (counter k mod 16) received at rx[k]; stamps into t[k]; checks that
+ * no stamp is after its reception. */
+static void stamp_all(marv_proto_stamper *st, const uint32_t *rx, uint32_t *t, size_t n)
+{
+    size_t k;
+    for (k = 0; k < n; ++k) {
+        const marv_can_frame f = odom_frame((uint8_t)k);
+        t[k] = marv_proto_stamper_update(st, &f, rx[k]);
+        ck_assert_msg(((rx[k] - t[k]) & 0x80000000u) == 0u, "stamp %u after reception %u",
+                      (unsigned)t[k], (unsigned)rx[k]);
+    }
+}
+
+START_TEST(test_stamper_rebuilds_the_grid_after_a_stall_and_a_burst)
+{
+    /* the measured pattern (UML guest, WHEEL_ODOM at 50 Hz): a frame 52.8 ms after the one
+     * before and the next 0.2 ms later; then 56.5, 0.2, 0.1 ms. Here the true samples are on a
+     * 20-ms grid with a 1-ms delay, and a held-back frame comes out with the next ones (never
+     * before its own sample) */
+    enum { N = 40 };
+    uint32_t rx[N], t[N];
+    marv_proto_stamper st;
+    size_t k;
+    for (k = 0; k < N; ++k) {
+        rx[k] = 1000u + 20u * (uint32_t)k + 1u;
+    }
+    rx[10] = rx[11] = rx[9] + 53u;  /* frames 10 and 11 held back, then delivered together */
+    rx[16] = rx[17] = rx[18] = rx[15] + 60u;
+    ck_assert_int_eq(marv_proto_stamper_init_default(&st, MARV_PROTO_ID_WHEEL_ODOM), MARV_OK);
+    ck_assert_uint_eq(st.period_ms, 20u);
+    ck_assert_uint_eq(st.max_lag_ms, 280u);
+    stamp_all(&st, rx, t, N);
+    /* every 100-ms interval (5 frames, the control period) between stamps is within 100 +- 7 ms,
+     * where the receive stamps give 73..134 ms */
+    for (k = 5; k < N; ++k) {
+        const uint32_t dt = t[k] - t[k - 5u], drx = rx[k] - rx[k - 5u];
+        ck_assert_msg(dt >= 93u && dt <= 107u, "k %u: stamp interval %u ms (rx %u ms)",
+                      (unsigned)k, (unsigned)dt, (unsigned)drx);
+    }
+    ck_assert_uint_eq(rx[11] - rx[10], 0u);       /* the burst: receive stamps 0 ms apart */
+    ck_assert_uint_ge(t[11] - t[10], 15u);        /* stamps: about a period */
+    ck_assert_uint_eq(st.reanchors, 0u);
+}
+END_TEST
+
+START_TEST(test_stamper_follows_a_drifting_sender_clock)
+{
+    /* a sender 2 % slower, then one 2 % faster than its nominal 20 ms, with 0..3 ms random
+     * delivery delay: the stamps stay within a few ms of the receptions, never after them,
+     * and are never re-anchored */
+    enum { N = 3000 };
+    static uint32_t rx[N], t[N];
+    marv_proto_stamper st;
+    size_t k;
+    int pass;
+    for (pass = 0; pass < 2; ++pass) {
+        const double period = pass == 0 ? 20.4 : 19.6;
+        uint32_t worst = 0u;
+        lcg_seed(77u + (uint32_t)pass);
+        for (k = 0; k < N; ++k) {
+            rx[k] = 5000u + (uint32_t)(period * (double)k + lcg_range(0.0, 3.0));
+        }
+        ck_assert_int_eq(marv_proto_stamper_init(&st, 20u, 100u), MARV_OK);
+        stamp_all(&st, rx, t, N);
+        for (k = 0; k < N; ++k) {
+            if (rx[k] - t[k] > worst) {
+                worst = rx[k] - t[k];
+            }
+        }
+        ck_assert_msg(worst <= 12u, "pass %d: a stamp %u ms before its reception", pass,
+                      (unsigned)worst);
+        ck_assert_uint_eq(st.reanchors, 0u);
+    }
+}
+END_TEST
+
+START_TEST(test_stamper_reanchors_and_rejects_bad_init)
+{
+    marv_proto_stamper st;
+    marv_can_frame f;
+    ck_assert_int_eq(marv_proto_stamper_init(&st, 20u, 100u), MARV_OK);
+    f = odom_frame(3u);
+    ck_assert_uint_eq(marv_proto_stamper_update(&st, &f, 0xFFFFFFF0u), 0xFFFFFFF0u); /* first */
+    f = odom_frame(4u);
+    /* across the 2^32 wrap: predicted 0x4, received 0x5 -> 0x4 (lag 1 < 8: no pull) */
+    ck_assert_uint_eq(marv_proto_stamper_update(&st, &f, 0x5u), 0x4u);
+    f = odom_frame(5u);
+    /* received 9 ms after its prediction 0x18: pulled by 1 ms */
+    ck_assert_uint_eq(marv_proto_stamper_update(&st, &f, 0x18u + 9u), 0x19u);
+    f = odom_frame(4u);
+    ck_assert_int_eq(marv_proto_stamper_init(&st, 20u, 100u), MARV_OK);
+    ck_assert_uint_eq(marv_proto_stamper_update(&st, &f, 0x5u), 0x5u);
+    /* one second of silence (the counter cannot tell how many frames): re-anchored */
+    f = odom_frame(5u);
+    ck_assert_uint_eq(marv_proto_stamper_update(&st, &f, 1005u), 1005u);
+    ck_assert_uint_eq(st.reanchors, 1u);
+    /* three frames lost (counter 5 -> 9): the grid goes on, 1005 + 4 * 20 = 1085 (lag 5) */
+    f = odom_frame(9u);
+    ck_assert_uint_eq(marv_proto_stamper_update(&st, &f, 1090u), 1085u);
+    f = odom_frame(10u); /* predicted 1105, received 1100: a stamp never after reception */
+    ck_assert_uint_eq(marv_proto_stamper_update(&st, &f, 1100u), 1100u);
+    ck_assert_uint_eq(marv_proto_stamper_update(NULL, &f, 7u), 7u);
+    ck_assert_uint_eq(marv_proto_stamper_update(&st, NULL, 7u), 7u);
+    ck_assert_int_eq(marv_proto_stamper_init(NULL, 20u, 100u), MARV_E_NULL);
+    ck_assert_int_eq(marv_proto_stamper_init(&st, 0u, 100u), MARV_E_RANGE);
+    ck_assert_int_eq(marv_proto_stamper_init(&st, 20u, 0u), MARV_E_RANGE);
+    ck_assert_int_eq(marv_proto_stamper_init_default(&st, MARV_PROTO_ID_STOP),
+                     MARV_PROTO_E_UNKNOWN_ID);
+    ck_assert_int_eq(marv_proto_stamper_init_default(&st, 0x7FFu), MARV_PROTO_E_UNKNOWN_ID);
+    ck_assert_int_eq(marv_proto_stamper_init_default(&st, MARV_PROTO_ID_HITCH), MARV_OK);
+    ck_assert_uint_eq(st.period_ms, 20u);
+}
+END_TEST
+
 static Suite *protocol_suite(void)
 {
     Suite *s = suite_create("protocol");
@@ -832,6 +958,9 @@ static Suite *protocol_suite(void)
     tcase_add_test(tc, test_checker_timeout_resync);
     tcase_add_test(tc, test_checker_stop_and_init_errors);
     tcase_add_test(tc, test_watchdog);
+    tcase_add_test(tc, test_stamper_rebuilds_the_grid_after_a_stall_and_a_burst);
+    tcase_add_test(tc, test_stamper_follows_a_drifting_sender_clock);
+    tcase_add_test(tc, test_stamper_reanchors_and_rejects_bad_init);
     suite_add_tcase(s, tc);
     return s;
 }

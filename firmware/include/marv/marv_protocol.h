@@ -266,6 +266,46 @@ int marv_proto_checker_init_default(marv_proto_checker *c, uint32_t id);
  */
 int marv_proto_checker_check(marv_proto_checker *c, const marv_can_frame *f, uint32_t now_ms);
 
+/* ---------------------------------------------------------------- sample times */
+/**
+ * Sample-time reconstruction of a periodic stream from its alive counter. A receiver's time
+ * stamp is the sample time plus a delay that is not constant: a sender, a bus or a USB-serial
+ * adapter that stalls delivers frames late and then in a burst (measured: three WHEEL_ODOM
+ * frames within 0.3 ms after a 53-ms gap). Velocities differentiated over receive stamps then
+ * blow up (ds over 0.2 ms). The stamper rebuilds the sender's time grid instead: for each
+ * ACCEPTED frame (after marv_proto_checker_check), with d = counter step (mod 16) and P the
+ * stream's period,
+ *     predicted = t_prev + d * P,   lag = rx - predicted   (signed),
+ *     t = predicted + pull      when -max_lag <= lag <= max_lag, pull = +1 ms for
+ *                               8 <= lag <= 2 P, -1 ms for lag <= -8, else 0 (a slow pull,
+ *                               5 % of a 20-ms period: it follows any real drift of the
+ *                               sender's clock; a frame later than 2 P was delayed),
+ *     t = rx                    when |lag| > max_lag, and for the first frame (re-anchor),
+ * and finally t = min(t, rx): a sample is never later than its reception, so a stamp can
+ * never look like it came from the future. Frames delivered late, in a burst, or processed
+ * late by a stalled receiver keep their places on the grid (within 1 ms per frame).
+ * max_lag must stay below 16 periods, the span a 4-bit counter can tell apart. All integer,
+ * milliseconds modulo 2^32.
+ */
+typedef struct {
+    uint32_t period_ms;
+    uint32_t max_lag_ms;
+    uint32_t t_ms;
+    uint8_t have;
+    uint8_t last_counter;
+    uint32_t reanchors; /**< times the stamps were re-anchored to the receive time */
+} marv_proto_stamper;
+
+/** @return MARV_OK; MARV_E_NULL; MARV_E_RANGE (period 0 or > 10 s, max_lag 0 or > 2^30). */
+int marv_proto_stamper_init(marv_proto_stamper *s, uint32_t period_ms, uint32_t max_lag_ms);
+/** Init with the frame table's period of id and max_lag = 14 periods; MARV_PROTO_E_UNKNOWN_ID
+ *  for an identifier without a period (STOP). */
+int marv_proto_stamper_init_default(marv_proto_stamper *s, uint32_t id);
+/** The sample time of accepted frame f received at rx_ms (f's counter; see above). With s
+ *  or f NULL: rx_ms. */
+uint32_t marv_proto_stamper_update(marv_proto_stamper *s, const marv_can_frame *f,
+                                   uint32_t rx_ms);
+
 /* ---------------------------------------------------------------- command watchdog */
 /**
  * The drive's command watchdog: feed it the time of every accepted WHEEL_CMD; it is expired

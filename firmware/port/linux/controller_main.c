@@ -60,6 +60,9 @@ static const char usage[] =
     "  --timing FILE    one line per control step: deadline and start of the step (monotonic\n"
     "                   us), the command's send time and the newest sensor frame's receive time\n"
     "                   stamp (realtime us, kernel stamp on SocketCAN): jitter and latency\n"
+    "  --sample-times counter|rx  the time of each odometry and hitch sample: rebuilt from\n"
+    "                   the frames' counters on the sensors' 20-ms grid (default), or the\n"
+    "                   receive time (rx: only to show what bursts of late frames do)\n"
     "  --rt-priority N  run as a real-time task: SCHED_FIFO priority N (1..99) and memory\n"
     "                   locked (mlockall); needs root or CAP_SYS_NICE + CAP_IPC_LOCK; if it\n"
     "                   cannot be had the program says why and exits 1 (default: off)\n"
@@ -72,6 +75,7 @@ typedef struct {
     long sync_ms;
     long sync_lead_ms;
     long rt_priority;
+    int rx_stamps;
 } options;
 
 static int parse(int argc, char **argv, options *o)
@@ -103,6 +107,14 @@ static int parse(int argc, char **argv, options *o)
             o->sync_ms = strtol(argv[++i], &end, 10);
             if (end == argv[i] || *end != '\0' || o->sync_ms < 0 || o->sync_ms > 50) {
                 fprintf(stderr, "marv_controller: --sync-ms: an integer 0..50: '%s'\n", argv[i]);
+                return 2;
+            }
+        } else if (strcmp(a, "--sample-times") == 0 && v) {
+            ++i;
+            if (strcmp(argv[i], "counter") == 0 || strcmp(argv[i], "rx") == 0) {
+                o->rx_stamps = strcmp(argv[i], "rx") == 0;
+            } else {
+                fprintf(stderr, "marv_controller: --sample-times: counter or rx: '%s'\n", argv[i]);
                 return 2;
             }
         } else if (strcmp(a, "--sync-lead-ms") == 0 && v) {
@@ -217,11 +229,13 @@ static void send_heartbeat(link_state *l, uint8_t state, uint32_t uptime_ms)
 /* Newest sensor data, kept between control steps. */
 typedef struct {
     marv_proto_checker chk_odom, chk_hitch;
+    marv_proto_stamper st_odom, st_hitch; /* sample times from the frames' counters */
     int have_odom, have_hitch, new_odom, new_hitch, stop;
     uint32_t n_odom, n_hitch; /* frames accepted so far */
     uint32_t ticks[2], hitch[MARV_MAX_TRAILERS + 1];
     uint32_t odom_ms, hitch_ms;
     int64_t last_sensor_t_us; /* receive time stamp of the newest sensor frame */
+    int rx_stamps;            /* 1: sample time = receive time (--sample-times rx) */
 } sensors;
 
 static void take_frame(sensors *s, const marv_can_msg *m, uint32_t now_ms, int n)
@@ -235,7 +249,9 @@ static void take_frame(sensors *s, const marv_can_msg *m, uint32_t now_ms, int n
             s->ticks[1] = od.right_ticks;
             s->have_odom = s->new_odom = 1;
             s->n_odom++;
-            s->odom_ms = now_ms;
+            /* the sample time on the sender's 20-ms grid, not the receive time: frames that
+             * a stall delivered in a burst would otherwise give ds over ~0 ms */
+            s->odom_ms = s->rx_stamps ? now_ms : marv_proto_stamper_update(&s->st_odom, f, now_ms);
             s->last_sensor_t_us = m->t_us;
         }
     } else if (f->id == MARV_PROTO_ID_HITCH) {
@@ -252,7 +268,8 @@ static void take_frame(sensors *s, const marv_can_msg *m, uint32_t now_ms, int n
                 }
                 s->have_hitch = s->new_hitch = 1;
                 s->n_hitch++;
-                s->hitch_ms = now_ms;
+                s->hitch_ms = s->rx_stamps ? now_ms
+                                           : marv_proto_stamper_update(&s->st_hitch, f, now_ms);
                 s->last_sensor_t_us = m->t_us;
             }
         }
@@ -266,6 +283,16 @@ static void take_frame(sensors *s, const marv_can_msg *m, uint32_t now_ms, int n
 
 /* Receive until `deadline_us` (CLOCK_MONOTONIC), and at least everything already queued
  * (so a step that starts late still sees the newest frames). 0, or -1 on a bus failure. */
+/* The controller-clock millisecond at which frame m was received: its receive time stamp
+ * (the kernel's on SocketCAN, CLOCK_REALTIME) carried over to CLOCK_MONOTONIC, so a frame
+ * that waited in the socket while this process was not scheduled keeps its arrival time. */
+static uint32_t rx_ms(const marv_can_msg *m, int64_t t0)
+{
+    const int64_t mono = mono_us(), age = wall_us() - m->t_us;
+    const int64_t at = (m->t_us > 0 && age >= 0 && age < 1000000) ? mono - age : mono;
+    return (uint32_t)((at > t0 ? at - t0 : 0) / 1000);
+}
+
 static int pump(link_state *l, sensors *s, int64_t deadline_us, int64_t t0, int n)
 {
     for (;;) {
@@ -284,7 +311,7 @@ static int pump(link_state *l, sensors *s, int64_t deadline_us, int64_t t0, int 
             return -1;
         }
         if (r == 1) {
-            take_frame(s, &m, (uint32_t)((mono_us() - t0) / 1000), n);
+            take_frame(s, &m, rx_ms(&m, t0), n);
         }
     }
 }
@@ -303,7 +330,7 @@ static int pump_one(link_state *l, sensors *s, int64_t until_us, int64_t t0, int
         return -1;
     }
     if (r == 1) {
-        take_frame(s, &m, (uint32_t)((mono_us() - t0) / 1000), n);
+        take_frame(s, &m, rx_ms(&m, t0), n);
     }
     return 0;
 }
@@ -425,6 +452,9 @@ int main(int argc, char **argv)
     memset(&s, 0, sizeof(s));
     marv_proto_checker_init_default(&s.chk_odom, MARV_PROTO_ID_WHEEL_ODOM);
     marv_proto_checker_init_default(&s.chk_hitch, MARV_PROTO_ID_HITCH);
+    marv_proto_stamper_init_default(&s.st_odom, MARV_PROTO_ID_WHEEL_ODOM);
+    marv_proto_stamper_init_default(&s.st_hitch, MARV_PROTO_ID_HITCH);
+    s.rx_stamps = o.rx_stamps;
     t0 = mono_us();
     while (!(s.have_odom && s.have_hitch) && !g_signal) {
         if (mono_us() - t0 > 10000000) {
@@ -461,6 +491,9 @@ int main(int argc, char **argv)
     }
     t0 = mono_us();
     s.odom_ms = s.hitch_ms = 0u;
+    /* a new time base: the stampers start again from the next frames */
+    marv_proto_stamper_init_default(&s.st_odom, MARV_PROTO_ID_WHEEL_ODOM);
+    marv_proto_stamper_init_default(&s.st_hitch, MARV_PROTO_ID_HITCH);
     rc = marv_controller_init(&ctrl, &cfg, 0u, &tractor, gamma0, s.ticks, s.hitch);
     if (rc == MARV_OK) {
         rc = marv_controller_start(&ctrl);

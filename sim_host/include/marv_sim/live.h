@@ -28,6 +28,9 @@ typedef struct {
     int tick_ms;              /**< plant step (default 5 ms, RK4 inside at the scenario's dt) */
     double startup_timeout_s; /**< wait this long for the first command (default 10 s) */
     FILE *stats_out;          /**< where to print the bus statistics as JSON (NULL: nowhere) */
+    int stall_every_ms;       /**< fault injection, 0 = off: every stall_every_ms the sensor */
+    int stall_ms;             /**< frames are held back for stall_ms, then sent in one burst
+                                   (a stalled drive, bus or USB adapter); stall < every */
 } marv_sim_live_options;
 
 void marv_sim_live_default_options(marv_sim_live_options *o);
