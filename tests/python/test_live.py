@@ -201,8 +201,13 @@ def test_rt_priority_refused_is_a_clear_error(tmp_path: Path) -> None:
         if os.geteuid() != 0:
             continue
         # without the privilege (as nobody): the reason and what would permit it, exit 1
-        r = subprocess.run([str(prog), *args, "--rt-priority", "20"], capture_output=True,
-                           text=True, timeout=30, user=65534, group=65534, extra_groups=[])
+        try:
+            r = subprocess.run([str(prog), *args, "--rt-priority", "20"], capture_output=True,
+                               text=True, timeout=30, user=65534, group=65534, extra_groups=[])
+        except PermissionError:
+            continue        # this checkout is not readable by nobody (e.g. under /root)
+        if r.returncode == 2 and "ermission denied" in r.stderr:
+            continue        # nor is its scenario file
         assert r.returncode == 1, r.stdout + r.stderr
         assert "cannot switch to SCHED_FIFO (priority 20): Operation not permitted" in r.stderr
         assert "CAP_SYS_NICE" in r.stderr and "Traceback" not in r.stderr
