@@ -167,11 +167,13 @@ def test_env_cwd_output_stream_and_files_written_in_the_guest(backend, tmp_path)
 
 
 def test_timeout_kills_the_guest(backend):
+    before = set(_guest_processes())     # guests of other runs on this machine are not ours
     t0 = time.monotonic()
     r = guest.run("sleep 300", timeout=12)
     assert r.timed_out and r.returncode == guest.EXIT_TIMEOUT
     assert time.monotonic() - t0 < 20
-    assert not _guest_processes(), "a guest process was left behind"
+    left = [p for p in _guest_processes() if p not in before]
+    assert not left, f"a guest process was left behind: {left}"
 
 
 def _guest_processes() -> list[str]:
