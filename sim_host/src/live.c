@@ -200,9 +200,17 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     const int64_t tick_us = (int64_t)opt->tick_ms * 1000;
     held_frames held;
     int stalled = 0;
+    int64_t next_pause = 0;
+    uint32_t pauses = 0;
 
     memset(&io, 0, sizeof(io));
     memset(&held, 0, sizeof(held));
+    if (opt->pause_ms < 0 || opt->pause_every_ms < 0 ||
+        (opt->pause_ms > 0 && opt->pause_ms >= opt->pause_every_ms)) {
+        snprintf(err, errlen, "process pause: %d ms every %d ms (needs 0 < pause < every)",
+                 opt->pause_ms, opt->pause_every_ms);
+        return MARV_SIM_BATCH_E_CONFIG;
+    }
     if (opt->stall_ms < 0 || opt->stall_every_ms < 0 ||
         (opt->stall_ms > 0 && opt->stall_ms >= opt->stall_every_ms)) {
         snprintf(err, errlen, "sensor stall: %d ms every %d ms (needs 0 < stall < every)",
@@ -275,9 +283,25 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     next = t0;
     next_sensor = next_state = next_info = next_hb = next_path = t0;
     publish_run_info(&io, sc, json);
+    next_pause = t0 + (int64_t)opt->pause_every_ms * 1000;
     while (!g_stop) {
-        const int64_t now = mono_us();
-        const uint32_t now_ms = (uint32_t)((now - t0) / 1000);
+        int64_t now;
+        uint32_t now_ms;
+        if (opt->pause_ms > 0 && mono_us() >= next_pause) {
+            /* injected: this process is not scheduled for pause_ms */
+            const int64_t until = mono_us() + (int64_t)opt->pause_ms * 1000;
+            while (!g_stop && mono_us() < until) {
+                const int64_t left = until - mono_us();
+                struct timespec ts;
+                ts.tv_sec = (time_t)(left / 1000000);
+                ts.tv_nsec = (long)(left % 1000000) * 1000L;
+                nanosleep(&ts, NULL);
+            }
+            next_pause += (int64_t)opt->pause_every_ms * 1000;
+            pauses++;
+        }
+        now = mono_us();
+        now_ms = (uint32_t)((now - t0) / 1000);
         /* 1. the bus until the next tick */
         if (now < next) {
             marv_can_msg m;
@@ -397,7 +421,12 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
                 sensor_flush(&io, &held);
             }
         }
-        if (now >= next_sensor) {
+        /* on the plant's time (next = the end of the tick just simulated), not the wall
+         * clock: after a stall of this process the plant catches up tick by tick, and each
+         * frame must carry the sample of its own 20-ms instant (late, in a burst, as a real
+         * stalled drive would deliver them), not five samples of one 5-ms stretch under
+         * consecutive counters */
+        if (next >= next_sensor) {
             marv_can_frame f;
             marv_msg_wheel_odom od;
             marv_msg_hitch h;
@@ -425,7 +454,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
             }
             next_sensor += (int64_t)opt->sensor_period_ms * 1000;
         }
-        if (now >= next_state) {
+        if (next >= next_state) {
             publish_state(&io, &pl, pl.t);
             next_state += (int64_t)opt->state_period_ms * 1000;
         }
@@ -468,12 +497,14 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
                 "\"repeated\": %u, \"stale\": %u, \"jump\": %u, \"missed\": %u}, "
                 "\"can\": {\"tx\": %llu, "
                 "\"rx\": %llu, \"tx_dropped\": %llu, \"tx_errors\": %llu}, \"estop\": %d, "
-                "\"sensor_stalls\": {\"stalls\": %u, \"frames_held\": %u}}\n",
+                "\"sensor_stalls\": {\"stalls\": %u, \"frames_held\": %u}, "
+                "\"pauses\": %u}\n",
                 chk_cmd.stats.accepted, chk_cmd.stats.bad_len, chk_cmd.stats.bad_crc,
                 chk_cmd.stats.repeated, chk_cmd.stats.stale, chk_cmd.stats.jump,
                 chk_cmd.stats.missed, (unsigned long long)cs->tx_frames,
                 (unsigned long long)cs->rx_frames, (unsigned long long)cs->tx_dropped,
-                (unsigned long long)io.can_tx_errors, estop, held.stalls, held.held_total);
+                (unsigned long long)io.can_tx_errors, estop, held.stalls, held.held_total,
+                pauses);
     }
     /* On a pty the controller is the only peer: keep the line open (and the wheels stopped)
      * until it has stopped and closed its end, or 3 s, so it is not cut off mid-run. */

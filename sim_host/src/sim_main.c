@@ -44,6 +44,8 @@ static const char usage[] =
     "  --sensor-stall EVERY_MS:STALL_MS  fault injection: every EVERY_MS hold the sensor\n"
     "                   frames back for STALL_MS, then send them in one burst (a stalled\n"
     "                   drive, bus or USB adapter)\n"
+    "  --pause EVERY_MS:PAUSE_MS  fault injection: every EVERY_MS this process stops for\n"
+    "                   PAUSE_MS (as if not scheduled); the plant then catches up\n"
     "  --rt-priority N  run as a real-time task (SCHED_FIFO priority N, 1..99, memory\n"
     "                   locked); exit 1 with the reason if that is not permitted\n"
     "exit: 0 ok, 1 a run failed, 2 bad usage or an invalid scenario\n";
@@ -59,7 +61,27 @@ typedef struct {
     double speed;
     long rt_priority;
     int stall_every_ms, stall_ms;
+    int pause_every_ms, pause_ms;
 } options;
+
+/* "EVERY:LEN" in ms with 0 < LEN < EVERY <= 1 h; 0 or -1. */
+static int parse_every(const char *text, int *every, int *len)
+{
+    char *mid, *end;
+    long e, l;
+    errno = 0;
+    e = strtol(text, &mid, 10);
+    if (errno != 0 || mid == text || *mid != ':') {
+        return -1;
+    }
+    l = strtol(mid + 1, &end, 10);
+    if (errno != 0 || end == mid + 1 || *end != '\0' || l <= 0 || e <= l || e > 3600000) {
+        return -1;
+    }
+    *every = (int)e;
+    *len = (int)l;
+    return 0;
+}
 
 static int parse_args(int argc, char **argv, options *o)
 {
@@ -117,20 +139,21 @@ static int parse_args(int argc, char **argv, options *o)
                 fprintf(stderr, "marv_sim: --index: not a non-negative integer: '%s'\n", argv[i]);
                 return 2;
             }
-        } else if (strcmp(a, "--sensor-stall") == 0 && has_val) {
-            long every, len;
-            char *mid;
-            errno = 0;
-            every = strtol(argv[++i], &mid, 10);
-            if (errno != 0 || mid == argv[i] || *mid != ':' ||
-                (len = strtol(mid + 1, &end, 10), errno != 0) || end == mid + 1 ||
-                *end != '\0' || len <= 0 || every <= len || every > 3600000) {
-                fprintf(stderr, "marv_sim: --sensor-stall: EVERY_MS:STALL_MS with "
-                                "0 < STALL_MS < EVERY_MS: '%s'\n", argv[i]);
+        } else if ((strcmp(a, "--sensor-stall") == 0 || strcmp(a, "--pause") == 0) &&
+                   has_val) {
+            int every, len;
+            if (parse_every(argv[++i], &every, &len) != 0) {
+                fprintf(stderr, "marv_sim: %s: EVERY_MS:LEN_MS with 0 < LEN_MS < EVERY_MS: "
+                                "'%s'\n", a, argv[i]);
                 return 2;
             }
-            o->stall_every_ms = (int)every;
-            o->stall_ms = (int)len;
+            if (strcmp(a, "--pause") == 0) {
+                o->pause_every_ms = every;
+                o->pause_ms = len;
+            } else {
+                o->stall_every_ms = every;
+                o->stall_ms = len;
+            }
         } else if (strcmp(a, "--rt-priority") == 0 && has_val) {
             errno = 0;
             o->rt_priority = strtol(argv[++i], &end, 10);
@@ -166,9 +189,9 @@ static int parse_args(int argc, char **argv, options *o)
         return 2;
     }
     if (!o->live && (o->bus != NULL || o->lcm != NULL || o->duration > 0.0 ||
-                     o->rt_priority > 0 || o->stall_ms > 0)) {
-        fprintf(stderr, "marv_sim batch: --bus, --lcm, --duration, --sensor-stall and "
-                        "--rt-priority are live-mode options\n");
+                     o->rt_priority > 0 || o->stall_ms > 0 || o->pause_ms > 0)) {
+        fprintf(stderr, "marv_sim batch: --bus, --lcm, --duration, --sensor-stall, --pause "
+                        "and --rt-priority are live-mode options\n");
         return 2;
     }
     if (o->live && o->log != NULL) {
@@ -331,6 +354,8 @@ int main(int argc, char **argv)
                 lo.stats_out = o.stats ? stderr : NULL;
                 lo.stall_every_ms = o.stall_every_ms;
                 lo.stall_ms = o.stall_ms;
+                lo.pause_every_ms = o.pause_every_ms;
+                lo.pause_ms = o.pause_ms;
                 if (o.rt_priority > 0) {
                     if (marv_linux_realtime((int)o.rt_priority, err, sizeof(err)) != 0) {
                         fprintf(stderr, "marv_sim: --rt-priority: %s\n", err);

@@ -254,3 +254,59 @@ def test_bursts_of_late_sensor_frames_do_not_trip_the_controller(tmp_path: Path)
     for g_live, g_batch in zip(live["max_abs_gamma_deg"], batch["max_abs_gamma_deg"]):
         assert abs(g_live - g_batch) <= 3.0, (live, batch)
     assert abs(live["final_cross_track_m"] - batch["final_cross_track_m"]) <= 0.05
+
+
+def test_a_paused_simulator_catches_up_with_correct_samples(tmp_path: Path) -> None:
+    """Fault injection: every second the simulator process stops for 150 ms (as a guest or a
+    drive that is not scheduled). Catching up, it must send each 20-ms sensor frame with the
+    sample of its own instant (late, in a burst), not several samples of one 5-ms plant tick
+    under consecutive counters; and the controller must get through it without a fault."""
+    import lcm
+
+    from marvtools import lcmtypes
+
+    marv = lcmtypes.import_types()
+    scen = tmp_path / "circle.json"
+    scen.write_text(json.dumps(CIRCLE))
+    log, res = tmp_path / "pause.lcmlog", tmp_path / "live.json"
+    sim = subprocess.Popen([str(SIM), "live", str(scen), "--bus", "pty", "--lcm",
+                            f"file://{log}?mode=w", "--json", str(res), "--stats",
+                            "--pause", "1000:150"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ctl = None
+    try:
+        assert sim.stdout is not None
+        pty = sim.stdout.readline().split()[1]
+        ctl = subprocess.Popen([str(CTL), "--serial", pty, "--scenario", str(scen)],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for line in sim.stdout:
+            if line.startswith("marv_sim: run over"):
+                ctl.send_signal(signal.SIGTERM)
+        _, err = sim.communicate(timeout=60)
+        ctl_out, _ = ctl.communicate(timeout=10)
+    finally:
+        for p in (ctl, sim):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
+    assert sim.returncode == 0, err
+    assert json.loads([ln for ln in err.splitlines() if ln.startswith("{")][-1])["pauses"] >= 10
+    sent = []
+    for ev in lcm.EventLog(str(log), "r"):
+        if ev.channel == "MARV_CAN":
+            f = marv.can_frame_t.decode(ev.data)
+            if f.id == 0x110 and not f.rx:
+                sent.append((f.utime, int.from_bytes(bytes(f.data)[0:3], "little")))
+    steps = [((b[0] - a[0]) / 1000.0, abs((b[1] - a[1] + 2**23) % 2**24 - 2**23))
+             for a, b in zip(sent, sent[1:])]
+    normal = sorted(d for gap, d in steps if 15.0 < gap < 25.0)
+    burst = [d for gap, d in steps if gap < 2.0]
+    ref = normal[len(normal) // 2]                   # ticks per 20 ms at the usual speed
+    assert len(burst) >= 40, len(burst)              # 12 pauses x ~6 frames caught up
+    assert all(0.5 * ref < d < 1.5 * ref for d in burst), (ref, burst)
+    assert "faults" not in ctl_out, ctl_out
+    live = json.loads(res.read_text())
+    batch = simrun.run_case(str(scen), 0, None)
+    assert live["final_mode"] == "following" and live["jackknife"] is False
+    for g_live, g_batch in zip(live["max_abs_gamma_deg"], batch["max_abs_gamma_deg"]):
+        assert abs(g_live - g_batch) <= 3.0, (live, batch)

@@ -31,6 +31,9 @@ typedef struct {
     int stall_every_ms;       /**< fault injection, 0 = off: every stall_every_ms the sensor */
     int stall_ms;             /**< frames are held back for stall_ms, then sent in one burst
                                    (a stalled drive, bus or USB adapter); stall < every */
+    int pause_every_ms;       /**< fault injection, 0 = off: every pause_every_ms the whole */
+    int pause_ms;             /**< simulator process stops for pause_ms (not scheduled); the
+                                   plant then catches up tick by tick; pause < every */
 } marv_sim_live_options;
 
 void marv_sim_live_default_options(marv_sim_live_options *o);
