@@ -513,7 +513,8 @@ int marv_proto_stamper_init(marv_proto_stamper *s, uint32_t period_ms, uint32_t 
     if (s == NULL) {
         return MARV_E_NULL;
     }
-    if (period_ms == 0u || period_ms > 10000u || max_lag_ms == 0u || max_lag_ms > (1u << 30)) {
+    if (period_ms == 0u || period_ms > 10000u || max_lag_ms == 0u ||
+        max_lag_ms >= 16u * period_ms) {
         return MARV_E_RANGE;
     }
     s->period_ms = period_ms;
@@ -569,10 +570,10 @@ uint32_t marv_proto_stamper_update(marv_proto_stamper *s, const marv_can_frame *
     } else {
         /* a pull of at most 1 ms per frame (5 % of a 20-ms period), and only while the lag
          * is small (up to two periods): enough to follow any real clock drift; a frame later
-         * than that was delayed, and does not move the grid */
+         * than that was delayed, and does not move the grid. (An early frame needs no pull:
+         * the clip to the reception below already moves the grid back.) */
         const int32_t two_p = (int32_t)(2u * s->period_ms);
-        const int32_t pull = (lag >= 8 && lag <= two_p) ? 1 : (lag <= -8 ? -1 : 0);
-        t = predicted + (uint32_t)pull;
+        t = predicted + ((lag >= 8 && lag <= two_p) ? 1u : 0u);
     }
     if (((rx_ms - t) & 0x80000000u) != 0u) {
         t = rx_ms; /* never after the reception */

@@ -217,6 +217,15 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
                  opt->stall_ms, opt->stall_every_ms);
         return MARV_SIM_BATCH_E_CONFIG;
     }
+    if (opt->stall_ms > 0 && opt->sensor_period_ms > 0 &&
+        opt->stall_ms >= (HELD_MAX / 2) * opt->sensor_period_ms) {
+        /* two frames per sensor period are held: a longer stall would overflow the buffer and
+         * send frames out of order */
+        snprintf(err, errlen, "sensor stall: %d ms is too long (at most %d ms: %d frames are "
+                              "held)", opt->stall_ms,
+                 (HELD_MAX / 2) * opt->sensor_period_ms - 1, HELD_MAX);
+        return MARV_SIM_BATCH_E_CONFIG;
+    }
     rc = marv_sim_controller_config(sc, &cfg, err, errlen); /* for the path and the metrics */
     if (rc != MARV_OK) {
         return rc;
@@ -388,7 +397,11 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
         }
         /* 2. the plant over one tick, with what the drive applies */
         {
-            const int stopped = estop || marv_cmd_watchdog_expired(&wd, now_ms);
+            /* the drive's watchdog on the plant's time (the start of this tick): a drive does
+             * not stall with this process, so while the plant catches up after a stall the
+             * commands are judged at the instants being simulated, not at the wall clock */
+            const uint32_t plant_ms = (uint32_t)((next - t0) / 1000);
+            const int stopped = estop || marv_cmd_watchdog_expired(&wd, plant_ms);
             const double u = stopped ? 0.0 : u_ref, w = stopped ? 0.0 : w_ref;
             marv_sim_plant_saturate(&pl.p, u, w, &io.u_drive, &io.w_drive);
             if (started || opt->startup_timeout_s <= 0.0) {
@@ -434,8 +447,9 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
             memset(&od, 0, sizeof(od));
             od.left_ticks = meas.wheel_ticks[0] & MARV_PROTO_TICKS_MASK;
             od.right_ticks = meas.wheel_ticks[1] & MARV_PROTO_TICKS_MASK;
-            od.drive_enabled = (uint8_t)(!estop && !marv_cmd_watchdog_expired(&wd, now_ms));
-            od.cmd_timeout = (uint8_t)(started && marv_cmd_watchdog_expired(&wd, now_ms));
+            const uint32_t sample_ms = (uint32_t)((next - t0) / 1000);
+            od.drive_enabled = (uint8_t)(!estop && !marv_cmd_watchdog_expired(&wd, sample_ms));
+            od.cmd_timeout = (uint8_t)(started && marv_cmd_watchdog_expired(&wd, sample_ms));
             od.estop = (uint8_t)estop;
             od.counter = c_odom;
             c_odom = marv_proto_counter_next(c_odom);

@@ -2,6 +2,7 @@
  * controller core (no bus); `marv_sim live` runs the plant in real time on a CAN bus;
  * see `marv_sim --help`. */
 #define _GNU_SOURCE
+#include <ctype.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <stdio.h>
@@ -70,8 +71,11 @@ static int parse_every(const char *text, int *every, int *len)
     char *mid, *end;
     long e, l;
     errno = 0;
+    if (!isdigit((unsigned char)text[0])) {
+        return -1;
+    }
     e = strtol(text, &mid, 10);
-    if (errno != 0 || mid == text || *mid != ':') {
+    if (errno != 0 || mid == text || *mid != ':' || !isdigit((unsigned char)mid[1])) {
         return -1;
     }
     l = strtol(mid + 1, &end, 10);

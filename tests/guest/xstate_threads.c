@@ -5,8 +5,9 @@
  * checks that the guest kernel saves and restores every thread's vector registers (under
  * user-mode Linux that is the ptrace XSTATE path of tools/marvtools/uml_xstate.c).
  *
- * Prints "switches S checks C bad B1 B2"; exit 0 when no check saw another thread's value,
- * 1 otherwise, 77 without AVX2.
+ * Prints "<reg>: switches S checks C bad B1 B2", S counting the times the other thread ran
+ * in between (seen through a shared "last to run" marker, so it measures real interleaving);
+ * exit 0 when no check saw another thread's value, 1 otherwise, 77 without AVX2.
  */
 #define _GNU_SOURCE
 #include <pthread.h>
@@ -19,11 +20,22 @@
 struct worker {
     uint32_t value;
     int avx512;
+    int id;
     long checks;
     long bad;
+    long switches;
 };
 
 static volatile int go;
+static volatile int last_to_run; /* id of the thread that checked last */
+
+static inline void note_turn(struct worker *w)
+{
+    if (last_to_run != w->id) {
+        last_to_run = w->id;
+        w->switches++;
+    }
+}
 
 static inline void raw_yield(void)
 {
@@ -39,6 +51,7 @@ __attribute__((target("avx2"))) static void run_ymm(struct worker *w)
     for (i = 0; i < ROUNDS; i++) {
         __asm__ volatile("vmovdqa %%ymm0, %0" : "=m"(out) : : "memory");
         w->checks++;
+        note_turn(w);
         if (out[0] != w->value || out[7] != w->value) {
             w->bad++;
             __asm__ volatile("vpbroadcastd %0, %%ymm0" : : "m"(w->value) : "xmm0");
@@ -57,6 +70,7 @@ __attribute__((target("avx512f"))) static void run_zmm(struct worker *w)
     for (i = 0; i < ROUNDS; i++) {
         __asm__ volatile("vmovdqa32 %%zmm16, %0" : "=m"(out) : : "memory");
         w->checks++;
+        note_turn(w);
         if (out[0] != w->value || out[15] != w->value) {
             w->bad++;
             __asm__ volatile("vpbroadcastd %0, %%zmm16" : : "m"(w->value) : "xmm16");
@@ -83,7 +97,7 @@ static void *worker_main(void *p)
 
 int main(void)
 {
-    struct worker w[2] = {{0x11111111u, 0, 0, 0}, {0x22222222u, 0, 0, 0}};
+    struct worker w[2] = {{0x11111111u, 0, 1, 0, 0, 0}, {0x22222222u, 0, 2, 0, 0, 0}};
     pthread_t t[2];
     int pass, i, avx512;
 
@@ -98,6 +112,7 @@ int main(void)
             w[i].avx512 = pass;
             w[i].checks = 0;
             w[i].bad = 0;
+            w[i].switches = 0;
         }
         go = 0;
         for (i = 0; i < 2; i++) {
@@ -110,8 +125,8 @@ int main(void)
         for (i = 0; i < 2; i++) {
             pthread_join(t[i], NULL);
         }
-        printf("%s: yields %ld checks %ld bad %ld %ld\n", pass ? "zmm16" : "ymm0",
-               2 * (ROUNDS / YIELD_EVERY), w[0].checks + w[1].checks, w[0].bad, w[1].bad);
+        printf("%s: switches %ld checks %ld bad %ld %ld\n", pass ? "zmm16" : "ymm0",
+               w[0].switches + w[1].switches, w[0].checks + w[1].checks, w[0].bad, w[1].bad);
         if (w[0].bad != 0 || w[1].bad != 0) {
             return 1;
         }

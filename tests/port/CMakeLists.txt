@@ -27,7 +27,7 @@ if(EXISTS "${MARV_VENV}/bin/python")
                      "./port_${name}"
              WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     set_tests_properties(guest.port_${name} PROPERTIES LABELS "port;guest" SKIP_RETURN_CODE 77
-                         TIMEOUT 360
+                         TIMEOUT 360 RESOURCE_LOCK marv_guest
                          ENVIRONMENT "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools;CK_FORK=yes")
   endforeach()
 endif()

@@ -111,14 +111,16 @@ def test_uml_xstate_shim_makes_a_short_setregset_work(tmp_path):
 
 def test_guest_threads_keep_their_own_vector_registers(backend, tmp_path):
     """Two threads of one guest process, each with its own value in ymm0 (and zmm16 where
-    there is AVX-512), yielding to each other thousands of times: no check sees the other's."""
+    there is AVX-512), taking turns thousands of times: no check sees the other's value."""
     prog = _compile("xstate_threads.c", tmp_path / "xstate_threads", "-pthread")
     r = guest.run(shlex.quote(str(prog)), timeout=180)
     if r.returncode == 77:
         pytest.skip(r.output.strip())
     assert r.returncode == 0, r.output
-    m = re.search(r"ymm0: yields (\d+) checks (\d+) bad 0 0", r.output)
-    assert m and int(m.group(1)) > 1000 and int(m.group(2)) == 8000000, r.output
+    for reg in ("ymm0",) + (("zmm16",) if "zmm16:" in r.output else ()):
+        m = re.search(reg + r": switches (\d+) checks (\d+) bad 0 0", r.output)
+        # the threads really took turns (thousands of times), and every check was made
+        assert m and int(m.group(1)) > 1000 and int(m.group(2)) == 8000000, r.output
 
 def test_vcan0_is_up(backend):
     r = guest.run("cat /proc/net/can/version || ls /proc/net/can; ip -details link show vcan0",

@@ -78,6 +78,8 @@ def test_live_over_pty_matches_batch(tmp_path: Path) -> None:
     assert stats["missed"] == 0                        # no command lost on the line
     ctl_out = (tmp_path / "run" / "controller.txt").read_text()
     assert "WHEEL_ODOM" in ctl_out and ctl_out.count(", 0 missed") == 2, ctl_out
+    # 2 resyncs per stream: the first frame, and the restart of the clock at the start
+    assert ctl_out.count(", 0 missed, 2 resyncs") == 2, ctl_out
     assert live["controller_exit"] == 0                # stopped by SIGTERM, commanded a stop
     # the log holds the whole run and the plotting tools read it
     log = read_log(tmp_path / "run" / "run.lcmlog")
@@ -156,11 +158,19 @@ def _vmlck_kb(pid: int) -> int:
 def test_rt_priority_makes_both_programs_real_time_tasks(tmp_path: Path) -> None:
     """--rt-priority N: while the loop runs, both processes are SCHED_FIFO at N with their
     memory locked (the kernel's own view: sched_getscheduler, /proc/PID/status VmLck)."""
+    import resource
+
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     except PermissionError:
         pytest.skip("this user may not use SCHED_FIFO (not root, no CAP_SYS_NICE)")
+    soft, _ = resource.getrlimit(resource.RLIMIT_MEMLOCK)
+    cap_eff = next((int(ln.split()[1], 16) for ln in
+                    Path("/proc/self/status").read_text().splitlines()
+                    if ln.startswith("CapEff:")), 0)
+    if soft != resource.RLIM_INFINITY and not cap_eff & (1 << 14):       # CAP_IPC_LOCK
+        pytest.skip(f"locked-memory limit {soft} B and no CAP_IPC_LOCK: mlockall would fail")
     scen = tmp_path / "circle.json"
     scen.write_text(json.dumps({**CIRCLE, "duration_s": 3}))
     sim = subprocess.Popen([str(SIM), "live", str(scen), "--bus", "pty", "--lcm", "memq://",
@@ -218,9 +228,11 @@ def test_rt_priority_refused_is_a_clear_error(tmp_path: Path) -> None:
 
 def test_bursts_of_late_sensor_frames_do_not_trip_the_controller(tmp_path: Path) -> None:
     """Fault injection: every second the simulator holds its sensor frames back for 60 ms and
-    then sends them in one burst (a stalled drive or USB adapter). The controller keeps its
-    sample times on the sensors' grid (the frames' counters), so it neither faults nor
-    drifts from the batch outcome."""
+    then sends them in one burst (a stalled drive or USB adapter). A regression test of the
+    whole live path under bursts: no fault, no frame lost, the batch outcome. (How much a
+    burst would disturb processing-time stamps depends on where it falls against the
+    control deadlines, so the stamping itself is checked deterministically by
+    tests/unit/test_controller.c and test_protocol.c.)"""
     scen = tmp_path / "circle.json"
     scen.write_text(json.dumps(CIRCLE))
     res = tmp_path / "live.json"
@@ -247,6 +259,7 @@ def test_bursts_of_late_sensor_frames_do_not_trip_the_controller(tmp_path: Path)
     stats = json.loads([ln for ln in err.splitlines() if ln.startswith("{")][-1])
     assert stats["sensor_stalls"]["stalls"] >= 10 and stats["sensor_stalls"]["frames_held"] >= 40
     assert "faults" not in ctl_out, ctl_out             # never stopped by the supervisor
+    assert ctl_out.count(", 0 missed, 2 resyncs") == 2, ctl_out   # and no frame lost
     live = json.loads(res.read_text())
     batch = simrun.run_case(str(scen), 0, None)
     assert live["jackknife"] == batch["jackknife"] is False

@@ -920,6 +920,8 @@ START_TEST(test_stamper_reanchors_and_rejects_bad_init)
     ck_assert_int_eq(marv_proto_stamper_init(NULL, 20u, 100u), MARV_E_NULL);
     ck_assert_int_eq(marv_proto_stamper_init(&st, 0u, 100u), MARV_E_RANGE);
     ck_assert_int_eq(marv_proto_stamper_init(&st, 20u, 0u), MARV_E_RANGE);
+    ck_assert_int_eq(marv_proto_stamper_init(&st, 20u, 320u), MARV_E_RANGE); /* 16 periods */
+    ck_assert_int_eq(marv_proto_stamper_init(&st, 20u, 319u), MARV_OK);
     ck_assert_int_eq(marv_proto_stamper_init_default(&st, MARV_PROTO_ID_STOP),
                      MARV_PROTO_E_UNKNOWN_ID);
     ck_assert_int_eq(marv_proto_stamper_init_default(&st, 0x7FFu), MARV_PROTO_E_UNKNOWN_ID);

@@ -29,6 +29,7 @@
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <errno.h>
+#include <pthread.h>
 #include <signal.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -44,6 +45,7 @@
 #endif
 
 #define XSTATE_BUF_MAX 65536u
+#define XSAVE_HDR_END 576u /* legacy FXSAVE area (512) + XSAVE header (64) */
 
 typedef long (*ptrace_fn)(enum __ptrace_request, ...);
 
@@ -58,7 +60,8 @@ __attribute__((constructor)) static void uml_xstate_init(void)
     }
 }
 
-/* The raw system call: used only when dlsym found no ptrace (never with glibc). */
+/* The raw system call, for the two XSTATE requests only (their result is the return value,
+ * unlike PEEK*, whose calling convention the C library's wrapper implements). */
 static long raw_ptrace(enum __ptrace_request req, pid_t pid, void *addr, void *data)
 {
     return syscall(SYS_ptrace, (long)req, (long)pid, addr, data);
@@ -66,10 +69,11 @@ static long raw_ptrace(enum __ptrace_request req, pid_t pid, void *addr, void *d
 
 static long fwd_ptrace(enum __ptrace_request req, pid_t pid, void *addr, void *data)
 {
-    if (real_ptrace != NULL) {
-        return real_ptrace(req, pid, addr, data);
+    if (real_ptrace == NULL) { /* no C library ptrace to forward to: never with glibc */
+        errno = ENOSYS;
+        return -1;
     }
-    return raw_ptrace(req, pid, addr, data);
+    return real_ptrace(req, pid, addr, data);
 }
 
 static long xstate_regset(enum __ptrace_request req, pid_t pid, struct iovec *user)
@@ -80,7 +84,7 @@ static long xstate_regset(enum __ptrace_request req, pid_t pid, struct iovec *us
     int saved;
 
     sigfillset(&all);
-    if (sigprocmask(SIG_SETMASK, &all, &old) != 0) {
+    if (pthread_sigmask(SIG_SETMASK, &all, &old) != 0) {
         return -1;
     }
     full.iov_base = xbuf;
@@ -101,7 +105,7 @@ static long xstate_regset(enum __ptrace_request req, pid_t pid, struct iovec *us
         }
     }
     saved = errno;
-    (void)sigprocmask(SIG_SETMASK, &old, NULL);
+    (void)pthread_sigmask(SIG_SETMASK, &old, NULL);
     errno = saved;
     return rc;
 }
@@ -120,9 +124,13 @@ long ptrace(enum __ptrace_request req, ...)
     va_end(ap);
 
     if ((req == PTRACE_GETREGSET || req == PTRACE_SETREGSET) &&
-        (unsigned long)addr == NT_X86_XSTATE && data != NULL &&
-        ((struct iovec *)data)->iov_len < XSTATE_BUF_MAX) {
-        return xstate_regset(req, pid, (struct iovec *)data);
+        (unsigned long)addr == NT_X86_XSTATE && data != NULL) {
+        const size_t len = ((struct iovec *)data)->iov_len;
+        /* only what UML asks: at least the legacy area and the XSAVE header, whole 8-byte
+         * words; any other length goes to the kernel, which judges it as it always does */
+        if (len >= XSAVE_HDR_END && len % 8u == 0u && len < XSTATE_BUF_MAX) {
+            return xstate_regset(req, pid, (struct iovec *)data);
+        }
     }
     return fwd_ptrace(req, pid, addr, data);
 }

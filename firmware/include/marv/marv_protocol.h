@@ -223,7 +223,9 @@ typedef struct {
     uint32_t resyncs;  /**< frames accepted without a counter check (first, after a timeout) */
     uint32_t missed;   /**< frames the counter says were skipped between two accepted frames
                             (d - 1 for each accepted frame with d > 1): frames lost on the way,
-                            as far as a 4-bit counter can tell; not a rejection */
+                            as far as a 4-bit counter can tell; not a rejection. A gap longer
+                            than timeout_ms ends in a resync and is not counted here (see
+                            `resyncs`): 0 missed and 1 resync is not "no frame lost" */
 } marv_proto_rx_stats;
 
 /**
@@ -277,9 +279,9 @@ int marv_proto_checker_check(marv_proto_checker *c, const marv_can_frame *f, uin
  * stream's period,
  *     predicted = t_prev + d * P,   lag = rx - predicted   (signed),
  *     t = predicted + pull      when -max_lag <= lag <= max_lag, pull = +1 ms for
- *                               8 <= lag <= 2 P, -1 ms for lag <= -8, else 0 (a slow pull,
- *                               5 % of a 20-ms period: it follows any real drift of the
- *                               sender's clock; a frame later than 2 P was delayed),
+ *                               8 <= lag <= 2 P, else 0 (a slow pull, 5 % of a 20-ms period:
+ *                               it follows a sender clock slower than ours; a frame later
+ *                               than 2 P was delayed; a faster one is caught by the clip),
  *     t = rx                    when |lag| > max_lag, and for the first frame (re-anchor),
  * and finally t = min(t, rx): a sample is never later than its reception, so a stamp can
  * never look like it came from the future. Frames delivered late, in a burst, or processed
@@ -296,7 +298,8 @@ typedef struct {
     uint32_t reanchors; /**< times the stamps were re-anchored to the receive time */
 } marv_proto_stamper;
 
-/** @return MARV_OK; MARV_E_NULL; MARV_E_RANGE (period 0 or > 10 s, max_lag 0 or > 2^30). */
+/** @return MARV_OK; MARV_E_NULL; MARV_E_RANGE (period 0 or > 10 s, max_lag 0 or >= 16
+ *  periods). */
 int marv_proto_stamper_init(marv_proto_stamper *s, uint32_t period_ms, uint32_t max_lag_ms);
 /** Init with the frame table's period of id and max_lag = 14 periods; MARV_PROTO_E_UNKNOWN_ID
  *  for an identifier without a period (STOP). */

@@ -236,11 +236,17 @@ typedef struct {
     uint32_t odom_ms, hitch_ms;
     int64_t last_sensor_t_us; /* receive time stamp of the newest sensor frame */
     int rx_stamps;            /* 1: sample time = receive time (--sample-times rx) */
+    uint32_t last_rx_ms;      /* receive times never go backwards (a frame older than 1 s
+                                 is stamped "now", a younger one with its own stamp) */
 } sensors;
 
 static void take_frame(sensors *s, const marv_can_msg *m, uint32_t now_ms, int n)
 {
     const marv_can_frame *f = &m->frame;
+    if (((now_ms - s->last_rx_ms) & 0x80000000u) != 0u) {
+        now_ms = s->last_rx_ms;
+    }
+    s->last_rx_ms = now_ms;
     if (f->id == MARV_PROTO_ID_WHEEL_ODOM) {
         marv_msg_wheel_odom od;
         if (marv_proto_checker_check(&s->chk_odom, f, now_ms) == MARV_OK &&
@@ -491,6 +497,7 @@ int main(int argc, char **argv)
     }
     t0 = mono_us();
     s.odom_ms = s.hitch_ms = 0u;
+    s.last_rx_ms = 0u;
     /* a new time base: the stampers start again from the next frames */
     marv_proto_stamper_init_default(&s.st_odom, MARV_PROTO_ID_WHEEL_ODOM);
     marv_proto_stamper_init_default(&s.st_hitch, MARV_PROTO_ID_HITCH);
@@ -538,6 +545,13 @@ int main(int argc, char **argv)
                 if (pump_one(&l, &s, until, t0, n) != 0) {
                     break;
                 }
+            }
+            /* and whatever else is already waiting (a burst of late frames): the step uses
+             * the newest samples there are, not the first of a burst */
+            if (pump(&l, &s, 0, t0, n) != 0) {
+                fprintf(stderr, "marv_controller: bus: %s\n", marv_can_error(&l.bus));
+                exit_code = 1;
+                break;
             }
         }
         if (g_signal) {
@@ -588,12 +602,14 @@ int main(int argc, char **argv)
         const marv_proto_rx_stats *a = &s.chk_odom.stats, *b = &s.chk_hitch.stats;
         const marv_can_stats *cs = marv_can_get_stats(&l.bus);
         fprintf(stderr,
-                "marv_controller: received WHEEL_ODOM %u ok, %u missed (rejected: %u length, "
-                "%u CRC, %u repeated, %u stale, %u jump), HITCH %u ok, %u missed (rejected: %u "
-                "length, %u CRC, %u repeated, %u stale, %u jump); bus rx %llu, malformed %llu, "
-                "garbage bytes %llu; %u control periods skipped after overruns\n",
-                a->accepted, a->missed, a->bad_len, a->bad_crc, a->repeated, a->stale, a->jump,
-                b->accepted, b->missed, b->bad_len, b->bad_crc, b->repeated, b->stale, b->jump,
+                "marv_controller: received WHEEL_ODOM %u ok, %u missed, %u resyncs (rejected: "
+                "%u length, %u CRC, %u repeated, %u stale, %u jump), HITCH %u ok, %u missed, %u "
+                "resyncs (rejected: %u length, %u CRC, %u repeated, %u stale, %u jump); bus rx "
+                "%llu, malformed %llu, garbage bytes %llu; %u control periods skipped after "
+                "overruns\n",
+                a->accepted, a->missed, a->resyncs, a->bad_len, a->bad_crc, a->repeated,
+                a->stale, a->jump, b->accepted, b->missed, b->resyncs, b->bad_len, b->bad_crc,
+                b->repeated, b->stale, b->jump,
                 (unsigned long long)cs->rx_frames, (unsigned long long)cs->rx_malformed,
                 (unsigned long long)cs->rx_garbage_bytes, overruns);
         if (out.faults != 0u) {

@@ -13,7 +13,12 @@ static void set_err(char *err, size_t n, const char *what, int e, int prio)
     if (err == NULL || n == 0u) {
         return;
     }
-    if (e == EPERM) {
+    if (e == ENOMEM) {
+        (void)snprintf(err, n, "%s (priority %d): %s; the locked-memory limit is too small: "
+                               "raise it (ulimit -l unlimited, LimitMEMLOCK= in a systemd unit, "
+                               "/etc/security/limits.conf) or give the program CAP_IPC_LOCK",
+                       what, prio, strerror(e));
+    } else if (e == EPERM) {
         (void)snprintf(err, n, "%s (priority %d): %s; run as root, or give the program "
                                "CAP_SYS_NICE and CAP_IPC_LOCK, or raise the rtprio and memlock "
                                "limits (ulimit -r, ulimit -l)", what, prio, strerror(e));
