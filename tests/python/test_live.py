@@ -323,3 +323,53 @@ def test_a_paused_simulator_catches_up_with_correct_samples(tmp_path: Path) -> N
     assert live["final_mode"] == "following" and live["jackknife"] is False
     for g_live, g_batch in zip(live["max_abs_gamma_deg"], batch["max_abs_gamma_deg"]):
         assert abs(g_live - g_batch) <= 3.0, (live, batch)
+
+
+def _write_log(path: Path, n: int) -> None:
+    import lcm
+
+    log = lcm.EventLog(str(path), "w", overwrite=True)
+    for i in range(n):
+        log.write_event(1000 + i, "MARV_X", bytes([i % 256]) * 40)
+    log.close()
+
+
+def test_a_log_cut_in_the_middle_of_its_last_event_is_repaired(tmp_path: Path) -> None:
+    """A logger stopped in the middle of a write leaves a partial event at the end: run cuts
+    it off (and says so); a whole log, or one damaged before its end, is left as it is."""
+    import lcm
+
+    from marvtools import liverun
+
+    log = tmp_path / "cut.lcmlog"
+    _write_log(log, 50)
+    whole = log.read_bytes()
+    assert liverun.repair_log_tail(log) == "" and log.read_bytes() == whole
+    for cut in (17, 40):                    # inside the next event's header, inside its data
+        _write_log(log, 51)
+        data = log.read_bytes()
+        event = (len(data) - len(whole))
+        log.write_bytes(data[:len(whole) + min(cut, event - 1)])
+        note = liverun.repair_log_tail(log)
+        assert "incomplete event" in note and "50 events kept" in note, note
+        assert log.read_bytes() == whole
+        assert sum(1 for _ in lcm.EventLog(str(log), "r")) == 50
+    bad = bytearray(whole)
+    bad[25 * (len(whole) // 50)] ^= 0xFF    # the sync word of event 26: damage in the middle,
+    # not a logger stopped mid-write, so not ours to cut
+    log.write_bytes(bytes(bad))
+    liverun.repair_log_tail(log)
+    assert len(log.read_bytes()) == len(whole)
+
+
+def test_the_demo_report_stage_says_which_log_is_damaged(tmp_path: Path) -> None:
+    from marvtools import demo
+
+    logs = tmp_path / "paper" / "logs"
+    logs.mkdir(parents=True)
+    _write_log(logs / "broken.lcmlog", 5)
+    data = (logs / "broken.lcmlog").read_bytes()
+    (logs / "broken.lcmlog").write_bytes(data[:-10])
+    ctx = demo.Context(out=tmp_path, build=build_dir())
+    with pytest.raises(demo.StageFailed, match="broken.lcmlog: truncated or corrupt log"):
+        demo.stage_report(ctx)

@@ -185,10 +185,18 @@ def stage_report(ctx: Context) -> str:
     logs = sorted((out / "logs").glob("*.lcmlog"))
     if not logs:
         raise StageFailed(f"no logs in {ctx.rel(out / 'logs')}")
+    from marvtools import logread
+
     n = 0
     for log in logs:
-        n += len(plot.plot_log(log, out / "figures" / log.stem))
-    page = report.write_report(out)
+        try:
+            n += len(plot.plot_log(log, out / "figures" / log.stem))
+        except logread.LogReadError as exc:
+            raise StageFailed(str(exc)) from None
+    try:
+        page = report.write_report(out)
+    except logread.LogReadError as exc:
+        raise StageFailed(str(exc)) from None
     ctx.files.append(page)
     return f"{n} figures of {len(logs)} runs; report {ctx.rel(page)}"
 

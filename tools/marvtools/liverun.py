@@ -133,15 +133,38 @@ def _programs() -> tuple[Path, Path, Path]:
     return sim, ctl, logger
 
 
-def _stop(proc: subprocess.Popen[Any] | None, sig: int = signal.SIGTERM, timeout: float = 5.0) -> None:
+def _stop(proc: subprocess.Popen[Any] | None, sig: int = signal.SIGTERM, timeout: float = 5.0) -> bool:
+    """Signal proc and wait; SIGKILL after timeout. True when it had to be killed."""
     if proc is None or proc.poll() is not None:
-        return
+        return False
     try:
         proc.send_signal(sig)
         proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()
+        return True
+    return False
+
+
+def repair_log_tail(log: Path) -> str:
+    """Cut an incomplete last event off a log this run wrote (a logger stopped in the middle
+    of a write); returns a note, or "" when the log is whole. Damage anywhere but at the very
+    end is left alone (and reported by the tools that read the log)."""
+    from marvtools import logread
+
+    try:
+        data = log.read_bytes()
+    except OSError:
+        return ""
+    events, end, problem = logread.scan_events(data)
+    truncated = problem and ("incomplete event header" in problem or "only" in problem)
+    if not truncated or not events:
+        return ""
+    with log.open("r+b") as fh:
+        fh.truncate(end)
+    return (f"the LCM log ended in an incomplete event ({len(data) - end} bytes: the logger "
+            f"was stopped in the middle of a write); cut it off, {len(events)} events kept")
 
 
 def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_url: str,
@@ -208,7 +231,12 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         sim_rc = sim_p.wait()
         _stop(ctl_p)
         time.sleep(0.3)                        # let the logger take the last messages
-        _stop(log_p, signal.SIGINT)
+        if _stop(log_p, signal.SIGINT, 10.0):
+            print("[run] warning: lcm-logger did not stop within 10 s of SIGINT and was killed",
+                  file=sys.stderr)
+        repaired = repair_log_tail(log)
+        if repaired:
+            print(f"[run] note: {repaired}", file=sys.stderr)
         if sim_rc != 0 or not result_file.exists():
             err = (out / "sim.txt").read_text()[-800:]
             raise RunError(f"marv_sim live failed (exit {sim_rc}): {err.strip()}",
@@ -221,6 +249,8 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         res["rt_priority"] = rt_priority or 0
         res["log"] = str(log)
         res["controller_exit"] = ctl_p.returncode
+        if repaired:
+            res["log_note"] = repaired
         result_file.write_text(json.dumps(res, indent=1) + "\n")
         return res
     finally:
