@@ -56,6 +56,31 @@ def read_log(path: Path) -> dict[str, list]:
     return out
 
 
+def live_pair(scen: Path, *sim_args: str) -> tuple[int, str, str]:
+    """marv_sim live (with sim_args) and marv_controller on a pty pair, the controller stopped
+    when the simulator says the run is over: (simulator exit code, its stderr, the
+    controller's output)."""
+    sim = subprocess.Popen([str(SIM), "live", str(scen), "--bus", "pty", *sim_args],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ctl = None
+    try:
+        assert sim.stdout is not None
+        pty = sim.stdout.readline().split()[1]
+        ctl = subprocess.Popen([str(CTL), "--serial", pty, "--scenario", str(scen)],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for line in sim.stdout:
+            if line.startswith("marv_sim: run over"):
+                ctl.send_signal(signal.SIGTERM)
+        _, err = sim.communicate(timeout=60)
+        ctl_out, _ = ctl.communicate(timeout=10)
+    finally:
+        for p in (ctl, sim):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
+    return sim.returncode, err, ctl_out
+
+
 def test_live_over_pty_matches_batch(tmp_path: Path) -> None:
     scen = tmp_path / "circle.json"
     scen.write_text(json.dumps(CIRCLE))
@@ -236,26 +261,9 @@ def test_bursts_of_late_sensor_frames_do_not_trip_the_controller(tmp_path: Path)
     scen = tmp_path / "circle.json"
     scen.write_text(json.dumps(CIRCLE))
     res = tmp_path / "live.json"
-    sim = subprocess.Popen([str(SIM), "live", str(scen), "--bus", "pty", "--lcm", "memq://",
-                            "--json", str(res), "--stats", "--sensor-stall", "1000:60"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    ctl = None
-    try:
-        assert sim.stdout is not None
-        pty = sim.stdout.readline().split()[1]
-        ctl = subprocess.Popen([str(CTL), "--serial", pty, "--scenario", str(scen)],
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        for line in sim.stdout:
-            if line.startswith("marv_sim: run over"):
-                ctl.send_signal(signal.SIGTERM)
-        _, err = sim.communicate(timeout=60)
-        ctl_out, _ = ctl.communicate(timeout=10)
-    finally:
-        for p in (ctl, sim):
-            if p is not None and p.poll() is None:
-                p.kill()
-                p.wait()
-    assert sim.returncode == 0, err
+    rc, err, ctl_out = live_pair(scen, "--lcm", "memq://", "--json", str(res), "--stats",
+                                 "--sensor-stall", "1000:60")
+    assert rc == 0, err
     stats = json.loads([ln for ln in err.splitlines() if ln.startswith("{")][-1])
     assert stats["sensor_stalls"]["stalls"] >= 10 and stats["sensor_stalls"]["frames_held"] >= 40
     assert "faults" not in ctl_out, ctl_out             # never stopped by the supervisor
@@ -282,27 +290,9 @@ def test_a_paused_simulator_catches_up_with_correct_samples(tmp_path: Path) -> N
     scen = tmp_path / "circle.json"
     scen.write_text(json.dumps(CIRCLE))
     log, res = tmp_path / "pause.lcmlog", tmp_path / "live.json"
-    sim = subprocess.Popen([str(SIM), "live", str(scen), "--bus", "pty", "--lcm",
-                            f"file://{log}?mode=w", "--json", str(res), "--stats",
-                            "--pause", "1000:150"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    ctl = None
-    try:
-        assert sim.stdout is not None
-        pty = sim.stdout.readline().split()[1]
-        ctl = subprocess.Popen([str(CTL), "--serial", pty, "--scenario", str(scen)],
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        for line in sim.stdout:
-            if line.startswith("marv_sim: run over"):
-                ctl.send_signal(signal.SIGTERM)
-        _, err = sim.communicate(timeout=60)
-        ctl_out, _ = ctl.communicate(timeout=10)
-    finally:
-        for p in (ctl, sim):
-            if p is not None and p.poll() is None:
-                p.kill()
-                p.wait()
-    assert sim.returncode == 0, err
+    rc, err, ctl_out = live_pair(scen, "--lcm", f"file://{log}?mode=w", "--json", str(res),
+                                 "--stats", "--pause", "1000:150")
+    assert rc == 0, err
     assert json.loads([ln for ln in err.splitlines() if ln.startswith("{")][-1])["pauses"] >= 10
     sent = []
     for ev in lcm.EventLog(str(log), "r"):

@@ -144,17 +144,8 @@ def live_timing(out: Path) -> dict[str, Any]:
     }
 
 
-def host_can_bus() -> tuple[str | None, str]:
-    """A CAN interface of this machine's own kernel for the timing runs: (name or None, why)."""
-    from marvtools import liverun
-
-    ifaces = liverun._can_interfaces()
-    if ifaces:
-        return ifaces[0], f"host interface {ifaces[0]}"
-    if liverun._try_create_vcan():
-        return "vcan0", "vcan0 created on the host"
-    return None, ("no host vcan: this kernel has no SocketCAN (CONFIG_CAN), or vcan0 cannot be "
-                  "created (not root, no vcan module)")
+NO_HOST_VCAN = ("no host vcan: this kernel has no SocketCAN (CONFIG_CAN), or vcan0 cannot be "
+                "created (not root, no vcan module)")
 
 
 def bench_live(duration: float, buses: list[str] | None, rt_priority: int = 0) -> dict[str, Any]:
@@ -163,11 +154,13 @@ def bench_live(duration: float, buses: list[str] | None, rt_priority: int = 0) -
     figures: dict[str, Any] = {}
     if not buses:
         buses = []
-        host, why = host_can_bus()
+        from marvtools import liverun
+
+        host = liverun.host_can_bus()
         if host is not None:
             buses.append(host)
         else:
-            figures["host_vcan"] = {"error": why}
+            figures["host_vcan"] = {"error": NO_HOST_VCAN}
         buses.append("pty")
         backend, _ = guest.available()
         if backend is not None:

@@ -94,6 +94,14 @@ def _try_create_vcan(name: str = "vcan0") -> bool:
     return name in _can_interfaces()
 
 
+def host_can_bus() -> str | None:
+    """A CAN interface of this machine's kernel: one that is up, else vcan0 created here."""
+    ifaces = _can_interfaces()
+    if ifaces:
+        return ifaces[0]
+    return "vcan0" if _try_create_vcan() else None
+
+
 def choose_bus(bus: str) -> tuple[str, str]:
     """Returns (kind, spec): kind "socketcan" (spec = interface), "pty", or "guest" (spec = the
     backend). Raises RunError naming what to install when nothing works."""
@@ -105,11 +113,9 @@ def choose_bus(bus: str) -> tuple[str, str]:
         if not Path(f"/sys/class/net/{bus}").exists():
             raise RunError(f"--bus {bus}: no such network interface (ip link show)", 2)
         return "socketcan", bus
-    ifaces = _can_interfaces()
-    if ifaces:
-        return "socketcan", ifaces[0]
-    if _try_create_vcan():
-        return "socketcan", "vcan0"
+    host = host_can_bus()
+    if host is not None:
+        return "socketcan", host
     from marvtools import guest
 
     backend, why = guest.available()

@@ -341,6 +341,26 @@ static int pump_one(link_state *l, sensors *s, int64_t until_us, int64_t t0, int
     return 0;
 }
 
+/* Wait (at most until `until_us`) for a WHEEL_ODOM and a HITCH frame newer than the ones
+ * already taken. 0 (both came, a timeout or a signal), -1 on a bus error. */
+static int wait_fresh_pair(link_state *l, sensors *s, int64_t until_us, int64_t t0, int n)
+{
+    const uint32_t n0 = s->n_odom, h0 = s->n_hitch;
+    while (!g_signal && (s->n_odom == n0 || s->n_hitch == h0) && mono_us() < until_us) {
+        if (pump_one(l, s, until_us, t0, n) != 0) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Sample times start again from the next frames (a new time base). */
+static void reset_stampers(sensors *s)
+{
+    marv_proto_stamper_init_default(&s->st_odom, MARV_PROTO_ID_WHEEL_ODOM);
+    marv_proto_stamper_init_default(&s->st_hitch, MARV_PROTO_ID_HITCH);
+}
+
 int main(int argc, char **argv)
 {
     options o;
@@ -458,8 +478,7 @@ int main(int argc, char **argv)
     memset(&s, 0, sizeof(s));
     marv_proto_checker_init_default(&s.chk_odom, MARV_PROTO_ID_WHEEL_ODOM);
     marv_proto_checker_init_default(&s.chk_hitch, MARV_PROTO_ID_HITCH);
-    marv_proto_stamper_init_default(&s.st_odom, MARV_PROTO_ID_WHEEL_ODOM);
-    marv_proto_stamper_init_default(&s.st_hitch, MARV_PROTO_ID_HITCH);
+    reset_stampers(&s);
     s.rx_stamps = o.rx_stamps;
     t0 = mono_us();
     while (!(s.have_odom && s.have_hitch) && !g_signal) {
@@ -480,16 +499,10 @@ int main(int argc, char **argv)
      * so take one more fresh odometry + hitch pair and start the clock when it is complete.
      * Each later step then finds its frames near its deadline, in the middle of the window
      * (deadline - lead, deadline + sync_ms), far from either edge. */
-    if (o.sync_ms > 0 && !g_signal) {
-        const uint32_t n0 = s.n_odom, h0 = s.n_hitch;
-        const int64_t until = mono_us() + 200000;
-        while (!g_signal && (s.n_odom == n0 || s.n_hitch == h0) && mono_us() < until) {
-            if (pump_one(&l, &s, until, t0, n) != 0) {
-                fprintf(stderr, "marv_controller: bus: %s\n", marv_can_error(&l.bus));
-                marv_can_close(&l.bus);
-                return 1;
-            }
-        }
+    if (o.sync_ms > 0 && !g_signal && wait_fresh_pair(&l, &s, mono_us() + 200000, t0, n) != 0) {
+        fprintf(stderr, "marv_controller: bus: %s\n", marv_can_error(&l.bus));
+        marv_can_close(&l.bus);
+        return 1;
     }
     if (g_signal) {
         marv_can_close(&l.bus);
@@ -498,9 +511,7 @@ int main(int argc, char **argv)
     t0 = mono_us();
     s.odom_ms = s.hitch_ms = 0u;
     s.last_rx_ms = 0u;
-    /* a new time base: the stampers start again from the next frames */
-    marv_proto_stamper_init_default(&s.st_odom, MARV_PROTO_ID_WHEEL_ODOM);
-    marv_proto_stamper_init_default(&s.st_hitch, MARV_PROTO_ID_HITCH);
+    reset_stampers(&s); /* a new time base */
     rc = marv_controller_init(&ctrl, &cfg, 0u, &tractor, gamma0, s.ticks, s.hitch);
     if (rc == MARV_OK) {
         rc = marv_controller_start(&ctrl);
@@ -539,16 +550,10 @@ int main(int argc, char **argv)
             }
         }
         if (o.sync_ms > 0 && k > 0u) { /* step 0 uses the frames that started the clock */
-            const uint32_t n0 = s.n_odom, h0 = s.n_hitch;
-            const int64_t until = deadline + (int64_t)o.sync_ms * 1000;
-            while (!g_signal && (s.n_odom == n0 || s.n_hitch == h0) && mono_us() < until) {
-                if (pump_one(&l, &s, until, t0, n) != 0) {
-                    break;
-                }
-            }
-            /* and whatever else is already waiting (a burst of late frames): the step uses
-             * the newest samples there are, not the first of a burst */
-            if (pump(&l, &s, 0, t0, n) != 0) {
+            /* the next pair, then whatever else is already waiting (a burst of late frames):
+             * the step uses the newest samples there are, not the first of a burst */
+            if (wait_fresh_pair(&l, &s, deadline + (int64_t)o.sync_ms * 1000, t0, n) != 0 ||
+                pump(&l, &s, 0, t0, n) != 0) {
                 fprintf(stderr, "marv_controller: bus: %s\n", marv_can_error(&l.bus));
                 exit_code = 1;
                 break;
