@@ -75,6 +75,24 @@ static inline marv_real marv_clamp(marv_real x, marv_real lo, marv_real hi)
     return (x > hi) ? hi : x;
 }
 
+/** x rounded to the nearest integer (halves away from zero), saturated to [lo, hi]; NaN gives
+ *  0 (clamped into [lo, hi]). For engineering units on the bus (mm/s, mrad/s, milli-units). */
+static inline int32_t marv_round_sat_i32(marv_real x, int32_t lo, int32_t hi)
+{
+    int32_t r;
+    if (!(x == x)) {
+        x = MARV_R(0.0);
+    }
+    if (x <= (marv_real)lo) {
+        return lo;
+    }
+    if (x >= (marv_real)hi) {
+        return hi;
+    }
+    r = (int32_t)(x < MARV_R(0.0) ? x - MARV_R(0.5) : x + MARV_R(0.5));
+    return (r < lo) ? lo : ((r > hi) ? hi : r);
+}
+
 /** Wrap an angle to (-pi, pi]. Non-finite input gives 0. */
 static inline marv_real marv_wrap_angle(marv_real a)
 {

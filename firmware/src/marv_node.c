@@ -1,0 +1,538 @@
+/* The marv controller node: frames in, controller step, frames out. See marv/marv_node.h. */
+#include "marv/marv_node.h"
+
+#include <string.h>
+
+#include "marv/marv_math.h"
+
+#define US_PER_MS 1000u
+#define MAX_SYNC_WINDOW_US 100000u
+#define MAX_SYNC_LEAD_US 50000u
+#define MAX_PERIOD_MS 10000u
+#define STOP_SOURCE_FRAME 1u
+#define STOP_SOURCE_ESTOP 2u
+#define STOP_SOURCE_DRIVE_FAULT 3u
+
+int marv_node_default_config(marv_node_config *cfg)
+{
+    int rc;
+    if (cfg == NULL) {
+        return MARV_E_NULL;
+    }
+    memset(cfg, 0, sizeof(*cfg));
+    rc = marv_controller_default_config(&cfg->ctrl);
+    cfg->max_steps = 0u;
+    cfg->sync_window_us = 25000u;
+    cfg->sync_lead_us = 10000u;
+    cfg->lock_timeout_us = 200000u;
+    cfg->startup_timeout_us = 10000000u;
+    cfg->rx_sample_times = 0u;
+    cfg->stop_frames = 3u;
+    return rc;
+}
+
+/* ------------------------------------------------------------------------ outbox */
+static void push(marv_node *n, const marv_can_frame *f)
+{
+    if (n->out_n >= MARV_NODE_OUTBOX) {
+        n->st.outbox_dropped++;
+        return;
+    }
+    n->outbox[(n->out_head + n->out_n) % MARV_NODE_OUTBOX] = *f;
+    n->out_n++;
+}
+
+static void push_command(marv_node *n, marv_real vl, marv_real vr, int enable)
+{
+    marv_msg_wheel_cmd c;
+    marv_can_frame f;
+    c.left_mm_s = marv_round_sat_i32(vl * MARV_R(1000.0), -32768, 32767);
+    c.right_mm_s = marv_round_sat_i32(vr * MARV_R(1000.0), -32768, 32767);
+    c.enable = (uint8_t)(enable ? 1u : 0u);
+    c.counter = n->c_cmd;
+    n->c_cmd = marv_proto_counter_next(n->c_cmd);
+    if (marv_proto_pack_wheel_cmd(&c, &f) == MARV_OK) {
+        push(n, &f);
+    }
+}
+
+static int32_t milli(marv_real x) { return marv_round_sat_i32(x * MARV_R(1000.0), -1000000, 1000000); }
+
+static void push_status(marv_node *n, const marv_controller_outputs *o)
+{
+    marv_msg_ctrl_status1 s1;
+    marv_msg_ctrl_status2 s2;
+    marv_can_frame f;
+    s1.faults = o->faults;
+    s1.cross_track_mm = milli(o->cross_track_m);
+    s1.u0ref_mm_s = milli(o->u0_cmd);
+    s1.mode = (uint8_t)o->mode;
+    s1.counter = n->c_st1;
+    n->c_st1 = marv_proto_counter_next(n->c_st1);
+    if (marv_proto_pack_ctrl_status1(&s1, &f) == MARV_OK) {
+        push(n, &f);
+    }
+    s2.w0ref_mrad_s = milli(o->w0_cmd);
+    s2.k1_milli = milli(o->gains.K1);
+    s2.ku_milli = milli(o->gains.ku);
+    s2.kw_milli = milli(o->gains.kw);
+    s2.counter = n->c_st2;
+    n->c_st2 = marv_proto_counter_next(n->c_st2);
+    if (marv_proto_pack_ctrl_status2(&s2, &f) == MARV_OK) {
+        push(n, &f);
+    }
+}
+
+static uint8_t heartbeat_state(const marv_node *n)
+{
+    switch (n->st.state) {
+    case MARV_NODE_WAITING:
+    case MARV_NODE_LOCKING:
+        return MARV_PROTO_STATE_BOOT;
+    case MARV_NODE_RUNNING:
+        if (n->out.mode == MARV_MODE_FAULT) {
+            return MARV_PROTO_STATE_FAULT;
+        }
+        return n->out.mode == MARV_MODE_DONE ? MARV_PROTO_STATE_STOPPED
+                                              : MARV_PROTO_STATE_OPERATIONAL;
+    case MARV_NODE_ENDED:
+    default:
+        return MARV_PROTO_STATE_STOPPED;
+    }
+}
+
+static void push_heartbeat(marv_node *n, uint64_t now_us)
+{
+    marv_msg_heartbeat hb;
+    marv_can_frame f;
+    hb.node_id = MARV_PROTO_NODE_CONTROLLER;
+    hb.state = heartbeat_state(n);
+    hb.uptime_ms = (uint32_t)((now_us - n->boot_us) / US_PER_MS);
+    hb.counter = n->c_hb;
+    n->c_hb = marv_proto_counter_next(n->c_hb);
+    if (marv_proto_pack_heartbeat(&hb, &f) == MARV_OK) {
+        push(n, &f);
+    }
+}
+
+/* ------------------------------------------------------------------------ init */
+static int check_config(const marv_node_config *cfg)
+{
+    if (cfg->sync_window_us > MAX_SYNC_WINDOW_US || cfg->sync_lead_us > MAX_SYNC_LEAD_US) {
+        return MARV_NODE_E_SYNC;
+    }
+    if (cfg->lock_timeout_us == 0u || cfg->startup_timeout_us == 0u) {
+        return MARV_NODE_E_TIMEOUT;
+    }
+    if (cfg->stop_frames < 1u || cfg->stop_frames > MARV_NODE_MAX_STOP_FRAMES) {
+        return MARV_NODE_E_STOP_FRAMES;
+    }
+    if (cfg->ctrl.period_ms == 0u || cfg->ctrl.period_ms > MAX_PERIOD_MS) {
+        return MARV_NODE_E_PERIOD;
+    }
+    return MARV_OK;
+}
+
+static int reset_stream_state(marv_node *n)
+{
+    int rc = marv_proto_checker_init_default(&n->chk_odom, MARV_PROTO_ID_WHEEL_ODOM);
+    if (rc == MARV_OK) {
+        rc = marv_proto_checker_init_default(&n->chk_hitch, MARV_PROTO_ID_HITCH);
+    }
+    if (rc == MARV_OK) {
+        rc = marv_proto_stamper_init_default(&n->st_odom, MARV_PROTO_ID_WHEEL_ODOM);
+    }
+    if (rc == MARV_OK) {
+        rc = marv_proto_stamper_init_default(&n->st_hitch, MARV_PROTO_ID_HITCH);
+    }
+    return rc;
+}
+
+int marv_node_init(marv_node *node, const marv_node_config *cfg, uint64_t now_us)
+{
+    static const uint32_t zero_ticks[2] = {0u, 0u};
+    uint32_t zero_hitch[MARV_MAX_TRAILERS + 1];
+    const uint32_t half = 1u << (MARV_PROTO_TICKS_BITS - 1u);
+    int rc, i;
+    if (node == NULL || cfg == NULL) {
+        return MARV_E_NULL;
+    }
+    memset(node, 0, sizeof(*node));
+    rc = check_config(cfg);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    node->cfg = *cfg;
+    /* the bus carries 24-bit tick counters: the estimator unwraps them at that width */
+    node->cfg.ctrl.est.counter_bits = MARV_PROTO_TICKS_BITS;
+    if (node->cfg.ctrl.est.max_tick_step >= half) {
+        node->cfg.ctrl.est.max_tick_step = half - 1u;
+    }
+    for (i = 0; i <= MARV_MAX_TRAILERS; ++i) {
+        zero_hitch[i] = node->cfg.ctrl.est.hitch_zero[i > 0 ? i - 1 : 0];
+    }
+    /* validate everything the controller checks, with the start pose, once now */
+    rc = marv_controller_init(&node->ctrl, &node->cfg.ctrl, 0u, &node->cfg.start_tractor,
+                              node->cfg.start_gamma, zero_ticks, zero_hitch);
+    if (rc != MARV_OK) {
+        memset(node, 0, sizeof(*node));
+        return rc;
+    }
+    rc = reset_stream_state(node);
+    if (rc != MARV_OK) {
+        memset(node, 0, sizeof(*node));
+        return rc;
+    }
+    node->period_us = node->cfg.ctrl.period_ms * US_PER_MS;
+    node->boot_us = now_us;
+    node->last_rx_us = now_us;
+    node->next_hb_us = now_us; /* a BOOT heartbeat at the first poll */
+    node->st.state = MARV_NODE_WAITING;
+    node->st.ctrl_rc = MARV_OK;
+    node->ready = 1;
+    return MARV_OK;
+}
+
+/* ------------------------------------------------------------------------ receive */
+static void latch_stop(marv_node *n, uint8_t source)
+{
+    if (!n->st.stop_latched) {
+        n->st.stop_latched = 1u;
+        n->st.stop_source = source;
+    }
+}
+
+/* Milliseconds of the checkers' clock (since init) and of the controller's (since the epoch;
+ * 0 before the start). */
+static uint32_t ms_boot(const marv_node *n, uint64_t t)
+{
+    return t > n->boot_us ? (uint32_t)((t - n->boot_us) / US_PER_MS) : 0u;
+}
+
+static uint32_t ms_epoch(const marv_node *n, uint64_t t)
+{
+    if (n->st.state != MARV_NODE_RUNNING || t <= n->st.epoch_us) {
+        return 0u;
+    }
+    return (uint32_t)((t - n->st.epoch_us) / US_PER_MS);
+}
+
+static uint32_t sample_ms(marv_node *n, marv_proto_stamper *s, const marv_can_frame *f,
+                          uint64_t rx)
+{
+    const uint32_t t = ms_epoch(n, rx);
+    if (n->st.state != MARV_NODE_RUNNING) {
+        return 0u; /* the stampers start again at the epoch */
+    }
+    return n->cfg.rx_sample_times ? t : marv_proto_stamper_update(s, f, t);
+}
+
+static int take_odom(marv_node *n, const marv_can_frame *f, uint64_t rx)
+{
+    marv_msg_wheel_odom od;
+    int rc = marv_proto_checker_check(&n->chk_odom, f, ms_boot(n, rx));
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    rc = marv_proto_unpack_wheel_odom(f, &od);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    n->ticks[0] = od.left_ticks;
+    n->ticks[1] = od.right_ticks;
+    n->have_odom = n->new_odom = 1u;
+    n->n_odom++;
+    n->odom_rx_us = rx;
+    n->odom_ms = sample_ms(n, &n->st_odom, f, rx);
+    if (od.estop) {
+        latch_stop(n, STOP_SOURCE_ESTOP);
+    }
+    if (od.drive_fault) {
+        latch_stop(n, STOP_SOURCE_DRIVE_FAULT);
+    }
+    if (od.cmd_timeout && n->st.state == MARV_NODE_RUNNING) {
+        n->st.drive_timeouts++;
+    }
+    return MARV_OK;
+}
+
+static int take_hitch(marv_node *n, const marv_can_frame *f, uint64_t rx)
+{
+    marv_msg_hitch h;
+    const int nt = n->cfg.ctrl.chain.n_trailers;
+    int i;
+    int rc = marv_proto_checker_check(&n->chk_hitch, f, ms_boot(n, rx));
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    rc = marv_proto_unpack_hitch(f, &h);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    for (i = 1; i <= nt && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
+        if (((h.valid >> (i - 1)) & 1u) == 0u) {
+            /* an invalid reading is no reading: it goes stale and the supervisor stops */
+            n->st.hitch_invalid++;
+            return MARV_NODE_E_HITCH_INVALID;
+        }
+    }
+    for (i = 1; i <= nt && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
+        n->hitch[i] = h.count[i - 1];
+    }
+    n->have_hitch = n->new_hitch = 1u;
+    n->n_hitch++;
+    n->hitch_rx_us = rx;
+    n->hitch_ms = sample_ms(n, &n->st_hitch, f, rx);
+    return MARV_OK;
+}
+
+int marv_node_on_frame(marv_node *node, const marv_can_frame *frame, uint64_t rx_us)
+{
+    int rc;
+    if (node == NULL || frame == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!node->ready) {
+        return MARV_NODE_E_NOT_INIT;
+    }
+    if (rx_us < node->last_rx_us) {
+        rx_us = node->last_rx_us; /* the receive clock never runs backwards */
+    }
+    node->last_rx_us = rx_us;
+    switch (frame->id) {
+    case MARV_PROTO_ID_WHEEL_ODOM:
+        rc = take_odom(node, frame, rx_us);
+        break;
+    case MARV_PROTO_ID_HITCH:
+        rc = take_hitch(node, frame, rx_us);
+        break;
+    case MARV_PROTO_ID_STOP: {
+        marv_msg_stop s;
+        rc = marv_proto_unpack_stop(frame, &s);
+        if (rc == MARV_OK && s.request) {
+            latch_stop(node, STOP_SOURCE_FRAME);
+        }
+        break;
+    }
+    default:
+        node->st.ignored++;
+        return MARV_NODE_IGNORED;
+    }
+    if (rc == MARV_OK && node->st.state == MARV_NODE_WAITING && node->have_odom &&
+        node->have_hitch && node->cfg.sync_window_us > 0u) {
+        /* the first pair: the counters the estimator starts from; now one more fresh pair */
+        node->st.state = MARV_NODE_LOCKING;
+        node->lock_until_us = rx_us + node->cfg.lock_timeout_us;
+        node->lock_n_odom = node->n_odom;
+        node->lock_n_hitch = node->n_hitch;
+    }
+    return rc;
+}
+
+/* ------------------------------------------------------------------------ steps */
+static void begin_end(marv_node *n, uint64_t now_us)
+{
+    uint32_t i;
+    for (i = 0u; i < n->cfg.stop_frames; ++i) {
+        push_command(n, MARV_R(0.0), MARV_R(0.0), 0);
+    }
+    n->st.state = MARV_NODE_ENDED;
+    push_heartbeat(n, now_us);
+    n->next_hb_us = now_us + MARV_NODE_HEARTBEAT_US;
+    n->ending_sent = 1u;
+}
+
+static void start_clock(marv_node *n, uint64_t now_us)
+{
+    int rc;
+    n->st.epoch_us = now_us;
+    n->k = 0u;
+    n->odom_ms = n->hitch_ms = 0u;
+    (void)marv_proto_stamper_init_default(&n->st_odom, MARV_PROTO_ID_WHEEL_ODOM);
+    (void)marv_proto_stamper_init_default(&n->st_hitch, MARV_PROTO_ID_HITCH);
+    rc = marv_controller_init(&n->ctrl, &n->cfg.ctrl, 0u, &n->cfg.start_tractor,
+                              n->cfg.start_gamma, n->ticks, n->hitch);
+    if (rc == MARV_OK) {
+        rc = marv_controller_start(&n->ctrl);
+    }
+    if (rc != MARV_OK) {
+        /* validated at init, so only an impossible counter state gets here: end safely */
+        n->st.ctrl_rc = rc;
+        begin_end(n, now_us);
+        return;
+    }
+    n->st.state = MARV_NODE_RUNNING;
+}
+
+static void run_step(marv_node *n, uint64_t now_us, uint64_t deadline_us)
+{
+    marv_controller_inputs in;
+    int i;
+    if (n->st.stop_latched) {
+        marv_controller_request_stop(&n->ctrl);
+    }
+    memset(&in, 0, sizeof(in));
+    in.have_wheel = n->new_odom;
+    in.wheel_time_ms = n->odom_ms;
+    in.left_ticks = n->ticks[0];
+    in.right_ticks = n->ticks[1];
+    in.have_hitch = n->new_hitch;
+    in.hitch_time_ms = n->hitch_ms;
+    for (i = 1; i <= MARV_MAX_TRAILERS; ++i) {
+        in.hitch_counts[i] = n->hitch[i];
+    }
+    n->new_odom = n->new_hitch = 0u;
+    /* the step's clock is the time it runs: every sample is stamped at or before it */
+    n->st.ctrl_rc = marv_controller_step(&n->ctrl, ms_epoch(n, now_us), &in, &n->out);
+    push_command(n, n->out.v_left_mps, n->out.v_right_mps, n->out.enable);
+    push_status(n, &n->out);
+    n->st.steps++;
+    n->st.last_deadline_us = deadline_us;
+    n->st.last_step_us = now_us;
+    n->k++;
+    if (n->cfg.max_steps > 0u && n->st.steps >= n->cfg.max_steps) {
+        begin_end(n, now_us);
+    }
+}
+
+static uint64_t deadline_of(const marv_node *n, uint32_t k)
+{
+    return n->st.epoch_us + (uint64_t)k * n->period_us;
+}
+
+/* Runs what is due at now_us; returns the time of the next event of the state machine. */
+static uint64_t advance(marv_node *n, uint64_t now_us)
+{
+    uint64_t d;
+    if (n->shutdown && n->st.state != MARV_NODE_ENDED) {
+        begin_end(n, now_us);
+    }
+    switch (n->st.state) {
+    case MARV_NODE_WAITING:
+        if (n->have_odom && n->have_hitch) { /* free-running: no lock */
+            start_clock(n, now_us);
+            break;
+        }
+        if (!n->st.startup_timeout) {
+            const uint64_t limit = n->boot_us + n->cfg.startup_timeout_us;
+            if (now_us >= limit) {
+                n->st.startup_timeout = 1u;
+            } else {
+                return limit;
+            }
+        }
+        return UINT64_MAX;
+    case MARV_NODE_LOCKING:
+        if ((n->n_odom > n->lock_n_odom && n->n_hitch > n->lock_n_hitch) ||
+            now_us >= n->lock_until_us) {
+            start_clock(n, now_us);
+            break;
+        }
+        return n->lock_until_us;
+    case MARV_NODE_RUNNING:
+    case MARV_NODE_ENDED:
+    default:
+        break;
+    }
+    if (n->st.state != MARV_NODE_RUNNING) {
+        return UINT64_MAX;
+    }
+    d = deadline_of(n, n->k);
+    if (now_us > d && now_us - d > n->period_us) {
+        /* an overrun: skip the missed periods rather than run them on old data */
+        const uint32_t k_now = (uint32_t)((now_us - n->st.epoch_us) / n->period_us);
+        n->st.skipped_periods += k_now - n->k;
+        n->k = k_now;
+        d = deadline_of(n, n->k);
+    }
+    if (n->cfg.sync_window_us == 0u || n->k == 0u) {
+        if (now_us >= d) {
+            run_step(n, now_us, d);
+        }
+    } else {
+        const uint64_t open = d - n->cfg.sync_lead_us, close = d + n->cfg.sync_window_us;
+        const int fresh = n->odom_rx_us >= open && n->hitch_rx_us >= open && n->n_odom > 0u &&
+                          n->n_hitch > 0u;
+        if (now_us >= close || (now_us >= open && fresh)) {
+            if (!fresh) {
+                n->st.sync_timeouts++;
+            }
+            run_step(n, now_us, d);
+        }
+    }
+    if (n->st.state != MARV_NODE_RUNNING) {
+        return UINT64_MAX;
+    }
+    d = deadline_of(n, n->k);
+    return (n->cfg.sync_window_us == 0u) ? d : d + n->cfg.sync_window_us;
+}
+
+int marv_node_poll(marv_node *node, uint64_t now_us, marv_can_frame *out, size_t max,
+                   uint64_t *next_us)
+{
+    uint64_t next;
+    size_t k = 0u;
+    if (node == NULL || (out == NULL && max > 0u)) {
+        return MARV_E_NULL;
+    }
+    if (!node->ready) {
+        return MARV_NODE_E_NOT_INIT;
+    }
+    next = advance(node, now_us);
+    if (now_us >= node->next_hb_us) {
+        push_heartbeat(node, now_us);
+        node->next_hb_us += MARV_NODE_HEARTBEAT_US;
+        if (node->next_hb_us <= now_us) {
+            node->next_hb_us = now_us + MARV_NODE_HEARTBEAT_US;
+        }
+    }
+    if (node->next_hb_us < next) {
+        next = node->next_hb_us;
+    }
+    while (k < max && node->out_n > 0u) {
+        out[k++] = node->outbox[node->out_head];
+        node->out_head = (node->out_head + 1u) % MARV_NODE_OUTBOX;
+        node->out_n--;
+    }
+    if (node->out_n > 0u) {
+        next = now_us;
+    }
+    if (next_us != NULL) {
+        *next_us = next;
+    }
+    return (int)k;
+}
+
+void marv_node_shutdown(marv_node *node)
+{
+    if (node != NULL) {
+        node->shutdown = 1u;
+    }
+}
+
+int marv_node_finished(const marv_node *node)
+{
+    return node != NULL && node->ready && node->st.state == MARV_NODE_ENDED &&
+           node->out_n == 0u;
+}
+
+const marv_node_status *marv_node_get_status(const marv_node *node)
+{
+    return node != NULL ? &node->st : NULL;
+}
+
+const marv_controller_outputs *marv_node_last_outputs(const marv_node *node)
+{
+    return (node != NULL && node->st.steps > 0u) ? &node->out : NULL;
+}
+
+const marv_proto_rx_stats *marv_node_rx_stats(const marv_node *node, int which)
+{
+    if (node == NULL) {
+        return NULL;
+    }
+    if (which == 0) {
+        return &node->chk_odom.stats;
+    }
+    return which == 1 ? &node->chk_hitch.stats : NULL;
+}
