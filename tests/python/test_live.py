@@ -103,8 +103,9 @@ def test_live_over_pty_matches_batch(tmp_path: Path) -> None:
     assert stats["missed"] == 0                        # no command lost on the line
     ctl_out = (tmp_path / "run" / "controller.txt").read_text()
     assert "WHEEL_ODOM" in ctl_out and ctl_out.count(", 0 missed") == 2, ctl_out
-    # 2 resyncs per stream: the first frame, and the restart of the clock at the start
-    assert ctl_out.count(", 0 missed, 2 resyncs") == 2, ctl_out
+    # 1 resync per stream: the first frame only (the node's checkers keep one receive clock
+    # from init on; the start of the control clock does not restart them)
+    assert ctl_out.count(", 0 missed, 1 resyncs") == 2, ctl_out
     assert live["controller_exit"] == 0                # stopped by SIGTERM, commanded a stop
     # the log holds the whole run and the plotting tools read it
     log = read_log(tmp_path / "run" / "run.lcmlog")
@@ -267,7 +268,7 @@ def test_bursts_of_late_sensor_frames_do_not_trip_the_controller(tmp_path: Path)
     stats = json.loads([ln for ln in err.splitlines() if ln.startswith("{")][-1])
     assert stats["sensor_stalls"]["stalls"] >= 10 and stats["sensor_stalls"]["frames_held"] >= 40
     assert "faults" not in ctl_out, ctl_out             # never stopped by the supervisor
-    assert ctl_out.count(", 0 missed, 2 resyncs") == 2, ctl_out   # and no frame lost
+    assert ctl_out.count(", 0 missed, 1 resyncs") == 2, ctl_out   # and no frame lost
     live = json.loads(res.read_text())
     batch = simrun.run_case(str(scen), 0, None)
     assert live["jackknife"] == batch["jackknife"] is False
