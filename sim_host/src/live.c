@@ -253,7 +253,11 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
         rc = marv_can_open(&bus, opt->bus, &co);
     }
     if (rc != 0) {
-        snprintf(err, errlen, "bus %s: %s", opt->bus ? opt->bus : "pty", marv_can_error(&bus));
+        snprintf(err, errlen, "bus %s: %s%s", opt->bus ? opt->bus : "pty", marv_can_error(&bus),
+                 rc == MARV_CAN_E_NOSUPPORT
+                     ? " (tools/marv run --bus uml runs the closed loop in a Linux guest that has "
+                       "vcan; --bus pty uses SLCAN on a pseudo-terminal)"
+                     : "");
         return MARV_SIM_LIVE_E_BUS;
     }
     io.bus = &bus;

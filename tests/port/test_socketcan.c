@@ -290,7 +290,7 @@ int main(void)
             return EXIT_FAILURE;
         }
         if (strstr(marv_can_error(&t), "CONFIG_CAN") == NULL ||
-            strstr(marv_can_error(&t), "--bus pty") == NULL) {
+            strstr(marv_can_error(&t), "SLCAN") == NULL) {
             fprintf(stderr, "FAIL: message lacks the hints: %s\n", marv_can_error(&t));
             return EXIT_FAILURE;
         }

@@ -67,8 +67,8 @@
 
 /** The exact message of MARV_CAN_E_NOSUPPORT when the kernel has no CAN at all. */
 #define MARV_CAN_NO_SOCKETCAN_MSG                                                              \
-    "this kernel has no SocketCAN support (CONFIG_CAN); use --bus uml or --bus pty, or "       \
-    "modprobe can/vcan"
+    "this kernel has no SocketCAN support (CONFIG_CAN): load the can, can-raw and vcan "      \
+    "modules (modprobe vcan), or use SLCAN over a serial line"
 
 /** Message flags. */
 #define MARV_CAN_F_EXT 0x01u       /**< 29-bit identifier */
