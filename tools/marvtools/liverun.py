@@ -46,6 +46,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--log", metavar="FILE", help="the LCM log (default: OUT/run.lcmlog)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/run/NAME_METHOD)")
     p.add_argument("--lcm", metavar="URL", help=f"LCM URL (default $LCM_DEFAULT_URL or {DEFAULT_LCM})")
+    p.add_argument("--controller", default="linux", choices=("linux", "qemu-m4", "qemu-m0"),
+                   help="the controller: linux (default: marv_controller, the Linux program), "
+                        "qemu-m4 / qemu-m0 (processor in the loop: the Cortex-M firmware marv_fw "
+                        "built with this scenario's mission, run in qemu-system-arm with its UART "
+                        "on a pty; the simulator talks SLCAN to it over that line)")
     p.add_argument("--rt-priority", type=_rt_priority, metavar="N",
                    help="run marv_sim and marv_controller as real-time tasks (SCHED_FIFO "
                         "priority N, 1..99, memory locked; needs root or CAP_SYS_NICE)")
@@ -173,11 +178,77 @@ def repair_log_tail(log: Path) -> str:
             f"was stopped in the middle of a write); cut it off, {len(events)} events kept")
 
 
+def _follow_sim_qemu(sim_p: subprocess.Popen[Any], qemu: Any, out: Path) -> int:
+    """Relays the simulator's lines until it ends; the firmware is stopped when the run is
+    over (its image runs the mission's whole duration; its figures are in its output)."""
+    assert sim_p.stdout is not None
+    for line in sim_p.stdout:
+        line = line.rstrip("\n")
+        if line.startswith("marv_sim: run over"):
+            qemu.stop()
+        elif line.strip():
+            print(line)
+        rc = qemu.proc.poll()
+        if rc not in (None, 0) and not line.startswith("marv_sim: run over"):
+            raise RunError(f"the firmware (qemu) ended with exit status {rc}: "
+                           f"{(out / 'controller.txt').read_text()[-600:].strip()}")
+    return sim_p.wait()
+
+
+def _finish(out: Path, log: Path, log_p: subprocess.Popen[Any] | None, result_file: Path,
+            sim_rc: int, rt_priority: int | None, bus: str, controller_exit: int,
+            controller: str, qemu: Any) -> dict[str, Any]:
+    """After the simulator ended: stop the logger, check the log, write the result JSON."""
+    time.sleep(0.3)                        # let the logger take the last messages
+    if _stop(log_p, signal.SIGINT, 10.0):
+        print("[run] warning: lcm-logger did not stop within 10 s of SIGINT and was killed",
+              file=sys.stderr)
+    repaired = repair_log_tail(log)
+    if repaired:
+        print(f"[run] note: {repaired}", file=sys.stderr)
+    if sim_rc != 0 or not result_file.exists():
+        err = (out / "sim.txt").read_text()[-800:]
+        raise RunError(f"marv_sim live failed (exit {sim_rc}): {err.strip()}",
+                       2 if sim_rc == 2 else 1)
+    res = json.loads(result_file.read_text())
+    stats = [ln for ln in (out / "sim.txt").read_text().splitlines() if ln.startswith("{")]
+    if stats:
+        res["bus_stats"] = json.loads(stats[-1])
+    res["bus"] = bus
+    res["rt_priority"] = rt_priority or 0
+    res["log"] = str(log)
+    res["controller"] = controller
+    res["controller_exit"] = controller_exit
+    if qemu is not None:
+        from marvtools import firmware
+
+        res["firmware"] = firmware.parse_stats((out / "controller.txt").read_text())
+    if repaired:
+        res["log_note"] = repaired
+    result_file.write_text(json.dumps(res, indent=1) + "\n")
+    return res
+
+
 def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_url: str,
               duration: float | None, method: str | None, case: str | None,
-              rt_priority: int | None = None) -> dict[str, Any]:
-    """The closed loop on a bus this machine has (SocketCAN interface or a pty pair)."""
+              rt_priority: int | None = None, controller: str = "linux") -> dict[str, Any]:
+    """The closed loop on a bus this machine has (SocketCAN interface or a pty pair), with the
+    Linux controller, or with the firmware in qemu on the pty of its UART."""
     sim, ctl, logger = _programs()
+    qemu = None
+    target = None
+    out.mkdir(parents=True, exist_ok=True)
+    if controller != "linux":
+        from marvtools import firmware
+
+        target = firmware.TARGETS[controller]
+        print(f"[run] building marv_fw for {target.label} with the mission of "
+              f"{Path(scenario).name}")
+        try:
+            image = firmware.build_image(target, scenario, case=case, method=method,
+                                         log=out / "firmware-build.txt")
+        except firmware.FirmwareError as e:
+            raise RunError(str(e), e.code) from e
     out.mkdir(parents=True, exist_ok=True)
     log.parent.mkdir(parents=True, exist_ok=True)
     result_file = out / "result.json"
@@ -201,7 +272,17 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         if log_p.poll() is not None:
             raise RunError(f"lcm-logger did not start (URL {lcm_url}): "
                            f"{(out / 'lcm-logger.txt').read_text()[-400:].strip()}")
-        sim_cmd = [str(sim), "live", scenario, "--bus", spec if kind == "socketcan" else "pty",
+        if target is not None:
+            from marvtools import firmware
+
+            try:
+                qemu = firmware.Qemu(target, image, out / "controller.txt")
+            except firmware.FirmwareError as e:
+                raise RunError(str(e)) from e
+            bus_spec = f"slcan:{qemu.pty}"
+        else:
+            bus_spec = spec if kind == "socketcan" else "pty"
+        sim_cmd = [str(sim), "live", scenario, "--bus", bus_spec,
                    "--lcm", lcm_url, "--json", str(result_file), "--stats", *common]
         if duration:
             sim_cmd += ["--duration", repr(duration)]
@@ -209,6 +290,12 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
                                  text=True, env=env, start_new_session=True)
         procs.append(sim_p)
         assert sim_p.stdout is not None
+        if qemu is not None:
+            sim_rc = _follow_sim_qemu(sim_p, qemu, out)
+            return _finish(out, log, log_p, result_file, sim_rc, rt_priority,
+                           f"{target.name} (SLCAN on {qemu.pty})" if target else "",
+                           qemu.proc.returncode if qemu.proc.returncode is not None else 0,
+                           controller, qemu)
         if kind == "pty":
             first = sim_p.stdout.readline().split()
             if len(first) != 2 or first[0] != "PTY":
@@ -236,32 +323,14 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
                                2 if ctl_p.returncode == 2 else 1)
         sim_rc = sim_p.wait()
         _stop(ctl_p)
-        time.sleep(0.3)                        # let the logger take the last messages
-        if _stop(log_p, signal.SIGINT, 10.0):
-            print("[run] warning: lcm-logger did not stop within 10 s of SIGINT and was killed",
-                  file=sys.stderr)
-        repaired = repair_log_tail(log)
-        if repaired:
-            print(f"[run] note: {repaired}", file=sys.stderr)
-        if sim_rc != 0 or not result_file.exists():
-            err = (out / "sim.txt").read_text()[-800:]
-            raise RunError(f"marv_sim live failed (exit {sim_rc}): {err.strip()}",
-                           2 if sim_rc == 2 else 1)
-        res = json.loads(result_file.read_text())
-        stats = [ln for ln in (out / "sim.txt").read_text().splitlines() if ln.startswith("{")]
-        if stats:
-            res["bus_stats"] = json.loads(stats[-1])
-        res["bus"] = spec if kind == "socketcan" else "pty (SLCAN)"
-        res["rt_priority"] = rt_priority or 0
-        res["log"] = str(log)
-        res["controller_exit"] = ctl_p.returncode
-        if repaired:
-            res["log_note"] = repaired
-        result_file.write_text(json.dumps(res, indent=1) + "\n")
-        return res
+        return _finish(out, log, log_p, result_file, sim_rc, rt_priority,
+                       spec if kind == "socketcan" else "pty (SLCAN)", ctl_p.returncode,
+                       controller, None)
     finally:
         # the controller first (SIGTERM: it commands a stop), then the plant, then the logger
         _stop(ctl_p, signal.SIGTERM, 3.0)
+        if qemu is not None:
+            qemu.close()
         _stop(sim_p, signal.SIGTERM, 5.0)
         _stop(log_p, signal.SIGINT, 3.0)
 
@@ -281,6 +350,21 @@ def main(args: argparse.Namespace) -> int:
             simrun.check_file(scenario)   # the C parser's message, before anything starts
         except simrun.SimError as e:
             raise RunError(str(e), e.code) from e
+        controller = getattr(args, "controller", "linux") or "linux"
+        if controller != "linux":
+            if args.bus not in ("auto", "pty"):
+                raise RunError(f"--controller {controller} talks SLCAN over the firmware's UART "
+                               f"(a pty): --bus must be auto or pty, not {args.bus}", 2)
+            if args.rt_priority:
+                raise RunError("--rt-priority applies to the Linux programs; with --controller "
+                               f"{controller} give it to neither", 2)
+            print(f"[run] bus: SLCAN on the UART of the firmware in qemu; files in {out}")
+            out.mkdir(parents=True, exist_ok=True)
+            run_local(scenario, "qemu", "pty", out, log, lcm_url=lcm_url,
+                      duration=args.duration, method=args.method, case=args.case,
+                      controller=controller)
+            print(f"[run] result {out / 'result.json'}; log {log}")
+            return 0
         kind, spec = choose_bus(args.bus)
         print(f"[run] bus: {'a Linux guest (' + spec + ') with vcan0' if kind == 'guest' else spec}; "
               f"files in {out}")

@@ -1,0 +1,179 @@
+"""The Cortex-M controller firmware `marv_fw` for processor-in-the-loop runs under qemu.
+
+`tools/marv run SCENARIO --controller qemu-m4|qemu-m0` builds the firmware image with the
+scenario's mission compiled in (a cross build tree per controller under build/, reconfigured
+when the mission, case or method changes; the mission is generated into a `const` config at
+build time, see docs/microcontroller.md), starts it in qemu-system-arm with its UART on a
+pseudo-terminal, and `marv_sim live --bus slcan:PTY` plays the robot on the other end of that
+serial line (SLCAN, the same dialect as the Linux port's).
+"""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+from marvtools import ROOT
+
+
+@dataclass(frozen=True)
+class Target:
+    name: str       # --controller value
+    cpu: str        # MARV_ARM_CPU
+    board: str      # qemu machine
+    label: str
+
+
+TARGETS = {
+    "qemu-m4": Target("qemu-m4", "cortex-m4", "mps2-an386", "Cortex-M4F (mps2-an386)"),
+    "qemu-m0": Target("qemu-m0", "cortex-m0plus", "microbit", "Cortex-M0 (micro:bit, nRF51)"),
+}
+CONTROLLERS = ("linux", *TARGETS)
+
+PTY_RE = re.compile(r"char device redirected to (/dev/pts/\d+)")
+
+
+class FirmwareError(Exception):
+    def __init__(self, message: str, code: int = 1) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+def _tool(name: str, debian: str) -> str:
+    path = shutil.which(name)
+    if path is None:
+        raise FirmwareError(f"{name} not found (Debian package {debian}; `tools/marv setup` "
+                            "installs it)", 1)
+    return path
+
+
+def build_dir(target: Target) -> Path:
+    return ROOT / "build" / f"pil-{target.name}"
+
+
+def build_image(target: Target, mission: str, case: str | None = None,
+                method: str | None = None, log: Path | None = None) -> Path:
+    """Configures (when needed) and builds marv_fw for `mission`; returns the ELF image."""
+    cmake = _tool("cmake", "cmake")
+    _tool("arm-none-eabi-gcc", "gcc-arm-none-eabi")
+    bdir = build_dir(target)
+    args = [cmake, "-S", str(ROOT), "-B", str(bdir),
+            f"-DCMAKE_TOOLCHAIN_FILE={ROOT / 'cmake' / 'arm-none-eabi.cmake'}",
+            f"-DMARV_ARM_CPU={target.cpu}", "-DCMAKE_BUILD_TYPE=RelWithDebInfo",
+            f"-DMARV_MISSION={Path(mission).resolve()}", f"-DMARV_MISSION_CASE={case or ''}",
+            f"-DMARV_MISSION_METHOD={method or ''}"]
+    if not (bdir / "CMakeCache.txt").exists() and shutil.which("ninja"):
+        args += ["-G", "Ninja"]
+    out: list[str] = []
+    for cmd in (args, [cmake, "--build", str(bdir), "--target", "marv_fw"]):
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        out.append(r.stdout + r.stderr)
+        if r.returncode != 0:
+            if log is not None:
+                log.write_text("\n".join(out))
+            tail = (r.stdout + r.stderr).strip().splitlines()[-15:]
+            code = 2 if any("error:" in ln and "mission" in ln.lower() for ln in tail) else 1
+            raise FirmwareError(f"building marv_fw for {target.name} failed:\n  " +
+                                "\n  ".join(tail), code)
+    if log is not None:
+        log.write_text("\n".join(out))
+    image = bdir / "firmware" / "port" / "cortex-m" / "marv_fw.elf"
+    if not image.exists():
+        raise FirmwareError(f"{image} was not produced by the build")
+    return image
+
+
+def qemu_command(target: Target, image: Path) -> list[str]:
+    """qemu with the board's UART on a new pty. -icount shift=0: while the processor runs, guest
+    time advances one nanosecond per instruction, so the firmware's SysTick counts its own
+    instructions (the step costs it reports); while it sleeps in WFI, guest time follows the
+    host's clock (sleep=on, the default), so the 10 Hz loop keeps real time."""
+    qemu = _tool("qemu-system-arm", "qemu-system-arm")
+    return [qemu, "-M", target.board, "-nographic", "-monitor", "none", "-serial", "pty",
+            "-semihosting-config", "enable=on,target=native", "-icount", "shift=0",
+            "-kernel", str(image)]
+
+
+class Qemu:
+    """A running firmware image: its pty, its semihosting output (to a file)."""
+
+    def __init__(self, target: Target, image: Path, out_file: Path) -> None:
+        self.out_file = out_file
+        self._out: IO[str] = out_file.open("w")
+        self.proc = subprocess.Popen(qemu_command(target, image), stdout=self._out,
+                                     stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
+                                     text=True, start_new_session=True)
+        self.pty = self._wait_pty(10.0)
+        assert self.proc.stderr is not None
+        self._drain = threading.Thread(target=self._copy_stderr, args=(self.proc.stderr,),
+                                       daemon=True)
+        self._drain.start()
+
+    def _wait_pty(self, timeout: float) -> str:
+        assert self.proc.stderr is not None
+        deadline = time.monotonic() + timeout
+        seen: list[str] = []
+        while time.monotonic() < deadline:
+            line = self.proc.stderr.readline()
+            if not line:
+                break
+            seen.append(line)
+            m = PTY_RE.search(line)
+            if m:
+                return m.group(1)
+        self.stop()
+        raise FirmwareError("qemu did not open its serial pty: " + "".join(seen)[-600:])
+
+    def _copy_stderr(self, stream: IO[str]) -> None:
+        for line in stream:
+            try:
+                self._out.write("[qemu] " + line)
+                self._out.flush()
+            except ValueError:
+                return
+
+    def stop(self, timeout: float = 5.0) -> int | None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        try:
+            self._out.flush()
+        except ValueError:
+            pass
+        return self.proc.returncode
+
+    def close(self) -> None:
+        self.stop()
+        self._out.close()
+
+
+STEP_RE = re.compile(r"^marv_fw: (?P<kind>stats|end): (?P<body>.*)$")
+
+
+def parse_stats(text: str) -> dict[str, Any]:
+    """The last `marv_fw: stats:` / `end:` line of the firmware's output as a dict
+    (key=value pairs)."""
+    last: dict[str, Any] = {}
+    for line in text.splitlines():
+        m = STEP_RE.match(line.strip())
+        if not m:
+            continue
+        d: dict[str, Any] = {"kind": m.group("kind")}
+        for item in m.group("body").split():
+            if "=" in item:
+                k, v = item.split("=", 1)
+                try:
+                    d[k] = int(v)
+                except ValueError:
+                    d[k] = v
+        last = d
+    return last
