@@ -73,7 +73,7 @@ typedef struct {
     uint8_t rtr;       /**< 1: remote frame (no data) */
     uint8_t dlc;       /**< data length 0..8 */
     uint8_t data[8];   /**< payload; bytes beyond dlc are don't-care */
-} marv_can_frame;
+} marv_can_hal_frame;
 
 /** Bus set-up. */
 typedef struct {
@@ -105,7 +105,7 @@ int marv_can_init(const marv_can_config *cfg);
  * @return MARV_CAN_OK, MARV_CAN_E_NULL, MARV_CAN_E_PARAM (dlc > 8 or id out of range),
  *         MARV_CAN_E_NOT_INIT, MARV_CAN_E_BUSY (all mailboxes full), MARV_CAN_E_BUS_OFF.
  */
-int marv_can_send(const marv_can_frame *frame);
+int marv_can_send(const marv_can_hal_frame *frame);
 
 /**
  * Take the oldest received frame, waiting at most `timeout_ms` milliseconds for one
@@ -113,7 +113,7 @@ int marv_can_send(const marv_can_frame *frame);
  * @return MARV_CAN_OK (frame filled), MARV_CAN_E_NULL, MARV_CAN_E_NOT_INIT,
  *         MARV_CAN_E_TIMEOUT (frame untouched), MARV_CAN_E_BUS_OFF.
  */
-int marv_can_receive(marv_can_frame *frame, uint32_t timeout_ms);
+int marv_can_receive(marv_can_hal_frame *frame, uint32_t timeout_ms);
 
 /** Copy the counters (NULL is ignored). */
 void marv_can_get_stats(marv_can_stats *stats);
@@ -123,6 +123,6 @@ void marv_can_get_stats(marv_can_stats *stats);
 
 /** Emulator only: put a frame on the receive side as if another node had sent it (the
  *  acceptance filter applies). Same return codes as marv_can_send(), E_BUSY when full. */
-int marv_can_emu_inject(const marv_can_frame *frame);
+int marv_can_emu_inject(const marv_can_hal_frame *frame);
 
 #endif /* MARV_CAN_HAL_H */

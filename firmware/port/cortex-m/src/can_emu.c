@@ -12,7 +12,7 @@
 
 typedef struct {
     marv_can_config cfg;
-    marv_can_frame ring[MARV_CAN_EMU_DEPTH];
+    marv_can_hal_frame ring[MARV_CAN_EMU_DEPTH];
     volatile uint32_t head; /* next slot to write (free-running) */
     volatile uint32_t tail; /* next slot to read (free-running) */
     marv_can_stats stats;
@@ -21,7 +21,7 @@ typedef struct {
 
 static can_emu g_can;
 
-static int frame_valid(const marv_can_frame *f)
+static int frame_valid(const marv_can_hal_frame *f)
 {
     if (f->dlc > 8u || f->extended > 1u || f->rtr > 1u) {
         return 0;
@@ -44,7 +44,7 @@ int marv_can_init(const marv_can_config *cfg)
     return MARV_CAN_OK;
 }
 
-static int enqueue(const marv_can_frame *f)
+static int enqueue(const marv_can_hal_frame *f)
 {
     const uint32_t head = g_can.head;
     if ((f->id & g_can.cfg.filter_mask) != (g_can.cfg.filter_id & g_can.cfg.filter_mask)) {
@@ -61,7 +61,7 @@ static int enqueue(const marv_can_frame *f)
     return MARV_CAN_OK;
 }
 
-int marv_can_send(const marv_can_frame *frame)
+int marv_can_send(const marv_can_hal_frame *frame)
 {
     if (frame == NULL) {
         return MARV_CAN_E_NULL;
@@ -78,7 +78,7 @@ int marv_can_send(const marv_can_frame *frame)
     return MARV_CAN_OK;
 }
 
-int marv_can_emu_inject(const marv_can_frame *frame)
+int marv_can_emu_inject(const marv_can_hal_frame *frame)
 {
     if (frame == NULL) {
         return MARV_CAN_E_NULL;
@@ -92,7 +92,7 @@ int marv_can_emu_inject(const marv_can_frame *frame)
     return enqueue(frame);
 }
 
-int marv_can_receive(marv_can_frame *frame, uint32_t timeout_ms)
+int marv_can_receive(marv_can_hal_frame *frame, uint32_t timeout_ms)
 {
     const uint32_t start = marv_port_millis();
     if (frame == NULL) {

@@ -125,7 +125,7 @@ static int16_t to_mm(float v)
 
 static int can_roundtrip(const marv_controller_outputs *out)
 {
-    marv_can_frame tx, rx;
+    marv_can_hal_frame tx, rx;
     const int16_t l = to_mm(out->v_left_mps), r = to_mm(out->v_right_mps);
     int rc;
     memset(&tx, 0, sizeof(tx));
@@ -153,7 +153,7 @@ static int can_roundtrip(const marv_controller_outputs *out)
 /* Receive on an empty queue must time out, after at least the timeout. */
 static int can_timeout_check(void)
 {
-    marv_can_frame rx;
+    marv_can_hal_frame rx;
     const uint32_t t0 = marv_port_millis();
     const int rc = marv_can_receive(&rx, 5u);
     const uint32_t dt = marv_port_millis() - t0;
