@@ -13,6 +13,13 @@
  *    another node had echoed it; marv_can_emu_inject() queues a frame "from the bus".
  *    Acceptance filtering and the timeout behave as on hardware.
  *
+ *  - src/can_slcan.c (this repository): SLCAN (Lawicel ASCII) over the board's UART
+ *    (marv_uart.h): the microcontroller is the SLCAN device on its serial line, as a USB-CAN
+ *    adapter is; the host opens the channel (C, Sn, O) and exchanges frame lines with it (the
+ *    core's marv_slcan module: the same dialect as the Linux port). For boards without a CAN
+ *    controller (over a USB-serial link), and for processor-in-the-loop runs under qemu. Sends
+ *    before the host opened the channel give MARV_CAN_E_CLOSED.
+ *
  *  - bxCAN (STM32F1/F2/F4/F7/L4, "basic extended CAN"): init leaves sleep (MCR.SLEEP = 0),
  *    requests initialisation mode (MCR.INRQ = 1, wait MSR.INAK), programs CAN_BTR from the APB1
  *    clock (bit rate = f_APB1 / (BRP + 1) / (1 + TS1 + TS2); e.g. 42 MHz, 500 kbit/s:
@@ -62,6 +69,7 @@
 #define MARV_CAN_E_TIMEOUT (-805)   /**< no frame arrived within the timeout */
 #define MARV_CAN_E_BUS_OFF (-806)   /**< the controller is bus-off (too many errors) */
 #define MARV_CAN_E_HW (-807)        /**< the controller did not respond (init/mode change) */
+#define MARV_CAN_E_CLOSED (-808)    /**< SLCAN: the host has not opened the channel (yet) */
 
 #define MARV_CAN_STD_ID_MAX 0x7FFu      /**< 11-bit identifier */
 #define MARV_CAN_EXT_ID_MAX 0x1FFFFFFFu /**< 29-bit identifier */
@@ -117,6 +125,10 @@ int marv_can_receive(marv_can_hal_frame *frame, uint32_t timeout_ms);
 
 /** Copy the counters (NULL is ignored). */
 void marv_can_get_stats(marv_can_stats *stats);
+
+/** 1 when frames can flow (a CAN controller joined the bus; SLCAN: the host opened the
+ *  channel), 0 otherwise. */
+int marv_can_link_open(void);
 
 /** Emulator only (src/can_emu.c): depth of the receive ring buffer. */
 #define MARV_CAN_EMU_DEPTH 16u

@@ -118,3 +118,8 @@ void marv_can_get_stats(marv_can_stats *stats)
         *stats = g_can.stats;
     }
 }
+
+int marv_can_link_open(void)
+{
+    return g_can.ready;
+}

@@ -1,0 +1,47 @@
+/**
+ * @file marv_fw.h
+ * @brief The controller firmware marv_fw (src/fw_main.c): its compiled-in mission, exit codes,
+ *        and the hooks of the scripted bus partner of the loopback build.
+ *
+ * The mission: `marv_fw_mission` is generated at build time by marv_mission_gen from the
+ * mission (or scenario) file given to CMake as -DMARV_MISSION=FILE (default
+ * scenarios/paper_a_perp.json; -DMARV_MISSION_CASE, -DMARV_MISSION_METHOD select a case and
+ * override the method), into the build tree (mission_config.c). Nothing of the file is parsed
+ * on the target.
+ *
+ * HAL back-ends (-DMARV_FW_HAL=...): `slcan` (default: SLCAN over the board's UART,
+ * src/can_slcan.c) or `loopback` (the emulator src/can_emu.c, whose every sent frame comes
+ * back, plus a scripted drive and hitch encoder, src/fw_partner.c: WHEEL_ODOM and HITCH every
+ * 20 ms from an ideal differential drive that follows the node's own WHEEL_CMD, the trailers
+ * kept straight). The loopback build runs without any host: the deterministic step cost
+ * under qemu -icount, and a check that the node runs its mission to the end without a fault.
+ */
+#ifndef MARV_FW_H
+#define MARV_FW_H
+
+#include <stdint.h>
+
+#include "marv/marv_mission.h"
+#include "marv/marv_protocol.h"
+
+/** The mission (generated). */
+extern const marv_mission_params marv_fw_mission;
+
+/** Exit status of the image (semihosting) under qemu. */
+#define MARV_FW_EXIT_OK 0      /**< the mission ended (after its duration + 1 s) */
+#define MARV_FW_EXIT_FAULT 2   /**< loopback build: the node ended with a controller fault */
+#define MARV_FW_EXIT_MISSION 3 /**< the mission was rejected by the controller */
+#define MARV_FW_EXIT_BUS 4     /**< the CAN HAL did not start */
+
+/** Scripted bus partner (loopback build; empty functions in the SLCAN build). */
+void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us);
+/** Injects the sensor frames due at now_us into the emulator's receive queue. */
+void marv_fw_partner_poll(uint64_t now_us);
+/** A frame the node sent (the partner's drive follows WHEEL_CMD). */
+void marv_fw_partner_on_tx(const marv_can_frame *f);
+/** 1 when the partner has frames due before the next SysTick (do not sleep). */
+int marv_fw_partner_pending(void);
+/** 1 in the loopback build. */
+int marv_fw_partner_active(void);
+
+#endif /* MARV_FW_H */

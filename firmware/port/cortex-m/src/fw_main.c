@@ -1,0 +1,339 @@
+/* marv_fw: the controller node on the microcontroller, a real CAN node.
+ *
+ * The same marv_node as the Linux program (firmware/include/marv/marv_node.h), the mission
+ * compiled in (marv_fw_mission, generated at build time from the mission file given to CMake,
+ * -DMARV_MISSION=FILE), the SysTick time base (microseconds from the processor clock) and the
+ * CAN HAL (marv_can_hal.h): SLCAN over the board's UART (src/can_slcan.c) or, for tests, the
+ * loopback emulator (src/can_emu.c, with a scripted drive and hitch encoder, src/fw_partner.c).
+ *
+ * The loop: take every frame the HAL has (to the node, with its receive time), poll the node
+ * and send what it hands out, then sleep (WFI) until an interrupt: a UART byte or the 1-kHz
+ * SysTick, which checks the node's next deadline.
+ *
+ * Figures (semihosting, one line every 10 s and at the end): control steps, the processor
+ * clock ticks of each step (the sensor frames that completed its pair: SLCAN decoding and
+ * marv_node_on_frame; the step in marv_node_poll; its frames out: packing, SLCAN formatting,
+ * the UART queue) and of each whole control period (everything the processor did but sleep);
+ * under qemu -icount shift=0 a tick is MARV_NS_PER_TICK instructions. The stack's high-water
+ * mark. The image ends (semihosting exit, status 0) when the mission is over; status 3 when
+ * the mission was rejected, 4 when the bus could not be set up.
+ */
+#include <stdint.h>
+#include <string.h>
+
+#include "marv/marv_mission.h"
+#include "marv/marv_node.h"
+#include "marv_can_hal.h"
+#include "marv_fw.h"
+#include "marv_port.h"
+#include "marv_semihost.h"
+
+#define NS_PER_TICK (1000000000u / (uint32_t)MARV_BOARD_CPU_HZ)
+#define TICKS_PER_US ((uint32_t)MARV_BOARD_CPU_HZ / 1000000u)
+#define STATS_EVERY_US 10000000u
+
+/* A histogram of step costs for the percentiles: 128 bins of HIST_W ticks. */
+#if defined(__ARM_ARCH_6M__)
+#define HIST_W 64u /* 4,000 instructions on the 16-MHz nRF51 (soft float) */
+#else
+#define HIST_W 4u  /* 160 instructions on the 25-MHz MPS2 */
+#endif
+#define HIST_N 128u
+
+typedef struct {
+    uint32_t n, min, max;
+    uint64_t sum;
+    uint16_t hist[HIST_N];
+} cost_stats;
+
+typedef struct {
+    marv_node node;
+    cost_stats step, period;
+    uint32_t odom_ticks, hitch_ticks; /* receive cost of the newest sensor frames */
+    uint64_t period_busy;             /* ticks busy since the last step */
+    uint32_t last_steps;
+    uint32_t rx_frames, rx_ignored, tx_frames, tx_busy, tx_closed, tx_dropped;
+    uintptr_t stack_ref;
+} fw_state;
+
+static fw_state g_fw;
+
+static uint64_t now_us(void) { return marv_port_clock() / TICKS_PER_US; }
+
+static void cost_add(cost_stats *c, uint32_t ticks)
+{
+    uint32_t bin = ticks / HIST_W;
+    if (c->n == 0u || ticks < c->min) {
+        c->min = ticks;
+    }
+    if (ticks > c->max) {
+        c->max = ticks;
+    }
+    c->n++;
+    c->sum += ticks;
+    if (bin >= HIST_N) {
+        bin = HIST_N - 1u;
+    }
+    if (c->hist[bin] < 0xFFFFu) {
+        c->hist[bin]++;
+    }
+}
+
+/* Upper edge (instructions) of the bin holding the p-th percentile. */
+static uint32_t cost_pct(const cost_stats *c, uint32_t p)
+{
+    uint32_t i, acc = 0u;
+    const uint32_t want = (c->n * p + 99u) / 100u;
+    for (i = 0u; i < HIST_N; ++i) {
+        acc += c->hist[i];
+        if (acc >= want && want > 0u) {
+            return (i + 1u) * HIST_W * NS_PER_TICK;
+        }
+    }
+    return c->max * NS_PER_TICK;
+}
+
+static void put_cost(marv_line *l, const char *name, const cost_stats *c)
+{
+    marv_line_str(l, " ");
+    marv_line_str(l, name);
+    marv_line_str(l, "_insn_mean=");
+    marv_line_u32(l, c->n ? (uint32_t)(c->sum * NS_PER_TICK / c->n) : 0u);
+    marv_line_str(l, " ");
+    marv_line_str(l, name);
+    marv_line_str(l, "_insn_p50=");
+    marv_line_u32(l, cost_pct(c, 50u));
+    marv_line_str(l, " ");
+    marv_line_str(l, name);
+    marv_line_str(l, "_insn_p99=");
+    marv_line_u32(l, cost_pct(c, 99u));
+    marv_line_str(l, " ");
+    marv_line_str(l, name);
+    marv_line_str(l, "_insn_max=");
+    marv_line_u32(l, c->max * NS_PER_TICK);
+}
+
+static void report(const char *kind)
+{
+    marv_line l;
+    const marv_node_status *st = marv_node_get_status(&g_fw.node);
+    const marv_proto_rx_stats *od = marv_node_rx_stats(&g_fw.node, 0);
+    const marv_proto_rx_stats *hi = marv_node_rx_stats(&g_fw.node, 1);
+    const marv_controller_outputs *o = marv_node_last_outputs(&g_fw.node);
+    marv_can_stats cs;
+    marv_can_get_stats(&cs);
+    marv_line_clear(&l);
+    marv_line_str(&l, "marv_fw: ");
+    marv_line_str(&l, kind);
+    marv_line_str(&l, ": board=" MARV_BOARD_NAME " cpu=" MARV_CPU_NAME " steps=");
+    marv_line_u32(&l, st->steps);
+    marv_line_str(&l, " state=");
+    marv_line_u32(&l, (uint32_t)st->state);
+    marv_line_str(&l, " mode=");
+    marv_line_u32(&l, o != NULL ? (uint32_t)o->mode : 0u);
+    marv_line_str(&l, " faults=");
+    marv_line_u32(&l, o != NULL ? o->faults : 0u);
+    marv_line_str(&l, " stop=");
+    marv_line_u32(&l, st->stop_latched);
+    marv_line_flush(&l);
+    marv_line_str(&l, "marv_fw: ");
+    marv_line_str(&l, kind);
+    marv_line_str(&l, ": odom_ok=");
+    marv_line_u32(&l, od->accepted);
+    marv_line_str(&l, " odom_missed=");
+    marv_line_u32(&l, od->missed);
+    marv_line_str(&l, " odom_bad_crc=");
+    marv_line_u32(&l, od->bad_crc);
+    marv_line_str(&l, " hitch_ok=");
+    marv_line_u32(&l, hi->accepted);
+    marv_line_str(&l, " hitch_missed=");
+    marv_line_u32(&l, hi->missed);
+    marv_line_str(&l, " skipped_periods=");
+    marv_line_u32(&l, st->skipped_periods);
+    marv_line_str(&l, " sync_timeouts=");
+    marv_line_u32(&l, st->sync_timeouts);
+    marv_line_str(&l, " rx_frames=");
+    marv_line_u32(&l, g_fw.rx_frames);
+    marv_line_str(&l, " tx_frames=");
+    marv_line_u32(&l, g_fw.tx_frames);
+    marv_line_str(&l, " tx_busy=");
+    marv_line_u32(&l, g_fw.tx_busy);
+    marv_line_str(&l, " tx_closed=");
+    marv_line_u32(&l, g_fw.tx_closed);
+    marv_line_str(&l, " rx_overruns=");
+    marv_line_u32(&l, cs.overruns);
+    marv_line_flush(&l);
+    marv_line_str(&l, "marv_fw: ");
+    marv_line_str(&l, kind);
+    marv_line_str(&l, ": ns_per_tick=");
+    marv_line_u32(&l, NS_PER_TICK);
+    put_cost(&l, "step", &g_fw.step);
+    marv_line_flush(&l);
+    marv_line_str(&l, "marv_fw: ");
+    marv_line_str(&l, kind);
+    marv_line_str(&l, ":");
+    put_cost(&l, "period", &g_fw.period);
+    marv_line_str(&l, " stack_bytes=");
+    marv_line_u32(&l, (uint32_t)(g_fw.stack_ref - marv_port_stack_low_water()));
+    marv_line_str(&l, " stack_size=");
+    marv_line_u32(&l, marv_port_stack_size());
+    marv_line_flush(&l);
+}
+
+static int configure(marv_node_config *cfg)
+{
+    int rc = marv_node_default_config(cfg);
+    uint64_t steps;
+    if (rc == MARV_OK) {
+        rc = marv_mission_controller_config(&marv_fw_mission, &cfg->ctrl);
+    }
+    if (rc == MARV_OK) {
+        rc = marv_mission_start_pose(&marv_fw_mission, &cfg->ctrl, &cfg->start_tractor,
+                                     cfg->start_gamma);
+    }
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    /* the mission's duration and one more second, as the Linux program */
+    steps = (uint64_t)((marv_fw_mission.duration_s + MARV_R(1.0)) * MARV_R(1000.0)) /
+            cfg->ctrl.period_ms;
+    cfg->max_steps = steps > 0xFFFFFFFFu ? 0xFFFFFFFFu : (uint32_t)(steps + 1u);
+    return MARV_OK;
+}
+
+/* Hands every waiting frame to the node (the receive cost of the newest sensor frames is kept
+ * for the step figure). */
+static void receive_all(void)
+{
+    for (;;) {
+        marv_can_hal_frame hf;
+        marv_can_frame f;
+        const uint64_t t0 = marv_port_clock();
+        int rc;
+        if (marv_can_receive(&hf, 0u) != MARV_CAN_OK) {
+            return;
+        }
+        g_fw.rx_frames++;
+        if (hf.extended || hf.rtr) {
+            g_fw.rx_ignored++;
+            continue;
+        }
+        f.id = hf.id;
+        f.len = hf.dlc;
+        memcpy(f.data, hf.data, sizeof(f.data));
+        rc = marv_node_on_frame(&g_fw.node, &f, t0 / TICKS_PER_US);
+        if (rc == MARV_OK) {
+            const uint32_t cost = (uint32_t)(marv_port_clock() - t0);
+            if (f.id == MARV_PROTO_ID_WHEEL_ODOM) {
+                g_fw.odom_ticks = cost;
+            } else if (f.id == MARV_PROTO_ID_HITCH) {
+                g_fw.hitch_ticks = cost;
+            }
+        }
+    }
+}
+
+static void send_all(const marv_can_frame *out, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        marv_can_hal_frame hf;
+        int rc;
+        memset(&hf, 0, sizeof(hf));
+        hf.id = out[i].id;
+        hf.dlc = out[i].len;
+        memcpy(hf.data, out[i].data, sizeof(hf.data));
+        marv_fw_partner_on_tx(&out[i]);
+        rc = marv_can_send(&hf);
+        if (rc == MARV_CAN_OK) {
+            g_fw.tx_frames++;
+        } else if (rc == MARV_CAN_E_BUSY) {
+            g_fw.tx_busy++;
+        } else if (rc == MARV_CAN_E_CLOSED) {
+            g_fw.tx_closed++; /* nobody opened the line yet */
+        } else {
+            g_fw.tx_dropped++;
+        }
+    }
+}
+
+int main(void)
+{
+    marv_node_config cfg;
+    marv_can_config cc;
+    uint64_t next_report;
+    int rc;
+
+    marv_port_init();
+    g_fw.stack_ref = marv_port_stack_paint();
+    rc = configure(&cfg);
+    if (rc == MARV_OK) {
+        rc = marv_node_init(&g_fw.node, &cfg, now_us());
+    }
+    if (rc != MARV_OK) {
+        marv_line l;
+        marv_line_clear(&l);
+        marv_line_str(&l, "marv_fw: the mission was rejected (code ");
+        marv_line_i32(&l, rc);
+        marv_line_str(&l, ")");
+        marv_line_flush(&l);
+        return MARV_FW_EXIT_MISSION;
+    }
+    memset(&cc, 0, sizeof(cc));
+    cc.bitrate = 500000u;
+    cc.filter_id = 0u;
+    cc.filter_mask = 0u; /* every frame: the node tells its own from others' */
+    rc = marv_can_init(&cc);
+    if (rc != MARV_CAN_OK) {
+        marv_line l;
+        marv_line_clear(&l);
+        marv_line_str(&l, "marv_fw: the CAN HAL did not start (code ");
+        marv_line_i32(&l, rc);
+        marv_line_str(&l, ")");
+        marv_line_flush(&l);
+        return MARV_FW_EXIT_BUS;
+    }
+    marv_fw_partner_init(&marv_fw_mission, now_us());
+    marv_sh_write("marv_fw: running (board " MARV_BOARD_NAME ", cpu " MARV_CPU_NAME ")\n");
+    next_report = now_us() + STATS_EVERY_US;
+    for (;;) {
+        marv_can_frame out[MARV_NODE_OUTBOX];
+        uint64_t next = 0u, t_wake = marv_port_clock(), t_poll, t_done;
+        const marv_node_status *st = marv_node_get_status(&g_fw.node);
+        int n;
+        marv_fw_partner_poll(t_wake / TICKS_PER_US);
+        receive_all();
+        t_poll = marv_port_clock();
+        n = marv_node_poll(&g_fw.node, t_poll / TICKS_PER_US, out, MARV_NODE_OUTBOX, &next);
+        if (n > 0) {
+            send_all(out, n);
+        }
+        t_done = marv_port_clock();
+        g_fw.period_busy += t_done - t_wake;
+        if (st->steps != g_fw.last_steps) {
+            /* a step ran: its pair in, the step, its frames out */
+            cost_add(&g_fw.step, (uint32_t)(t_done - t_poll) + g_fw.odom_ticks + g_fw.hitch_ticks);
+            if (g_fw.last_steps > 0u) {
+                cost_add(&g_fw.period, (uint32_t)g_fw.period_busy);
+            }
+            g_fw.period_busy = 0u;
+            g_fw.last_steps = st->steps;
+        }
+        if (marv_node_finished(&g_fw.node)) {
+            const marv_controller_outputs *o = marv_node_last_outputs(&g_fw.node);
+            report("end");
+            /* the loopback build checks itself: the mission ran without a controller fault */
+            if (marv_fw_partner_active() && (o == NULL || o->faults != 0u)) {
+                return MARV_FW_EXIT_FAULT;
+            }
+            return MARV_FW_EXIT_OK;
+        }
+        if (t_done / TICKS_PER_US >= next_report) {
+            report("stats");
+            next_report += STATS_EVERY_US;
+        }
+        if (next > t_done / TICKS_PER_US && !marv_fw_partner_pending()) {
+            marv_port_idle(); /* a UART byte, or the next SysTick (1 ms) */
+        }
+    }
+}

@@ -1,0 +1,16 @@
+/* The SLCAN build of marv_fw has no scripted partner: the bus is real. See marv_fw.h. */
+#include "marv_fw.h"
+
+void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
+{
+    (void)m;
+    (void)now_us;
+}
+
+void marv_fw_partner_poll(uint64_t now_us) { (void)now_us; }
+
+void marv_fw_partner_on_tx(const marv_can_frame *f) { (void)f; }
+
+int marv_fw_partner_pending(void) { return 0; }
+
+int marv_fw_partner_active(void) { return 0; }
