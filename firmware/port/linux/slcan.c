@@ -1,5 +1,8 @@
-/* SLCAN (Lawicel ASCII) back-end of the Linux CAN transport. See marv_linux/can_transport.h. */
+/* SLCAN (Lawicel ASCII) back-end of the Linux CAN transport: the serial I/O. The dialect itself
+ * (frame lines, line assembly, the adapter's answers) is the core's marv/marv_slcan.h.
+ * See marv_linux/can_transport.h. */
 #define _GNU_SOURCE
+#include <ctype.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <poll.h>
@@ -10,147 +13,6 @@
 #include <unistd.h>
 
 #include "can_internal.h"
-
-#define BEL 0x07
-
-/* ---------------------------------------------------------------- formatting and parsing */
-static const char HEX[] = "0123456789ABCDEF";
-
-static int hexval(char c)
-{
-    if (c >= '0' && c <= '9') {
-        return c - '0';
-    }
-    if (c >= 'A' && c <= 'F') {
-        return c - 'A' + 10;
-    }
-    if (c >= 'a' && c <= 'f') {
-        return c - 'a' + 10;
-    }
-    return -1;
-}
-
-/* n hex digits at s -> *v; 0 if one is not a hex digit. */
-static int hexn(const char *s, size_t n, uint32_t *v)
-{
-    uint32_t x = 0u;
-    size_t i;
-    for (i = 0u; i < n; ++i) {
-        const int h = hexval(s[i]);
-        if (h < 0) {
-            return 0;
-        }
-        x = (x << 4) | (uint32_t)h;
-    }
-    *v = x;
-    return 1;
-}
-
-static int is_frame_start(char c) { return c == 't' || c == 'T' || c == 'r' || c == 'R'; }
-
-size_t marv_slcan_format(const marv_can_frame *f, uint32_t flags, char *buf, size_t n)
-{
-    size_t k = 0u, i;
-    const int ext = (flags & MARV_CAN_F_EXT) != 0u || (f != NULL && f->id > 0x7FFu);
-    const int rtr = (flags & MARV_CAN_F_RTR) != 0u;
-    const unsigned idlen = ext ? 8u : 3u;
-    if (f == NULL || buf == NULL || f->len > 8u || f->id > 0x1FFFFFFFu) {
-        return 0u;
-    }
-    if (n < 1u + idlen + 1u + (rtr ? 0u : 2u * f->len) + 2u) {
-        return 0u;
-    }
-    buf[k++] = rtr ? (ext ? 'R' : 'r') : (ext ? 'T' : 't');
-    for (i = idlen; i > 0u; --i) {
-        buf[k++] = HEX[(f->id >> (4u * (i - 1u))) & 0xFu];
-    }
-    buf[k++] = (char)('0' + f->len);
-    if (!rtr) {
-        for (i = 0u; i < f->len; ++i) {
-            buf[k++] = HEX[f->data[i] >> 4];
-            buf[k++] = HEX[f->data[i] & 0xFu];
-        }
-    }
-    buf[k++] = '\r';
-    buf[k] = '\0';
-    return k;
-}
-
-int marv_slcan_parse(const char *line, size_t len, marv_can_frame *f, uint32_t *flags)
-{
-    size_t idlen, base, i;
-    uint32_t id, v;
-    int rtr, ext, dlc;
-    if (line == NULL || f == NULL || len < 1u) {
-        return 0;
-    }
-    switch (line[0]) {
-    case 't':
-        ext = 0;
-        rtr = 0;
-        break;
-    case 'T':
-        ext = 1;
-        rtr = 0;
-        break;
-    case 'r':
-        ext = 0;
-        rtr = 1;
-        break;
-    case 'R':
-        ext = 1;
-        rtr = 1;
-        break;
-    default:
-        return 0;
-    }
-    idlen = ext ? 8u : 3u;
-    if (len < 1u + idlen + 1u) {
-        return 0;
-    }
-    if (!hexn(line + 1, idlen, &id) || (!ext && id > 0x7FFu) || (ext && id > 0x1FFFFFFFu)) {
-        return 0;
-    }
-    if (line[1 + idlen] < '0' || line[1 + idlen] > '8') {
-        return 0;
-    }
-    dlc = line[1 + idlen] - '0';
-    base = 1u + idlen + 1u + (rtr ? 0u : 2u * (size_t)dlc);
-    if (len != base && len != base + 4u) {
-        return 0;
-    }
-    if (len == base + 4u && !hexn(line + base, 4u, &v)) { /* time stamp suffix, ignored */
-        return 0;
-    }
-    memset(f, 0, sizeof *f);
-    f->id = id;
-    f->len = (uint8_t)dlc;
-    if (!rtr) {
-        for (i = 0u; i < (size_t)dlc; ++i) {
-            if (!hexn(line + 2u + idlen + 2u * i, 2u, &v)) {
-                return 0;
-            }
-            f->data[i] = (uint8_t)v;
-        }
-    }
-    if (flags != NULL) {
-        *flags = (ext ? MARV_CAN_F_EXT : 0u) | (rtr ? MARV_CAN_F_RTR : 0u);
-    }
-    return 1;
-}
-
-int marv_slcan_bitrate_code(uint32_t bitrate)
-{
-    static const uint32_t RATES[] = {10000u,  20000u,  50000u,  100000u, 125000u,
-                                     250000u, 500000u, 800000u, 1000000u};
-    int i;
-    for (i = 0; i < 9; ++i) {
-        if (RATES[i] == bitrate) {
-            return i;
-        }
-    }
-    return -1;
-}
 
 /* ---------------------------------------------------------------- I/O helpers */
 static int write_all(marv_can_transport *t, const char *buf, size_t len, int64_t deadline)
@@ -300,6 +162,16 @@ int marv_can_open_slcan_fd(marv_can_transport *t, int fd, const char *name,
     }
     t->fd = fd;
     t->kind = MARV_CAN_SLCAN;
+    (void)marv_slcan_rx_init(&t->rx);
+    t->rx_garbage_seen = 0u;
+    t->rx_overlong_seen = 0u;
+    {
+        /* device role: answers "V1013", "NMARV"; closed until the host's O; S6 preset */
+        marv_slcan_device_config dc;
+        (void)marv_slcan_device_default_config(&dc);
+        dc.bitrate_code = 6;
+        (void)marv_slcan_device_init(&t->dev, &dc);
+    }
     if (o->bitrate != 0u && !t->slcan_device) {
         char cmd[16];
         const int code = marv_slcan_bitrate_code(o->bitrate);
@@ -383,9 +255,23 @@ void marv_slcan_close(marv_can_transport *t)
 /* ---------------------------------------------------------------- send */
 int marv_slcan_send(marv_can_transport *t, const marv_can_frame *f)
 {
-    char buf[32];
-    const size_t n = marv_slcan_format(f, 0u, buf, sizeof buf);
+    char buf[MARV_SLCAN_OUT_MAX];
+    size_t n = 0u;
     int rc;
+    if (t->slcan_device) {
+        /* adapter role: frames go to the host only while it has the channel open */
+        rc = marv_slcan_device_format(&t->dev, f, 0u, (uint32_t)marv_can_mono_ms(), buf,
+                                      sizeof buf, &n);
+        if (rc == MARV_SLCAN_E_CLOSED) {
+            t->stats.tx_dropped++;
+            return marv_can_fail(t, MARV_CAN_E_DOWN,
+                                 "%s: slcan device: the host has not opened the channel "
+                                 "(no O command yet, or C)",
+                                 t->name);
+        }
+    } else {
+        n = marv_slcan_format(f, 0u, buf, sizeof buf);
+    }
     if (n == 0u) {
         return marv_can_fail(t, MARV_CAN_E_PARAM, "slcan: cannot format frame 0x%X",
                              (unsigned)f->id);
@@ -400,64 +286,25 @@ int marv_slcan_send(marv_can_transport *t, const marv_can_frame *f)
 }
 
 /* ---------------------------------------------------------------- receive */
-/* Device role: answer an adapter command line. 1 = it was a command. */
-static int device_command(marv_can_transport *t, const char *l, size_t n)
-{
-    const char *ans = NULL;
-    switch (l[0]) {
-    case 'O':
-    case 'C':
-    case 'L':
-        ans = (n == 1u) ? "\r" : NULL;
-        break;
-    case 'S':
-        ans = (n == 2u && l[1] >= '0' && l[1] <= '8') ? "\r" : NULL;
-        break;
-    case 's':
-    case 'Z':
-    case 'X':
-    case 'W':
-    case 'M':
-    case 'm':
-    case 'U':
-    case 'Q':
-        ans = (n >= 2u) ? "\r" : NULL;
-        break;
-    case 'V':
-        ans = (n == 1u) ? "V1013\r" : NULL;
-        break;
-    case 'v':
-        ans = (n == 1u) ? "v1013\r" : NULL;
-        break;
-    case 'N':
-        ans = (n == 1u) ? "NMARV\r" : NULL;
-        break;
-    case 'F':
-        ans = (n == 1u) ? "F00\r" : NULL;
-        break;
-    default:
-        break;
-    }
-    if (ans == NULL) {
-        return 0;
-    }
-    t->stats.slcan_commands++;
-    (void)reply(t, ans);
-    return 1;
-}
-
 /* Host role: adapter status answer "Fxx" -> event. */
 static int host_status(marv_can_transport *t, const char *l, size_t n, marv_can_msg *m)
 {
-    uint32_t v;
     static const char *const BITS[8] = {"rx-fifo-full", "tx-fifo-full", "error-warning",
                                         "data-overrun", "bit4",         "error-passive",
                                         "arbitration-lost", "bus-error"};
+    char *end = NULL;
+    char hex[3];
+    unsigned long v;
     size_t k;
     int i;
-    if (n != 3u || l[0] != 'F' || !hexn(l + 1, 2u, &v)) {
+    if (n != 3u || l[0] != 'F' || !isxdigit((unsigned char)l[1]) ||
+        !isxdigit((unsigned char)l[2])) {
         return 0;
     }
+    hex[0] = l[1];
+    hex[1] = l[2];
+    hex[2] = '\0';
+    v = strtoul(hex, &end, 16);
     memset(m, 0, sizeof *m);
     m->flags = MARV_CAN_F_ERR;
     m->t_us = t->rbuf_t_us;
@@ -474,78 +321,115 @@ static int host_status(marv_can_transport *t, const char *l, size_t n, marv_can_
     return 1;
 }
 
-/* A complete line: 1 = frame in *m, 2 = event in *m, 0 = consumed. */
-static int handle_line(marv_can_transport *t, marv_can_msg *m)
+/* A frame for the caller, after the software filter: 1 = delivered in *m, 0 = filtered. */
+static int deliver(marv_can_transport *t, const marv_can_frame *f, uint32_t flags,
+                   marv_can_msg *m)
 {
-    const char *l = t->line;
-    const size_t n = t->line_len;
-    size_t off;
-    uint32_t flags = 0u;
-    marv_can_frame f;
+    if (!marv_can_id_wanted(t, f->id, flags)) {
+        t->stats.rx_filtered++;
+        return 0;
+    }
+    memset(m, 0, sizeof *m);
+    m->frame = *f;
+    m->flags = flags;
+    m->t_us = t->rbuf_t_us;
+    t->stats.rx_frames++;
+    return 1;
+}
 
+static void count_skipped(marv_can_transport *t, size_t skipped)
+{
+    t->stats.rx_garbage_bytes += skipped;
+    if (skipped > 0u) {
+        t->stats.rx_malformed++;
+    }
+}
+
+/* Device role: one line through the core's adapter; answer it. 1 = frame in *m, 0 = none. */
+static int device_line(marv_can_transport *t, const char *l, size_t n, marv_can_msg *m)
+{
+    marv_slcan_event ev;
+    if (marv_slcan_device_handle(&t->dev, l, n, &ev) != MARV_OK) {
+        return 0;
+    }
+    if (ev.reply_len > 0u) {
+        (void)reply(t, ev.reply);
+    }
+    switch (ev.kind) {
+    case MARV_SLCAN_EV_FRAME:
+        count_skipped(t, ev.skipped);
+        return deliver(t, &ev.frame, ev.flags, m);
+    case MARV_SLCAN_EV_COMMAND:
+        t->stats.slcan_commands++;
+        return 0;
+    case MARV_SLCAN_EV_ERROR:
+        t->stats.slcan_refused++;
+        if (ev.error != MARV_SLCAN_E_CLOSED && ev.error != MARV_SLCAN_E_LISTEN_ONLY &&
+            ev.error != MARV_SLCAN_E_STATE && ev.error != MARV_SLCAN_E_UNSUPPORTED) {
+            t->stats.rx_malformed++; /* not a state question: the line itself is bad */
+            t->stats.rx_garbage_bytes += n;
+        }
+        return 0;
+    default:
+        return 0; /* empty line */
+    }
+}
+
+/* Host role: one line from the adapter. 1 = frame in *m, 2 = event in *m, 0 = consumed. */
+static int host_line(marv_can_transport *t, const char *l, size_t n, marv_can_msg *m)
+{
+    marv_can_frame f;
+    uint32_t flags = 0u;
+    size_t skipped = 0u;
     if (n == 0u) {
         return 0; /* bare '\r': an OK answer */
     }
-    for (off = 0u; off < n; ++off) {
-        if (off > 0u && !is_frame_start(l[off])) {
-            continue;
-        }
-        if (marv_slcan_parse(l + off, n - off, &f, &flags)) {
-            t->stats.rx_garbage_bytes += off;
-            if (off > 0u) {
-                t->stats.rx_malformed++;
-            }
-            if (!marv_can_id_wanted(t, f.id, flags)) {
-                t->stats.rx_filtered++;
-                return 0;
-            }
-            memset(m, 0, sizeof *m);
-            m->frame = f;
-            m->flags = flags;
-            m->t_us = t->rbuf_t_us;
-            t->stats.rx_frames++;
-            return 1;
-        }
-        if (off == 0u) {
-            /* not a frame: maybe a command (device) or an answer (host) */
-            if (t->slcan_device) {
-                if (device_command(t, l, n)) {
-                    return 0;
-                }
-            } else {
-                if ((n == 1u && (l[0] == 'z' || l[0] == 'Z')) ||
-                    ((l[0] == 'V' || l[0] == 'v' || l[0] == 'N') && n == 5u)) {
-                    return 0; /* transmit acknowledgement, version, serial number */
-                }
-                if (host_status(t, l, n, m)) {
-                    return 2;
-                }
-            }
-        }
+    if (marv_slcan_scan(l, n, &f, &flags, &skipped) == MARV_OK) {
+        count_skipped(t, skipped);
+        return deliver(t, &f, flags, m);
+    }
+    if ((n == 1u && (l[0] == 'z' || l[0] == 'Z')) ||
+        ((l[0] == 'V' || l[0] == 'v' || l[0] == 'N') && n == 5u)) {
+        return 0; /* transmit acknowledgement, version, serial number */
+    }
+    if (host_status(t, l, n, m)) {
+        return 2;
     }
     t->stats.rx_malformed++;
     t->stats.rx_garbage_bytes += n;
-    if (t->slcan_device) {
-        (void)reply(t, "\a");
-    }
     return 0;
+}
+
+/* What the line receiver dropped since the last look goes to the transport's counters: the
+ * bytes, and every over-long line as a malformed one. */
+static void sync_rx_counters(marv_can_transport *t)
+{
+    t->stats.rx_garbage_bytes += (uint32_t)(t->rx.garbage_bytes - t->rx_garbage_seen);
+    t->rx_garbage_seen = t->rx.garbage_bytes;
+    t->stats.rx_malformed += (uint32_t)(t->rx.overlong - t->rx_overlong_seen);
+    t->rx_overlong_seen = t->rx.overlong;
 }
 
 /* Consume buffered bytes until a frame or event is complete. */
 static int process(marv_can_transport *t, marv_can_msg *m)
 {
     while (t->rpos < t->rlen) {
-        const char c = (char)t->rbuf[t->rpos++];
-        if (c == '\r' || c == '\n') {
-            const int r = handle_line(t, m);
-            t->line_len = 0u;
+        size_t used = 0u;
+        int r = 0;
+        const int ev =
+            marv_slcan_rx_feed(&t->rx, t->rbuf + t->rpos, t->rlen - t->rpos, &used);
+        t->rpos += used;
+        sync_rx_counters(t);
+        switch (ev) {
+        case MARV_SLCAN_RX_LINE:
+            r = t->slcan_device ? device_line(t, t->rx.line, t->rx.len, m)
+                                : host_line(t, t->rx.line, t->rx.len, m);
             if (r != 0) {
                 return r;
             }
-        } else if (c == BEL) {
+            break;
+        case MARV_SLCAN_RX_BEL:
             t->stats.slcan_nak++;
-            t->stats.rx_garbage_bytes += t->line_len;
-            t->line_len = 0u;
             snprintf(t->status, sizeof t->status,
                      "%s: adapter answered BEL (error: command refused or frame not sent)",
                      t->name);
@@ -553,25 +437,14 @@ static int process(marv_can_transport *t, marv_can_msg *m)
             m->flags = MARV_CAN_F_ERR;
             m->t_us = t->rbuf_t_us;
             return 2;
-        } else {
-            if (t->line_len >= sizeof t->line - 1u) {
-                /* over-long: keep from the last frame start on, or nothing */
-                size_t k = t->line_len;
-                while (k > 1u && !is_frame_start(t->line[k - 1u])) {
-                    --k;
-                }
-                if (k > 1u) {
-                    --k;
-                    t->stats.rx_garbage_bytes += k;
-                    memmove(t->line, t->line + k, t->line_len - k);
-                    t->line_len -= k;
-                } else {
-                    t->stats.rx_garbage_bytes += t->line_len;
-                    t->line_len = 0u;
-                }
-                t->stats.rx_malformed++;
+        case MARV_SLCAN_RX_OVERLONG: /* counted in sync_rx_counters */
+            if (t->slcan_device) {
+                t->stats.slcan_refused++;
+                (void)reply(t, "\a");
             }
-            t->line[t->line_len++] = c;
+            break;
+        default:
+            break; /* MARV_SLCAN_RX_NONE: every byte consumed */
         }
     }
     return 0;

@@ -28,18 +28,22 @@
  * Without SocketCAN in the kernel (socket() fails with EAFNOSUPPORT) the error message is
  * MARV_CAN_NO_SOCKETCAN_MSG.
  *
- * SLCAN (Lawicel): frames `t<iii><l><dd..>\r`, `T<iiiiiiii><l><dd..>\r`, `r<iii><l>\r`,
- * `R<iiiiiiii><l>\r` (hex digits in either case; an optional 4-digit time-stamp suffix is
- * accepted and ignored). The tty is put into raw mode (cfmakeraw, CLOCAL|CREAD, baud from the
- * options, VMIN 1, VTIME 0, O_NONBLOCK) and restored at close. Robust parsing: a line that is
- * not a valid frame is retried from each later frame-start character (t, T, r, R) in it, so
- * garbage in front of a frame costs no frame; an over-long line is cut back to its last
- * frame-start character;
- * BEL (0x07) is the adapter's error answer (counted in slcan_nak). Host role (default): with
- * a non-zero bitrate, "C\r", "S<n>\r", "O\r" are sent at open and "C\r" at close (real
- * adapters). Device role (slcan_device = 1): the transport answers the adapter commands
- * (O, C, L, S, s, V, v, N, F, Z, X, W, M, m, U, Q) like an adapter does, so that Linux's
- * `slcand` (or `ldattach`) can attach the other end of the line to a SocketCAN interface.
+ * SLCAN (Lawicel): the dialect (frame lines, line assembly, the adapter's answers) is the
+ * core's, marv/marv_slcan.h, shared with the Cortex-M firmware: frames `t<iii><l><dd..>\r`,
+ * `T<iiiiiiii><l><dd..>\r`, `r<iii><l>\r`, `R<iiiiiiii><l>\r` (hex digits in either case; an
+ * optional 4-digit time-stamp suffix is accepted and ignored). The tty is put into raw mode
+ * (cfmakeraw, CLOCAL|CREAD, baud from the options, VMIN 1, VTIME 0, O_NONBLOCK) and restored at
+ * close. Robust parsing (marv_slcan_rx, marv_slcan_scan): a line that is not a valid frame is
+ * retried from each later frame-start character (t, T, r, R) in it, so garbage in front of a
+ * frame costs no frame; an over-long line is discarded up to its terminator, except from a
+ * frame-start character on; BEL (0x07) is the adapter's error answer (counted in slcan_nak).
+ * Host role (default): with a non-zero bitrate, "C\r", "S<n>\r", "O\r" are sent at open and
+ * "C\r" at close (real adapters). Device role (slcan_device = 1): the transport answers the
+ * adapter commands through marv_slcan_device (table in marv/marv_slcan.h) like an adapter
+ * does, so that Linux's `slcand` (or `ldattach`) can attach the other end of the line to a
+ * SocketCAN interface. Its channel starts closed with the bit rate preset to 500 kbit/s (S6,
+ * so a bare "O" opens it): frames pass both ways only after the host's "O" (before that the
+ * host's frames are answered with BEL, and marv_can_send returns MARV_CAN_E_DOWN).
  * Identifier filtering is done in software with the same list as SocketCAN.
  *
  * Error codes: -1300..-1399. Every failing call leaves a message in marv_can_error().
@@ -52,6 +56,7 @@
 #include <termios.h>
 
 #include "marv/marv_protocol.h"
+#include "marv/marv_slcan.h"
 
 #define MARV_CAN_E_PARAM (-1301)     /**< invalid argument (NULL, name too long, bad option) */
 #define MARV_CAN_E_NOSUPPORT (-1302) /**< no SocketCAN (or no CAN_RAW) in this kernel */
@@ -71,8 +76,8 @@
     "modprobe can/vcan"
 
 /** Message flags. */
-#define MARV_CAN_F_EXT 0x01u       /**< 29-bit identifier */
-#define MARV_CAN_F_RTR 0x02u       /**< remote request */
+#define MARV_CAN_F_EXT MARV_SLCAN_F_EXT /**< 29-bit identifier (0x01) */
+#define MARV_CAN_F_RTR MARV_SLCAN_F_RTR /**< remote request (0x02) */
 #define MARV_CAN_F_ERR 0x04u       /**< bus event (error frame, adapter status): see status */
 #define MARV_CAN_F_TS_KERNEL 0x08u /**< t_us is the kernel's receive time stamp */
 
@@ -101,7 +106,9 @@ typedef struct {
     uint64_t rx_garbage_bytes;   /**< SLCAN bytes skipped while resynchronising */
     uint64_t rx_kernel_dropped;  /**< SO_RXQ_OVFL: frames the kernel dropped for this socket */
     uint64_t slcan_nak;          /**< BEL (error) answers received */
-    uint64_t slcan_commands;     /**< adapter commands answered (device role) */
+    uint64_t slcan_commands;     /**< adapter commands answered OK (device role) */
+    uint64_t slcan_refused;      /**< lines answered with BEL (device role): malformed, unknown
+                                      command, frame while the channel is closed */
 } marv_can_stats;
 
 typedef struct {
@@ -133,9 +140,11 @@ typedef struct {
     marv_can_stats stats;
     char error[256];  /**< last error */
     char status[256]; /**< last bus event, decoded */
-    /* SLCAN line assembly */
-    char line[40];
-    size_t line_len;
+    /* SLCAN: line assembly and the adapter role (the core's marv_slcan) */
+    marv_slcan_rx rx;
+    marv_slcan_device dev;
+    uint32_t rx_garbage_seen;  /**< rx.garbage_bytes already added to stats */
+    uint32_t rx_overlong_seen; /**< rx.overlong already added to stats.rx_malformed */
     unsigned char rbuf[1024];
     size_t rpos, rlen;
     int64_t rbuf_t_us; /**< time the bytes in rbuf were read */
@@ -191,15 +200,8 @@ int64_t marv_can_now_us(void);
  *  readable text; returns the length written (truncated to n-1). */
 size_t marv_can_describe_error(uint32_t err_class, const uint8_t data[8], char *buf, size_t n);
 
-/** Format f as an SLCAN line with its '\r' into buf; returns the length or 0 if n too small
- *  or f invalid. flags: MARV_CAN_F_RTR / MARV_CAN_F_EXT (also implied by id > 0x7FF). */
-size_t marv_slcan_format(const marv_can_frame *f, uint32_t flags, char *buf, size_t n);
-/**
- * Parse one SLCAN frame line (without the '\r'): 1 = frame (f, flags filled), 0 = not a frame.
- */
-int marv_slcan_parse(const char *line, size_t len, marv_can_frame *f, uint32_t *flags);
-/** Map a CAN bit rate to the Lawicel S-command digit (10k..1M -> 0..8), -1 if none. */
-int marv_slcan_bitrate_code(uint32_t bitrate);
+/* marv_slcan_format(), marv_slcan_parse() and marv_slcan_bitrate_code() (formerly declared
+ * here) are the core's now: marv/marv_slcan.h, included above. */
 
 /**
  * Create a pseudo-terminal pair for SLCAN: *master and *slave are open (O_NONBLOCK,
