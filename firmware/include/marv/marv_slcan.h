@@ -29,7 +29,9 @@
  * | O           | open (needs a bit rate); '\r', else BEL | BEL (already open)  |
  * | L           | open listen-only (same rules as O)  | BEL                     |
  * | C           | '\r' (nothing to close)             | close; '\r'             |
- * | t T r R     | BEL (channel closed)                | frame; '\r'-less, or "z\r"/"Z\r" with MARV_SLCAN_DEV_ACK_FRAMES; BEL when listen-only |
+ * | t T r R     | BEL (channel closed)                | frame, no answer ("z\r" / "Z\r"
+ * |             |                                     | with MARV_SLCAN_DEV_ACK_FRAMES);
+ * |             |                                     | BEL when opened listen-only (L) |
  * | V           | "Vhhss\r" hardware/software version, any state                |
  * | v           | "vhhss\r" the same digits, any state                           |
  * | N           | "Nssss\r" serial number, any state                             |

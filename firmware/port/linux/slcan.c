@@ -292,7 +292,6 @@ static int host_status(marv_can_transport *t, const char *l, size_t n, marv_can_
     static const char *const BITS[8] = {"rx-fifo-full", "tx-fifo-full", "error-warning",
                                         "data-overrun", "bit4",         "error-passive",
                                         "arbitration-lost", "bus-error"};
-    char *end = NULL;
     char hex[3];
     unsigned long v;
     size_t k;
@@ -304,7 +303,7 @@ static int host_status(marv_can_transport *t, const char *l, size_t n, marv_can_
     hex[0] = l[1];
     hex[1] = l[2];
     hex[2] = '\0';
-    v = strtoul(hex, &end, 16);
+    v = strtoul(hex, NULL, 16); /* two hex digits, checked above */
     memset(m, 0, sizeof *m);
     m->flags = MARV_CAN_F_ERR;
     m->t_us = t->rbuf_t_us;
