@@ -1,6 +1,9 @@
 # Cross tests (host build): the Cortex-M replay. marv_replay_record records the paper scenario in
 # closed loop on the host; run_replay.sh builds the Cortex-M image with that recording in a
 # separate cross build tree (cmake/arm-none-eabi.cmake) and runs it under qemu-system-arm.
+# And the SLCAN echo: run_slcan_echo.sh builds marv_slcan_echo (the core's SLCAN device on the
+# board's UART), runs it under qemu in real time with UART0 on a pty, and slcan_echo_host (the
+# Linux SLCAN transport) checks 200 round trips and measures them.
 # See docs/microcontroller.md. Skipped (exit 77) without arm-none-eabi-gcc or qemu-system-arm.
 add_executable(marv_replay_record record_main.c)
 target_include_directories(marv_replay_record PRIVATE
@@ -26,4 +29,28 @@ foreach(pair ${_marv_cross_cpus})
       --generator ${CMAKE_GENERATOR})
   set_tests_properties(cross.${name}_replay PROPERTIES
     SKIP_RETURN_CODE 77 TIMEOUT 180 LABELS "cross")
+endforeach()
+
+# The host side of the SLCAN echo (Linux transport, C11 like the port's tests).
+add_executable(slcan_echo_host slcan_echo_host.c)
+target_link_libraries(slcan_echo_host PRIVATE marv_linux_port)
+set_target_properties(slcan_echo_host PROPERTIES C_STANDARD 11 C_EXTENSIONS OFF)
+marv_host_warnings(slcan_echo_host)
+
+foreach(pair ${_marv_cross_cpus})
+  string(REPLACE "=" ";" pair "${pair}")
+  list(GET pair 0 name)
+  list(GET pair 1 cpu)
+  add_test(NAME cross.${name}_slcan_echo
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_slcan_echo.sh
+      --cpu ${cpu}
+      --host $<TARGET_FILE:slcan_echo_host>
+      --source ${PROJECT_SOURCE_DIR}
+      --work ${CMAKE_CURRENT_BINARY_DIR}/work-${name}-slcan
+      --cmake ${CMAKE_COMMAND}
+      --generator ${CMAKE_GENERATOR})
+  # Real time under qemu: the checks do not depend on timing, only the printed figures do (a
+  # loaded machine makes them slower).
+  set_tests_properties(cross.${name}_slcan_echo PROPERTIES
+    SKIP_RETURN_CODE 77 TIMEOUT 240 LABELS "cross")
 endforeach()

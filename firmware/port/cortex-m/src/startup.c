@@ -4,10 +4,17 @@
  * that have one (CPACR CP10/CP11 full access, before any floating-point instruction), call
  * main() and hand its return value to semihosting SYS_EXIT_EXTENDED (the qemu exit status).
  * Nothing here touches the FPU, so this file is safe to run before the FPU is on.
+ *
+ * External interrupts: the board's UART lines go to the UART HAL's handlers (marv_uart.h):
+ * MPS2 (MARV_BOARD_MPS2) IRQ 0 UART0 RX, IRQ 1 UART0 TX, IRQ 12 UART overrun; nRF51
+ * (MARV_BOARD_NRF51) IRQ 2 UART0. Those handlers are weak aliases of Default_Handler here, so an
+ * image without a UART driver (marv_replay) has exactly the old table: every external
+ * interrupt ends the run. All other slots stay Default_Handler.
  */
 #include <stdint.h>
 
 #include "marv_semihost.h"
+#include "marv_uart.h"
 
 /* Linker-script symbols (ld/sections.ld). */
 extern uint32_t __data_load__;
@@ -55,13 +62,42 @@ void NMI_Handler(void) { fault_exit("NMI\n"); }
 void HardFault_Handler(void) { fault_exit("HardFault\n"); }
 void Default_Handler(void) { fault_exit("unexpected exception\n"); }
 
+/* Overridden by src/uart_cmsdk.c / src/uart_nrf51.c when the image links a UART driver. */
+void marv_uart_cmsdk_rx_irq(void) __attribute__((weak, alias("Default_Handler")));
+void marv_uart_cmsdk_tx_irq(void) __attribute__((weak, alias("Default_Handler")));
+void marv_uart_cmsdk_ovf_irq(void) __attribute__((weak, alias("Default_Handler")));
+void marv_uart_nrf51_irq(void) __attribute__((weak, alias("Default_Handler")));
+
+#if defined(MARV_BOARD_MPS2)
+#define IRQ0_HANDLER marv_uart_cmsdk_rx_irq
+#define IRQ1_HANDLER marv_uart_cmsdk_tx_irq
+#define IRQ12_HANDLER marv_uart_cmsdk_ovf_irq
+#elif defined(MARV_BOARD_NRF51)
+#define IRQ2_HANDLER marv_uart_nrf51_irq
+#else
+#error "define MARV_BOARD_MPS2 or MARV_BOARD_NRF51 (firmware/port/cortex-m/CMakeLists.txt)"
+#endif
+#ifndef IRQ0_HANDLER
+#define IRQ0_HANDLER Default_Handler
+#endif
+#ifndef IRQ1_HANDLER
+#define IRQ1_HANDLER Default_Handler
+#endif
+#ifndef IRQ2_HANDLER
+#define IRQ2_HANDLER Default_Handler
+#endif
+#ifndef IRQ12_HANDLER
+#define IRQ12_HANDLER Default_Handler
+#endif
+
 /* One entry: the initial stack pointer (entry 0) or a handler. */
 typedef union {
     void (*handler)(void);
     const void *sp;
 } marv_vector;
 
-/* 16 system entries + 32 external interrupts (none is enabled; a stray one ends the run). */
+/* 16 system entries + 32 external interrupts (only the board's UART lines have handlers; a
+ * stray interrupt on another line ends the run). */
 __attribute__((section(".isr_vector"), used)) const marv_vector marv_vectors[48] = {
     {.sp = &__stack_top__},
     {.handler = Reset_Handler},
@@ -79,11 +115,11 @@ __attribute__((section(".isr_vector"), used)) const marv_vector marv_vectors[48]
     {.handler = 0},
     {.handler = Default_Handler}, /* PendSV */
     {.handler = SysTick_Handler},
+    {.handler = IRQ0_HANDLER},    {.handler = IRQ1_HANDLER},    {.handler = IRQ2_HANDLER},
     {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
     {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
     {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
-    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
-    {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
+    {.handler = IRQ12_HANDLER},   {.handler = Default_Handler}, {.handler = Default_Handler},
     {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
     {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
     {.handler = Default_Handler}, {.handler = Default_Handler}, {.handler = Default_Handler},
