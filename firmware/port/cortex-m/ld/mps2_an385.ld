@@ -6,5 +6,5 @@ MEMORY
     FLASH (rx)  : ORIGIN = 0x00000000, LENGTH = 256K
     RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 32K
 }
-__stack_size__ = 4K;
+__stack_size__ = DEFINED(__stack_size__) ? __stack_size__ : 4K;
 INCLUDE sections.ld

@@ -8,5 +8,5 @@ MEMORY
     FLASH (rx)  : ORIGIN = 0x00000000, LENGTH = 512K
     RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 128K
 }
-__stack_size__ = 8K;
+__stack_size__ = DEFINED(__stack_size__) ? __stack_size__ : 8K;
 INCLUDE sections.ld
