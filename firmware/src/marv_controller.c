@@ -23,6 +23,7 @@ int marv_controller_default_config(marv_controller_config *cfg)
     }
     marv_path_tracker_default_config(&cfg->tracker);
     cfg->speed_mps = MARV_R(-0.35);
+    cfg->drive = MARV_DRIVE_AUTO;
     rc = marv_dyn_default_params(&cfg->dyn);
     if (rc != MARV_OK) {
         return rc;
@@ -71,6 +72,10 @@ static int validate_config(const marv_controller_config *cfg)
     if (!marv_isfinite(cfg->speed_mps) || cfg->speed_mps == MARV_R(0.0) ||
         marv_fabs(cfg->speed_mps) > MARV_R(2.0)) {
         return MARV_CTRL_E_SPEED;
+    }
+    if (cfg->drive != MARV_DRIVE_AUTO && cfg->drive != MARV_DRIVE_REVERSE &&
+        cfg->drive != MARV_DRIVE_FORWARD) {
+        return MARV_CTRL_E_DRIVE;
     }
     if (cfg->use_dynamic != 0 && cfg->use_dynamic != 1) {
         return MARV_CTRL_E_USE_DYN;
@@ -155,11 +160,18 @@ int marv_controller_init(marv_controller *c, const marv_controller_config *cfg, 
     if (rc != MARV_OK) {
         return rc;
     }
-    /* The control point is at the rear (alpha = pi) when reversing; ahead (alpha = 0) forwards. */
+    /* The control point is at the rear (alpha = pi) when reversing; ahead (alpha = 0) forwards.
+     * The drive is given, or (AUTO) follows the sign of the speed. */
     c->kin.K1 = cfg->gains.K1;
     c->kin.K2 = cfg->gains.K2;
     c->kin.b = cfg->chain.b;
-    c->kin.alpha = (cfg->speed_mps < MARV_R(0.0)) ? MARV_PI : MARV_R(0.0);
+    if (cfg->drive == MARV_DRIVE_REVERSE) {
+        c->kin.alpha = MARV_PI;
+    } else if (cfg->drive == MARV_DRIVE_FORWARD) {
+        c->kin.alpha = MARV_R(0.0);
+    } else {
+        c->kin.alpha = (cfg->speed_mps < MARV_R(0.0)) ? MARV_PI : MARV_R(0.0);
+    }
     rc = marv_kin_validate(&c->kin);
     if (rc != MARV_OK) {
         return rc;

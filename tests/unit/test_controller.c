@@ -195,6 +195,95 @@ START_TEST(test_reverse_circle_follows)
 }
 END_TEST
 
+/* drive = REVERSE with a POSITIVE speed: the line runs along +x (T = +x), so speed * T = +x;
+ * the chain faces -x and must reverse, exactly as in start_on_line() where T = -x and the
+ * speed is negative (the desired velocity +0.35 x is the same). */
+START_TEST(test_reverse_drive_with_positive_speed)
+{
+    marv_controller c, ref;
+    marv_controller_config cfg, cfg_ref;
+    marv_controller_outputs out, out_ref;
+    marv_pose tr;
+    float g[N_TR + 1] = {0.0f, 0.0f, 0.0f};
+    plant s, s_ref;
+    double xc, yc, psiN;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    cfg.speed_mps = 0.35f;
+    cfg.drive = MARV_DRIVE_REVERSE;
+    memset(&s, 0, sizeof(s));
+    s.psi0 = M_PI;
+    s.x0 = -(LH[0] + LEN[1] + LH[1] + LEN[2] + B);
+    s.y0 = 0.3;
+    ck_assert_int_eq(marv_path_init_line(&cfg.path, 0.0f, 0.0f, 1.0f, 0.0f), MARV_OK);
+    tr.x = (float)s.x0;
+    tr.y = (float)s.y0;
+    tr.psi = (float)s.psi0;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, g, NULL, NULL), MARV_OK);
+    ck_assert_int_eq(marv_controller_start(&c), MARV_OK);
+
+    /* the first step already commands the tractor backwards */
+    run(&c, &s, 0.1, &out);
+    ck_assert_msg(out.u0_cmd < 0.0f, "u0 %g", (double)out.u0_cmd);
+    run(&c, &s, 39.9, &out);
+    plant_control_point(&s, &xc, &yc, &psiN);
+    ck_assert_int_eq(out.mode, MARV_MODE_FOLLOWING);
+    ck_assert(out.u0_cmd < 0.0f);
+    /* the rear control point travelled towards increasing parameter (+x) and converged */
+    ck_assert_msg(xc > 0.35 * 40.0 * 0.8, "progress %g", xc);
+    ck_assert_msg(out.progress_m > 0.35f * 40.0f * 0.8f, "progress %g", (double)out.progress_m);
+    ck_assert_msg(fabs(yc) < 0.01, "final cross-track %g", yc);
+
+    /* the same motion as AUTO with a negative speed on the opposite parameterisation */
+    ck_assert_int_eq(marv_controller_default_config(&cfg_ref), MARV_OK);
+    start_on_line(&ref, &cfg_ref, &s_ref, 0.3);
+    run(&ref, &s_ref, 40.0, &out_ref);
+    ck_assert_double_eq_tol(s.x0, s_ref.x0, 1e-9);
+    ck_assert_double_eq_tol(s.y0, s_ref.y0, 1e-9);
+    ck_assert_double_eq_tol(s.g[2], s_ref.g[2], 1e-9);
+    ck_assert_float_eq(out.u0_cmd, out_ref.u0_cmd);
+    ck_assert_float_eq(out.progress_m, -out_ref.progress_m);
+}
+END_TEST
+
+/* drive = FORWARD with a NEGATIVE speed: the tractor pulls the chain along -x (line T = +x,
+ * speed * T = -x); the control point is b AHEAD of the last axle (alpha = 0). Aligned on the
+ * line: pulling, the chain's internal dynamics are not those of the reversing case the gains
+ * were tuned for (an offset start is not followed), so this checks the direction of motion. */
+START_TEST(test_forward_drive_with_negative_speed)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    marv_pose tr;
+    float g[N_TR + 1] = {0.0f, 0.0f, 0.0f};
+    plant s;
+    double gmax;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    cfg.speed_mps = -0.35f;
+    cfg.drive = MARV_DRIVE_FORWARD;
+    ck_assert_int_eq(marv_path_init_line(&cfg.path, 0.0f, 0.0f, 1.0f, 0.0f), MARV_OK);
+    memset(&s, 0, sizeof(s));
+    s.psi0 = M_PI; /* facing -x, the trailers behind it at larger x */
+    s.x0 = -(LH[0] + LEN[1] + LH[1] + LEN[2] - B); /* the forward point at x = 0 */
+    tr.x = (float)s.x0;
+    tr.y = (float)s.y0;
+    tr.psi = (float)s.psi0;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, g, NULL, NULL), MARV_OK);
+    ck_assert_int_eq(marv_controller_start(&c), MARV_OK);
+    run(&c, &s, 0.1, &out);
+    ck_assert_msg(out.u0_cmd > 0.0f, "u0 %g", (double)out.u0_cmd);
+    ck_assert_float_eq_tol(out.xc, 0.0f, 1e-5f); /* b ahead of the last axle */
+    gmax = run(&c, &s, 9.9, &out);
+    ck_assert_int_eq(out.mode, MARV_MODE_FOLLOWING);
+    ck_assert(out.u0_cmd > 0.0f);
+    ck_assert_msg(gmax < 0.02, "gmax %g", gmax); /* stays straight within ~1 deg */
+    /* the forward point travelled towards decreasing parameter (-x): 0.35 m/s for ~10 s */
+    ck_assert_msg(out.xc < -0.35f * 10.0f * 0.8f, "x %g", (double)out.xc);
+    ck_assert_msg(out.progress_m < -0.35f * 10.0f * 0.8f, "progress %g", (double)out.progress_m);
+    ck_assert_float_eq_tol(out.xc, out.progress_m, 1e-3f);
+}
+END_TEST
+
 START_TEST(test_fixed_method_keeps_nominal_gains)
 {
     marv_controller c;
@@ -352,6 +441,9 @@ START_TEST(test_invalid_config)
     ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL),
                      MARV_CTRL_E_GAIN_INPUT);
     marv_controller_default_config(&cfg);
+    cfg.drive = (marv_drive)3;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_CTRL_E_DRIVE);
+    marv_controller_default_config(&cfg);
     cfg.chain.Lh[0] = 0.0f; /* on-axle hitch: rejected by the chain model */
     ck_assert_int_lt(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), -99);
     marv_controller_default_config(&cfg);
@@ -460,6 +552,8 @@ static Suite *controller_suite(void)
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, test_reverse_straight_line_converges);
     tcase_add_test(tc, test_reverse_circle_follows);
+    tcase_add_test(tc, test_reverse_drive_with_positive_speed);
+    tcase_add_test(tc, test_forward_drive_with_negative_speed);
     tcase_add_test(tc, test_fixed_method_keeps_nominal_gains);
     tcase_add_test(tc, test_stop_then_done);
     tcase_add_test(tc, test_jackknife_guard_stops);

@@ -16,9 +16,12 @@
  *  3. in FOLLOWING: the chain model gives the control point (x_c, y_c) and psi_N (eqs 1-6);
  *     the path tracker gives the closest path point (x_d, y_d) and the unit tangent T;
  *     the desired point velocity is speed * T (T the unit tangent towards increasing path
- *     parameter; speed < 0, the paper's -0.35 m/s, makes the control point travel towards
- *     decreasing parameter with the vehicle reversing, alpha = pi, the rear control point
- *     leading; speed > 0 drives forward with alpha = 0, the point b ahead of the last axle);
+ *     parameter: speed > 0 makes the control point travel towards increasing parameter,
+ *     speed < 0 towards decreasing parameter). `drive` says whether the vehicle reverses
+ *     (alpha = pi: the control point b behind the last axle, leading) or drives forward
+ *     (alpha = 0: the point b ahead of the last axle); with MARV_DRIVE_AUTO (0, the default)
+ *     it comes from the sign of the speed: speed < 0 (the paper's -0.35 m/s) reverses,
+ *     speed > 0 drives forward;
  *  4. the gain adjustment (eqs 26-28) updates K1, ku, kw from the previous step's omega0ref
  *     (the kinematic reference by default, see marv_gain_input) and this step's heading rates;
  *  5. the kinematic law gives (u_N, omega_N)_ref, handed down the chain (eqs 8-11) to
@@ -52,6 +55,20 @@
 #define MARV_CTRL_E_NOT_INIT (-606) /**< step before a successful init */
 #define MARV_CTRL_E_USE_DYN (-607)  /**< use_dynamic neither 0 nor 1 */
 #define MARV_CTRL_E_GAIN_INPUT (-608) /**< gain_input not a marv_gain_input */
+#define MARV_CTRL_E_DRIVE (-609)    /**< drive not a marv_drive */
+
+/** Drive direction of the vehicle: which way the tractor moves while it follows the path. */
+typedef enum {
+    /** from the sign of speed_mps: < 0 reverses, > 0 drives forward (what code that only sets
+     *  the speed gets, and the default) */
+    MARV_DRIVE_AUTO = 0,
+    /** the tractor pushes the trailers backwards: alpha = pi, the control point b behind the
+     *  last axle; the sign of speed_mps only gives the direction along the path */
+    MARV_DRIVE_REVERSE = 1,
+    /** the tractor pulls the trailers: alpha = 0, the control point b ahead of the last axle;
+     *  the sign of speed_mps only gives the direction along the path */
+    MARV_DRIVE_FORWARD = 2
+} marv_drive;
 
 /** Which omega0ref feeds the gain adjustment, eqs (26)-(28) (the paper does not say). */
 typedef enum {
@@ -66,7 +83,9 @@ typedef struct {
     marv_chain_params chain;
     marv_path path;                   /**< initialised with one of marv_path_init_*() */
     marv_path_tracker_config tracker;
-    marv_real speed_mps;              /**< signed; < 0 reverses (the paper: -0.35) */
+    marv_real speed_mps;              /**< signed speed of the control point along the path:
+                                           + towards increasing parameter (the paper: -0.35) */
+    marv_drive drive;                 /**< reverse / forward; AUTO (0): from the sign of speed */
     marv_dyn_params dyn;              /**< dyn.dt must equal period_ms / 1000 */
     int use_dynamic;                  /**< 1: dynamic compensator on (paper); 0: off */
     marv_gains_params gains;          /**< nominal K1, K2, ku, kw and the adjustment method */
@@ -127,7 +146,7 @@ typedef struct {
 } marv_controller;
 
 /** The paper's configuration (2 trailers, eq 13, K1=K2=0.8, ku=kw=4, 100 ms, speed -0.35 m/s,
- *  method PAPER) with a lemniscate a = 2 m. Returns MARV_OK. */
+ *  drive AUTO (so reversing), method PAPER) with a lemniscate a = 2 m. Returns MARV_OK. */
 int marv_controller_default_config(marv_controller_config *cfg);
 
 /**
