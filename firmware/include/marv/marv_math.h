@@ -37,6 +37,9 @@ void marv_sincos(marv_real x, marv_real *s, marv_real *c);
 marv_real marv_tanh(marv_real x);
 static inline marv_real marv_fabs(marv_real x) { return fabsf(x); }
 
+/** Largest integral value not greater than x (floorf). */
+static inline marv_real marv_floor(marv_real x) { return floorf(x); }
+
 /** Non-zero when x is neither NaN nor infinite. */
 static inline int marv_isfinite(marv_real x) { return isfinite(x) ? 1 : 0; }
 

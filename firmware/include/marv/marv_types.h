@@ -10,7 +10,8 @@
  *  - Functions that can fail return `int`: 0 (MARV_OK) on success, a negative code otherwise.
  *    Each module owns a range of codes so that a code names the module and the parameter:
  *      chain -100..-199, path -200..-299, kinematic/dynamic/gains -300..-399,
- *      estimator -400..-499, supervisor -500..-599, controller -600..-699, protocol -700..-799.
+ *      estimator -400..-499, supervisor -500..-599, controller -600..-699, protocol -700..-799,
+ *      mission -950..-999.
  */
 #ifndef MARV_TYPES_H
 #define MARV_TYPES_H
