@@ -33,3 +33,8 @@ endif()
 if(NOT CMAKE_CROSSCOMPILING)
   add_subdirectory(port/linux)
 endif()
+
+# The mission loader and generator (host only; also a stand-alone project, see its file).
+if(NOT CMAKE_CROSSCOMPILING)
+  add_subdirectory(mission)
+endif()

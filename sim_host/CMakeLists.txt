@@ -1,8 +1,9 @@
-# marv_sim: host plant simulator (double precision), sensors, JSON and scenario parsers.
-# Independent of the firmware's chain code on purpose (it is the test oracle for it).
+# marv_sim: host plant simulator (double precision), sensors and the scenario parser.
+# The plant and sensors are independent of the firmware's chain code on purpose (they are the
+# test oracle for it); the scenario parser reads the mission keys through the robot's own
+# mission loader (firmware/mission) and only the simulator-only keys itself.
 add_library(marv_sim STATIC
   src/errors.c
-  src/json.c
   src/plant.c
   src/rng.c
   src/scenario.c
@@ -11,7 +12,7 @@ target_include_directories(marv_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 set_target_properties(marv_sim PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 marv_host_warnings(marv_sim)
 target_compile_options(marv_sim PRIVATE -Wconversion)
-target_link_libraries(marv_sim PUBLIC m)
+target_link_libraries(marv_sim PUBLIC marv_mission m)
 
 add_executable(marv_scenario_check src/scenario_check_main.c)
 target_link_libraries(marv_scenario_check PRIVATE marv_sim)
@@ -52,9 +53,10 @@ set_target_properties(marv_sim_live PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED
 marv_host_warnings(marv_sim_live)
 target_link_libraries(marv_sim_exe PRIVATE marv_sim_live)
 
-# marv_controller: the controller's Linux port (source in firmware/port/linux; it reads the
-# same scenario files, so it links the scenario parser and its mapping to the controller).
+# marv_controller: the controller's Linux port (source in firmware/port/linux). It reads
+# mission or scenario files through the mission loader (firmware/mission) and must not link
+# the simulator (no marv_sim_ symbol in the robot's program).
 add_executable(marv_controller ${PROJECT_SOURCE_DIR}/firmware/port/linux/controller_main.c)
 set_target_properties(marv_controller PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
-target_link_libraries(marv_controller PRIVATE marv_sim_batch marv_linux_port)
+target_link_libraries(marv_controller PRIVATE marv_mission marv_linux_port)
 marv_host_warnings(marv_controller)

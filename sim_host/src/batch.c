@@ -15,135 +15,22 @@ static int fail(char *err, size_t errlen, int code, const char *msg)
 
 static float f(double x) { return (float)x; }
 
-static int path_from_spec(const marv_sim_path_spec *ps, marv_path *path)
+int marv_sim_mission_config(const marv_sim_scenario *sc, marv_mission_params *mp,
+                            marv_controller_config *cfg, char *err, size_t errlen)
 {
-    float px[MARV_SIM_POLYLINE_MAX], py[MARV_SIM_POLYLINE_MAX];
-    int i;
-    switch (ps->type) {
-    case MARV_SIM_PATH_LEMNISCATE:
-        return marv_path_init_lemniscate(path, f(ps->a_m));
-    case MARV_SIM_PATH_CIRCLE:
-        return marv_path_init_circle(path, f(ps->r_m));
-    case MARV_SIM_PATH_LINE:
-        return marv_path_init_line_heading(path, f(ps->x0_m), f(ps->y0_m),
-                                           f(ps->heading_deg * MARV_SIM_DEG2RAD));
-    case MARV_SIM_PATH_POLYLINE:
-        for (i = 0; i < ps->n_points && i < MARV_SIM_POLYLINE_MAX; ++i) {
-            px[i] = f(ps->points[i][0]);
-            py[i] = f(ps->points[i][1]);
-        }
-        return marv_path_init_polyline(path, px, py, (size_t)ps->n_points);
-    }
-    return MARV_E_RANGE;
-}
-
-int marv_sim_controller_config(const marv_sim_scenario *sc, marv_controller_config *cfg,
-                               char *err, size_t errlen)
-{
-    const marv_sim_method_info *mi;
     char msg[160];
-    int rc, i, n;
-    uint32_t period_ms;
-
-    if (sc == NULL || cfg == NULL) {
+    int rc;
+    if (sc == NULL || mp == NULL || cfg == NULL) {
         return fail(err, errlen, MARV_E_NULL, "internal: NULL argument");
     }
-    rc = marv_controller_default_config(cfg);
+    if (marv_mission_to_params(&sc->mission, mp) != 0) {
+        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, "internal: mission conversion failed");
+    }
+    rc = marv_mission_controller_config(mp, cfg);
     if (rc != MARV_OK) {
-        return fail(err, errlen, rc, "internal: default controller configuration failed");
-    }
-    n = sc->vehicle.n_trailers;
-    /* vehicle geometry: the controller knows the true geometry (only theta may mismatch) */
-    cfg->chain.n_trailers = n;
-    for (i = 1; i <= n; ++i) {
-        cfg->chain.L[i] = f(sc->vehicle.L[i]);
-    }
-    for (i = 0; i < n; ++i) {
-        cfg->chain.Lh[i] = f(sc->vehicle.Lh[i]);
-    }
-    cfg->chain.b = f(sc->vehicle.b_m);
-    cfg->chain.track_m = f(sc->vehicle.track_m);
-    cfg->chain.wheel_radius_m = f(sc->vehicle.wheel_radius_m);
-
-    rc = path_from_spec(&sc->path, &cfg->path);
-    if (rc != MARV_OK) {
-        snprintf(msg, sizeof(msg), "path: rejected by the controller's path module (code %d)", rc);
+        snprintf(msg, sizeof(msg), "%s: rejected by the controller (code %d)",
+                 marv_mission_section_of_code(rc), rc);
         return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, msg);
-    }
-    cfg->speed_mps = f(sc->speed_mps);
-
-    period_ms = (uint32_t)lround(sc->control_dt_s * 1000.0);
-    if (period_ms == 0u || fabs((double)period_ms - sc->control_dt_s * 1000.0) > 1e-6) {
-        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG,
-                    "sim.control_dt_s: must be a whole number of milliseconds");
-    }
-    cfg->period_ms = period_ms;
-    cfg->sup.period_ms = period_ms;
-    cfg->dyn.dt = (float)period_ms * 0.001f;
-
-    /* gains and method; the controller keeps the identified theta of eq. (13) */
-    rc = marv_gains_default_params(&cfg->gains, n);
-    if (rc != MARV_OK) {
-        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, "internal: gain defaults failed");
-    }
-    mi = marv_sim_method_info_get(sc->method);
-    if (mi == NULL) {
-        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, "method: unknown");
-    }
-    cfg->gains.method = mi->adjusts_gains ? MARV_GAINS_PAPER : MARV_GAINS_FIXED;
-    cfg->gains.unit = sc->gains.gain_unit == MARV_SIM_GAIN_UNIT_RAD ? MARV_GAINS_UNIT_RAD
-                                                                     : MARV_GAINS_UNIT_DEG;
-    cfg->gains.sign = sc->gains.gain_sign == MARV_SIM_GAIN_SIGN_POSITIVE ? MARV_GAINS_SIGN_POSITIVE
-                                                                          : MARV_GAINS_SIGN_ABS;
-    cfg->gains.update = sc->gains.gain_update == MARV_SIM_GAIN_UPDATE_COMPOUND
-                            ? MARV_GAINS_UPDATE_COMPOUND
-                            : MARV_GAINS_UPDATE_NOMINAL;
-    cfg->gain_input = sc->gains.gain_input == MARV_SIM_GAIN_INPUT_COMMAND ? MARV_GAIN_INPUT_COMMAND
-                                                                          : MARV_GAIN_INPUT_KINEMATIC;
-    cfg->gains.K1 = f(sc->gains.K1);
-    cfg->gains.K2 = f(sc->gains.K2);
-    cfg->gains.ku = f(sc->gains.ku);
-    cfg->gains.kw = f(sc->gains.kw);
-    cfg->gains.lambda_K1 = f(sc->gains.lambda_K1);
-    cfg->gains.lambda_ku = f(sc->gains.lambda_ku);
-    cfg->gains.lambda_kw = f(sc->gains.lambda_kw);
-    cfg->dyn.ku = cfg->gains.ku;
-    cfg->dyn.kw = cfg->gains.kw;
-
-    /* supervisor: the scenario's jackknife limit and command limits */
-    cfg->sup.jackknife_limit_rad = f(sc->jackknife_deg * MARV_SIM_DEG2RAD);
-    cfg->sup.saturation = sc->saturation == MARV_SIM_SAT_CURVATURE ? MARV_SAT_CURVATURE
-                                                                    : MARV_SAT_OFF;
-    cfg->sup.u_max_mps = sc->u_limit_enabled ? f(sc->u_limit_mps) : 100.0f;
-    cfg->sup.w_max_rps = sc->w_limit_enabled ? f(sc->w_limit_dps * MARV_SIM_DEG2RAD) : 100.0f;
-
-    /* estimator: the sensors' resolution; hitch zero offsets calibrated from the scenario */
-    marv_estimator_default_params(&cfg->est);
-    cfg->est.n_hitches = (uint32_t)n;
-    cfg->est.wheel_radius_m = cfg->chain.wheel_radius_m;
-    cfg->est.track_width_m = cfg->chain.track_m;
-    cfg->est.ticks_per_rev = sc->wheel_ticks_per_rev;
-    cfg->est.hitch_resolution = sc->hitch_counts_per_rev;
-    for (i = 0; i < n; ++i) {
-        double z = sc->hitch_offset_deg[i + 1] / 360.0 * (double)sc->hitch_counts_per_rev;
-        long zi = lround(z) % (long)sc->hitch_counts_per_rev;
-        if (zi < 0) {
-            zi += (long)sc->hitch_counts_per_rev;
-        }
-        cfg->est.hitch_zero[i] = (uint32_t)zi;
-    }
-    /* the plausibility limit of one tick increment: twice the fastest wheel over a period */
-    {
-        double per_period = 2.0 * 2.0 * (double)period_ms * 0.001 /
-                            (2.0 * MARV_SIM_PI * sc->vehicle.wheel_radius_m) *
-                            (double)sc->wheel_ticks_per_rev;
-        if (per_period < 1000.0) {
-            per_period = 1000.0;
-        }
-        if (per_period > 1.0e9) {
-            per_period = 1.0e9;
-        }
-        cfg->est.max_tick_step = (uint32_t)per_period;
     }
     return MARV_OK;
 }
@@ -186,6 +73,7 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
     marv_sim_sensors sens;
     marv_sim_measurement meas;
     marv_sim_plant_output po;
+    marv_mission_params mp;
     marv_controller_config cfg;
     marv_controller ctrl;
     marv_controller_outputs out;
@@ -206,9 +94,10 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
         obs = &no_obs;
     }
     memset(res, 0, sizeof(*res));
-    n = sc->vehicle.n_trailers;
+    n = sc->mission.vehicle.n_trailers;
 
-    rc = marv_sim_controller_config(sc, &cfg, err, errlen);
+    /* the controller: configured from the mission only, like on the robot */
+    rc = marv_sim_mission_config(sc, &mp, &cfg, err, errlen);
     if (rc != MARV_OK) {
         return rc;
     }
@@ -222,14 +111,15 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
         return fail(err, errlen, MARV_SIM_BATCH_E_PLANT, "sensors: initialisation failed");
     }
 
-    /* the controller starts from the known start pose (the scenario's) */
-    tractor.x = f(pl.s.x0);
-    tractor.y = f(pl.s.y0);
-    tractor.psi = f(pl.s.psi0);
-    gamma0[0] = 0.0f;
+    /* the controller starts from the mission's known start pose, which it computes itself
+     * (the plant placed its chain on its own, in double precision) */
+    rc = marv_mission_start_pose(&mp, &cfg, &tractor, gamma0);
+    if (rc != MARV_OK) {
+        snprintf(msg, sizeof(msg), "initial: rejected by the controller (code %d)", rc);
+        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, msg);
+    }
     hitch0[0] = 0u;
     for (i = 1; i <= n; ++i) {
-        gamma0[i] = f(pl.s.gamma[i]);
         hitch0[i] = meas.hitch_count[i];
     }
     ticks0[0] = meas.wheel_ticks[0];
@@ -258,7 +148,7 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
     if (n_sub < 1) {
         n_sub = 1;
     }
-    n_steps = (long)ceil(sc->duration_s / dt_c - 1e-9);
+    n_steps = (long)ceil(sc->mission.duration_s / dt_c - 1e-9);
     state_period = obs->state_period_s > 0.0 ? obs->state_period_s : 0.02;
     next_state = 0.0;
 

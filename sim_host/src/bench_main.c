@@ -76,6 +76,7 @@ int main(int argc, char **argv)
     /* 2. the controller step alone: replay a straight reversing chain on the scenario's
      *    controller configuration, timing each step */
     {
+        marv_mission_params mp;
         marv_controller_config cfg;
         marv_controller ctrl;
         marv_controller_outputs out;
@@ -86,7 +87,7 @@ int main(int argc, char **argv)
         double *ns = malloc(sizeof(double) * (size_t)steps);
         double x = 2.0, y = -1.0;
         int k;
-        if (ns == NULL || marv_sim_controller_config(&set.cases[0], &cfg, err, sizeof(err)) != 0) {
+        if (ns == NULL || marv_sim_mission_config(&set.cases[0], &mp, &cfg, err, sizeof(err)) != 0) {
             fprintf(stderr, "marv_bench: %s\n", ns == NULL ? "out of memory" : err);
             free(ns);
             marv_sim_scenario_set_free(&set);
@@ -131,7 +132,7 @@ int main(int argc, char **argv)
                "\"batch_wall_s_median\": %.6f, \"batch_wall_s_min\": %.6f, "
                "\"realtime_factor\": %.1f, \"step_ns_median\": %.1f, \"step_ns_p99\": %.1f, "
                "\"step_count\": %d, \"maxrss_kib\": %ld}\n",
-               set.cases[0].name, res.sim_time_s, set.cases[0].rk4_dt_s, repeat, median_wall,
+               set.cases[0].mission.name, res.sim_time_s, set.cases[0].rk4_dt_s, repeat, median_wall,
                walls[0], res.sim_time_s / median_wall, ns[steps / 2], ns[(steps * 99) / 100],
                steps, ru.ru_maxrss);
         free(ns);

@@ -28,6 +28,7 @@ const char *marv_sim_strerror(int code)
     case MARV_SIM_E_HITCH_OFFSET: return "hitch offset non-finite";
     case MARV_SIM_E_HITCH_NOISE: return "hitch noise std non-finite or < 0";
     case MARV_SIM_E_SENSOR_N: return "sensor n_trailers outside 1..MARV_SIM_MAX_TRAILERS";
+    case MARV_SIM_E_HITCH_SIGN: return "hitch sign neither +1 nor -1";
     default: return "unknown error code";
     }
 }

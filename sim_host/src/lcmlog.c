@@ -67,9 +67,9 @@ static void on_start(void *ctx, const marv_sim_scenario *sc)
     marv_sim_lcmlog *l = ctx;
     marv_run_info_t ri;
     char *json = marv_sim_scenario_to_json(sc);
-    const marv_sim_method_info *mi = marv_sim_method_info_get(sc->method);
+    const marv_mission_method_info *mi = marv_mission_method_info_get(sc->mission.method);
     int len;
-    snprintf(l->name, sizeof(l->name), "%s", sc->name);
+    snprintf(l->name, sizeof(l->name), "%s", sc->mission.name);
     snprintf(l->method, sizeof(l->method), "%s", mi != NULL ? mi->name : "unknown");
     ri.utime = 0;
     ri.scenario_name = l->name;

@@ -152,9 +152,9 @@ static void publish_state(live_io *io, const marv_sim_plant *pl, double t_run)
 static void publish_run_info(live_io *io, const marv_sim_scenario *sc, const char *json)
 {
     marv_run_info_t ri;
-    const marv_sim_method_info *mi = marv_sim_method_info_get(sc->method);
+    const marv_mission_method_info *mi = marv_mission_method_info_get(sc->mission.method);
     ri.utime = wall_us();
-    ri.scenario_name = (char *)sc->name;
+    ri.scenario_name = (char *)sc->mission.name;
     ri.method = (char *)(mi != NULL ? mi->name : "unknown");
     ri.scenario_json = (char *)(json != NULL ? json : "{}");
     ri.source = (char *)"live";
@@ -185,6 +185,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     marv_sim_sensors sens;
     marv_sim_measurement meas;
     marv_sim_metrics met;
+    marv_mission_params mp;
     marv_controller_config cfg;
     marv_proto_checker chk_cmd, chk_st1, chk_st2;
     marv_cmd_watchdog wd;
@@ -192,7 +193,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     marv_msg_ctrl_status1 s1;
     int have_s1 = 0, rc, i, n, estop = 0, started = 0, line_closed = 0;
     uint8_t c_odom = 0, c_hitch = 0, c_hb = 0;
-    double u_ref = 0.0, w_ref = 0.0, duration = sc->duration_s;
+    double u_ref = 0.0, w_ref = 0.0, duration = sc->mission.duration_s;
     int64_t t0, next, next_sensor, next_state, next_info, next_hb, next_path;
     char *json = NULL;
     struct sigaction sa;
@@ -226,7 +227,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
                  (HELD_MAX / 2) * opt->sensor_period_ms - 1, HELD_MAX);
         return MARV_SIM_BATCH_E_CONFIG;
     }
-    rc = marv_sim_controller_config(sc, &cfg, err, errlen); /* for the path and the metrics */
+    rc = marv_sim_mission_config(sc, &mp, &cfg, err, errlen); /* for the path and the metrics */
     if (rc != MARV_OK) {
         return rc;
     }

@@ -11,14 +11,14 @@ int marv_sim_metrics_init(marv_sim_metrics *m, const marv_sim_scenario *sc, cons
 {
     marv_sim_plant_output po;
     marv_path_result pr;
-    const marv_sim_method_info *mi = marv_sim_method_info_get(sc->method);
+    const marv_mission_method_info *mi = marv_mission_method_info_get(sc->mission.method);
     int i;
     memset(m, 0, sizeof(*m));
     memset(res, 0, sizeof(*res));
     m->res = res;
     m->path = *path;
-    m->duration_s = sc->duration_s;
-    snprintf(res->name, sizeof(res->name), "%s", sc->name);
+    m->duration_s = sc->mission.duration_s;
+    snprintf(res->name, sizeof(res->name), "%s", sc->mission.name);
     res->method = mi != NULL ? mi->name : "unknown";
     res->n_trailers = pl->p.n_trailers;
     res->fault_time_s = -1.0;

@@ -8,10 +8,14 @@
 
 void marv_sim_sensor_params_default(marv_sim_sensor_params *p)
 {
+    int i;
     if (p == NULL) {
         return;
     }
     memset(p, 0, sizeof(*p));
+    for (i = 0; i < MARV_SIM_MAX_ELEMENTS; ++i) {
+        p->hitch_sign[i] = 1;
+    }
     p->mode = MARV_SIM_SENSORS_IDEAL;
     p->wheel_ticks_per_rev = MARV_SIM_P3DX_TICKS_PER_REV;
     p->hitch_counts_per_rev = MARV_SIM_HITCH_COUNTS_12BIT;
@@ -37,6 +41,11 @@ int marv_sim_sensor_params_validate(const marv_sim_sensor_params *p)
     for (i = 0; i < MARV_SIM_MAX_ELEMENTS; ++i) {
         if (!isfinite(p->hitch_offset[i])) {
             return MARV_SIM_E_HITCH_OFFSET;
+        }
+    }
+    for (i = 1; i < MARV_SIM_MAX_ELEMENTS; ++i) {
+        if (p->hitch_sign[i] != 1 && p->hitch_sign[i] != -1) {
+            return MARV_SIM_E_HITCH_SIGN;
         }
     }
     if (!isfinite(p->hitch_noise_std) || !(p->hitch_noise_std >= 0.0)) {
@@ -158,7 +167,8 @@ int marv_sim_sensors_sample(marv_sim_sensors *s, const marv_sim_plant *pl,
         if (s->p.hitch_noise_std > 0.0) {
             noise = s->p.hitch_noise_std * marv_sim_rng_normal(&s->rng);
         }
-        m->hitch_count[i] = marv_sim_hitch_count(pl->s.gamma[i], s->p.hitch_offset[i],
+        m->hitch_count[i] = marv_sim_hitch_count((double)s->p.hitch_sign[i] * pl->s.gamma[i],
+                                                 s->p.hitch_offset[i],
                                                  s->p.hitch_counts_per_rev, noise);
     }
     if (s->p.mode == MARV_SIM_SENSORS_IDEAL) {

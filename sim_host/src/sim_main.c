@@ -227,10 +227,9 @@ static int apply_overrides(const options *o, marv_sim_scenario *sc)
 {
     char err[512];
     if (o->method != NULL) {
-        const marv_sim_method_info *mi = marv_sim_method_find(o->method);
-        if (mi == NULL) {
+        if (marv_mission_apply_method(&sc->mission, o->method) != 0) {
             size_t n, k;
-            const marv_sim_method_info *t = marv_sim_method_table(&n);
+            const marv_mission_method_info *t = marv_mission_method_table(&n);
             fprintf(stderr, "marv_sim: --method: unknown method '%s' (one of:", o->method);
             for (k = 0; k < n; ++k) {
                 fprintf(stderr, " %s", t[k].name);
@@ -238,21 +237,17 @@ static int apply_overrides(const options *o, marv_sim_scenario *sc)
             fprintf(stderr, ")\n");
             return 2;
         }
-        sc->method = mi->id;
-        sc->gains.gain_unit = mi->unit;
-        sc->gains.gain_sign = mi->sign;
-        sc->gains.gain_update = mi->update;
     }
     if (o->have_speed) {
-        sc->speed_mps = o->speed;
+        sc->mission.speed_mps = o->speed;
     }
     if (marv_sim_scenario_validate(sc, "", err, sizeof(err)) != 0) {
         fprintf(stderr, "%s\n", err);
         return 2;
     }
-    if (sc->speed_mps == 0.0) {
+    if (sc->mission.speed_mps == 0.0) {
         fprintf(stderr, "scenario error: %s: speed_mps: must not be 0 for a path-following run\n",
-                sc->name);
+                sc->mission.name);
         return 2;
     }
     return 0;
@@ -299,7 +294,7 @@ int main(int argc, char **argv)
     }
     for (i = 0; i < set.count; ++i) {
         int take = (o.index < 0 || (size_t)o.index == i) &&
-                   (o.case_name == NULL || strcmp(o.case_name, set.cases[i].name) == 0);
+                   (o.case_name == NULL || strcmp(o.case_name, set.cases[i].mission.name) == 0);
         if (take) {
             selected++;
         }
@@ -334,7 +329,7 @@ int main(int argc, char **argv)
             marv_sim_observer obs;
             marv_sim_lcmlog *log = NULL;
             if (!((o.index < 0 || (size_t)o.index == i) &&
-                  (o.case_name == NULL || strcmp(o.case_name, sc->name) == 0))) {
+                  (o.case_name == NULL || strcmp(o.case_name, sc->mission.name) == 0))) {
                 continue;
             }
             if (apply_overrides(&o, sc) != 0) {
@@ -387,7 +382,7 @@ int main(int argc, char **argv)
                 exit_code = 1;
             }
             if (rc != 0) {
-                fprintf(stderr, "marv_sim: %s: %s\n", sc->name, err);
+                fprintf(stderr, "marv_sim: %s: %s\n", sc->mission.name, err);
                 exit_code = rc == MARV_SIM_BATCH_E_CONFIG ? 2 : 1;
                 break;
             }

@@ -115,9 +115,10 @@ START_TEST(test_jackknife_stops_run)
      * the run stops at that instant. */
     marv_sim_scenario sc = parse_one(CIRCLE);
     marv_sim_result r;
-    sc.initial.heading_deg = -90.0;
-    sc.initial.x_m = 3.0;
-    sc.jackknife_deg = 45.0;
+    sc.mission.initial.heading_deg = -90.0;
+    sc.mission.initial.x_m = 3.0;
+    sc.jackknife_deg = 45.0;                /* the plant's threshold */
+    sc.mission.limits.jackknife_deg = 45.0; /* and the supervisor's (one key set both) */
     r = run(&sc);
     ck_assert_int_eq(r.jackknife, 1);
     ck_assert(r.jackknife_time_s > 0.0 && r.jackknife_time_s < 80.0);
@@ -132,7 +133,7 @@ START_TEST(test_fixed_method_keeps_gains)
     marv_sim_scenario sc = parse_one(CIRCLE);
     marv_sim_result fixed, paper;
     paper = run(&sc);
-    sc.method = MARV_SIM_METHOD_FIXED;
+    sc.mission.method = MARV_MISSION_METHOD_FIXED;
     fixed = run(&sc);
     ck_assert_uint_eq(fixed.gain_active_steps, 0);
     ck_assert_double_eq(fixed.min_K1, 0.8f);
@@ -167,9 +168,10 @@ START_TEST(test_config_mapping)
         "\"duration_s\":10,\"initial\":{\"x_m\":2,\"y_m\":0,\"heading_deg\":90},"
         "\"method\":\"paper_rad\",\"saturation\":\"curvature\",\"limits\":{\"u_mps\":0.5,\"w_dps\":null},"
         "\"jackknife_deg\":80}");
+    marv_mission_params mp;
     marv_controller_config cfg;
     char err[256];
-    ck_assert_int_eq(marv_sim_controller_config(&sc, &cfg, err, sizeof(err)), MARV_OK);
+    ck_assert_int_eq(marv_sim_mission_config(&sc, &mp, &cfg, err, sizeof(err)), MARV_OK);
     ck_assert_int_eq(cfg.gains.method, MARV_GAINS_PAPER);
     ck_assert_int_eq(cfg.gains.unit, MARV_GAINS_UNIT_RAD);
     ck_assert_int_eq(cfg.sup.saturation, MARV_SAT_CURVATURE);

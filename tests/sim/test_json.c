@@ -5,7 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "marv_sim/json.h"
+#include "marv_mission/json.h"
 
 static marv_json_value *parse(const char *s, marv_json_error *e)
 {

@@ -70,20 +70,20 @@ START_TEST(test_issue_example)
     ck_assert_int_eq(parse(ISSUE_EXAMPLE, &set, err, sizeof(err)), 0);
     ck_assert_uint_eq(set.count, 1);
     sc = &set.cases[0];
-    ck_assert_str_eq(sc->name, "paper_a");
-    ck_assert_int_eq(sc->path.type, MARV_SIM_PATH_LEMNISCATE);
-    ck_assert_double_eq(sc->path.a_m, 2.0);
-    ck_assert_double_eq(sc->speed_mps, -0.35);
-    ck_assert_double_eq(sc->duration_s, 90.0);
-    ck_assert_double_eq(sc->initial.x_m, 2.0);
-    ck_assert_double_eq(sc->initial.y_m, 0.0);
-    ck_assert_double_eq(sc->initial.heading_deg, -90.0);
-    ck_assert_double_eq(sc->initial.gamma_deg[1], 0.0);
-    ck_assert_int_eq(sc->method, MARV_SIM_METHOD_PAPER);
+    ck_assert_str_eq(sc->mission.name, "paper_a");
+    ck_assert_int_eq(sc->mission.path.type, MARV_PATH_LEMNISCATE);
+    ck_assert_double_eq(sc->mission.path.a_m, 2.0);
+    ck_assert_double_eq(sc->mission.speed_mps, -0.35);
+    ck_assert_double_eq(sc->mission.duration_s, 90.0);
+    ck_assert_double_eq(sc->mission.initial.x_m, 2.0);
+    ck_assert_double_eq(sc->mission.initial.y_m, 0.0);
+    ck_assert_double_eq(sc->mission.initial.heading_deg, -90.0);
+    ck_assert_double_eq(sc->mission.initial.gamma_deg[1], 0.0);
+    ck_assert_int_eq(sc->mission.method, MARV_MISSION_METHOD_PAPER);
     ck_assert_int_eq(sc->sensors, MARV_SIM_SENSORS_IDEAL);
-    ck_assert_int_eq(sc->u_limit_enabled, 1);
-    ck_assert_double_eq(sc->u_limit_mps, 0.75);
-    ck_assert_double_eq(sc->w_limit_dps, 100.0);
+    ck_assert_int_eq(sc->mission.limits.u_enabled, 1);
+    ck_assert_double_eq(sc->mission.limits.u_mps, 0.75);
+    ck_assert_double_eq(sc->mission.limits.w_dps, 100.0);
     ck_assert_uint_eq(sc->seed, 1u);
     marv_sim_scenario_set_free(&set);
 }
@@ -96,39 +96,39 @@ START_TEST(test_defaults_of_optional_keys)
     const marv_sim_scenario *sc;
     ck_assert_int_eq(parse(with(""), &set, err, sizeof(err)), 0);
     sc = &set.cases[0];
-    ck_assert_int_eq(sc->method, MARV_SIM_METHOD_PAPER);
+    ck_assert_int_eq(sc->mission.method, MARV_MISSION_METHOD_PAPER);
     ck_assert_int_eq(sc->sensors, MARV_SIM_SENSORS_IDEAL);
-    ck_assert_int_eq(sc->u_limit_enabled, 1);
-    ck_assert_double_eq(sc->u_limit_mps, 0.75);
-    ck_assert_int_eq(sc->w_limit_enabled, 1);
-    ck_assert_double_eq(sc->w_limit_dps, 100.0);
+    ck_assert_int_eq(sc->mission.limits.u_enabled, 1);
+    ck_assert_double_eq(sc->mission.limits.u_mps, 0.75);
+    ck_assert_int_eq(sc->mission.limits.w_enabled, 1);
+    ck_assert_double_eq(sc->mission.limits.w_dps, 100.0);
     ck_assert_uint_eq(sc->seed, 1u);
-    ck_assert_int_eq(sc->vehicle.n_trailers, 2);
-    ck_assert_double_eq(sc->vehicle.Lh[0], 0.30);
-    ck_assert_double_eq(sc->vehicle.L[1], 0.455);
-    ck_assert_double_eq(sc->vehicle.L[2], 0.455);
-    ck_assert_double_eq(sc->vehicle.Lh[1], 0.28);
-    ck_assert_double_eq(sc->vehicle.b_m, 0.20);
-    ck_assert_double_eq(sc->vehicle.track_m, 0.33);
-    ck_assert_double_eq(sc->vehicle.wheel_radius_m, 0.0975);
-    ck_assert_double_eq(sc->vehicle.theta[3], 0.9435);
-    ck_assert_double_eq(sc->gains.K1, 0.8);
-    ck_assert_double_eq(sc->gains.K2, 0.8);
-    ck_assert_double_eq(sc->gains.ku, 4.0);
-    ck_assert_double_eq(sc->gains.kw, 4.0);
-    ck_assert_double_eq(sc->gains.lambda_K1, 0.015);
-    ck_assert_double_eq(sc->gains.lambda_ku, 0.2);
-    ck_assert_double_eq(sc->gains.lambda_kw, 0.1);
-    ck_assert_int_eq(sc->gains.gain_unit, MARV_SIM_GAIN_UNIT_DEG);
-    ck_assert_int_eq(sc->gains.gain_sign, MARV_SIM_GAIN_SIGN_ABS);
-    ck_assert_int_eq(sc->gains.gain_update, MARV_SIM_GAIN_UPDATE_NOMINAL);
+    ck_assert_int_eq(sc->mission.vehicle.n_trailers, 2);
+    ck_assert_double_eq(sc->mission.vehicle.Lh[0], 0.30);
+    ck_assert_double_eq(sc->mission.vehicle.L[1], 0.455);
+    ck_assert_double_eq(sc->mission.vehicle.L[2], 0.455);
+    ck_assert_double_eq(sc->mission.vehicle.Lh[1], 0.28);
+    ck_assert_double_eq(sc->mission.vehicle.b_m, 0.20);
+    ck_assert_double_eq(sc->mission.vehicle.track_m, 0.33);
+    ck_assert_double_eq(sc->mission.vehicle.wheel_radius_m, 0.0975);
+    ck_assert_double_eq(sc->plant_theta[3], 0.9435);
+    ck_assert_double_eq(sc->mission.gains.K1, 0.8);
+    ck_assert_double_eq(sc->mission.gains.K2, 0.8);
+    ck_assert_double_eq(sc->mission.gains.ku, 4.0);
+    ck_assert_double_eq(sc->mission.gains.kw, 4.0);
+    ck_assert_double_eq(sc->mission.gains.lambda_K1, 0.015);
+    ck_assert_double_eq(sc->mission.gains.lambda_ku, 0.2);
+    ck_assert_double_eq(sc->mission.gains.lambda_kw, 0.1);
+    ck_assert_int_eq(sc->mission.gains.gain_unit, MARV_GAINS_UNIT_DEG);
+    ck_assert_int_eq(sc->mission.gains.gain_sign, MARV_GAINS_SIGN_ABS);
+    ck_assert_int_eq(sc->mission.gains.gain_update, MARV_GAINS_UPDATE_NOMINAL);
     ck_assert_double_eq(sc->rk4_dt_s, 0.001);
-    ck_assert_double_eq(sc->control_dt_s, 0.1);
-    ck_assert_int_eq(sc->saturation, MARV_SIM_SAT_DRIVE);
+    ck_assert_double_eq(sc->mission.control_dt_s, 0.1);
+    ck_assert_int_eq(sc->mission.saturation, MARV_SAT_OFF);
     ck_assert_double_eq(sc->jackknife_deg, 90.0);
     ck_assert_double_eq(sc->hitch_noise_counts_std, 0.0);
-    ck_assert_uint_eq(sc->wheel_ticks_per_rev, 76600u);
-    ck_assert_uint_eq(sc->hitch_counts_per_rev, 4096u);
+    ck_assert_uint_eq(sc->mission.encoders.wheel_ticks_per_rev, 76600u);
+    ck_assert_uint_eq(sc->mission.encoders.hitch_counts_per_rev, 4096u);
     marv_sim_scenario_set_free(&set);
 }
 END_TEST
@@ -159,32 +159,32 @@ START_TEST(test_all_optional_keys)
     }
     ck_assert_int_eq(parse(text, &set, err, sizeof(err)), 0);
     sc = &set.cases[0];
-    ck_assert_int_eq(sc->method, MARV_SIM_METHOD_FIXED);
+    ck_assert_int_eq(sc->mission.method, MARV_MISSION_METHOD_FIXED);
     ck_assert_int_eq(sc->sensors, MARV_SIM_SENSORS_ENCODERS);
-    ck_assert_int_eq(sc->u_limit_enabled, 0);
-    ck_assert_int_eq(sc->w_limit_enabled, 1);
-    ck_assert_double_eq(sc->w_limit_dps, 45.0);
+    ck_assert_int_eq(sc->mission.limits.u_enabled, 0);
+    ck_assert_int_eq(sc->mission.limits.w_enabled, 1);
+    ck_assert_double_eq(sc->mission.limits.w_dps, 45.0);
     ck_assert_uint_eq(sc->seed, 123456789u);
-    ck_assert_int_eq(sc->vehicle.n_trailers, 3);
-    ck_assert_double_eq(sc->vehicle.Lh[0], 0.25);
-    ck_assert_double_eq(sc->vehicle.L[1], 0.5);
-    ck_assert_double_eq(sc->vehicle.L[3], 0.7);
-    ck_assert_double_eq(sc->vehicle.Lh[1], 0.1);
-    ck_assert_double_eq(sc->vehicle.Lh[2], 0.2);
-    ck_assert_double_eq(sc->vehicle.theta[5], 6.0);
-    ck_assert_double_eq(sc->gains.kw, 5.0);
-    ck_assert_double_eq(sc->gains.lambda_K1, 0.0);
-    ck_assert_int_eq(sc->gains.gain_unit, MARV_SIM_GAIN_UNIT_RAD);
-    ck_assert_int_eq(sc->gains.gain_sign, MARV_SIM_GAIN_SIGN_POSITIVE);
-    ck_assert_int_eq(sc->gains.gain_update, MARV_SIM_GAIN_UPDATE_COMPOUND);
+    ck_assert_int_eq(sc->mission.vehicle.n_trailers, 3);
+    ck_assert_double_eq(sc->mission.vehicle.Lh[0], 0.25);
+    ck_assert_double_eq(sc->mission.vehicle.L[1], 0.5);
+    ck_assert_double_eq(sc->mission.vehicle.L[3], 0.7);
+    ck_assert_double_eq(sc->mission.vehicle.Lh[1], 0.1);
+    ck_assert_double_eq(sc->mission.vehicle.Lh[2], 0.2);
+    ck_assert_double_eq(sc->plant_theta[5], 6.0);
+    ck_assert_double_eq(sc->mission.gains.kw, 5.0);
+    ck_assert_double_eq(sc->mission.gains.lambda_K1, 0.0);
+    ck_assert_int_eq(sc->mission.gains.gain_unit, MARV_GAINS_UNIT_RAD);
+    ck_assert_int_eq(sc->mission.gains.gain_sign, MARV_GAINS_SIGN_POSITIVE);
+    ck_assert_int_eq(sc->mission.gains.gain_update, MARV_GAINS_UPDATE_COMPOUND);
     ck_assert_double_eq(sc->rk4_dt_s, 0.0005);
-    ck_assert_double_eq(sc->control_dt_s, 0.05);
-    ck_assert_int_eq(sc->saturation, MARV_SIM_SAT_CURVATURE);
+    ck_assert_double_eq(sc->mission.control_dt_s, 0.05);
+    ck_assert_int_eq(sc->mission.saturation, MARV_SAT_CURVATURE);
     ck_assert_double_eq(sc->jackknife_deg, 80.0);
     ck_assert_double_eq(sc->hitch_noise_counts_std, 1.5);
-    ck_assert_uint_eq(sc->wheel_ticks_per_rev, 2000u);
-    ck_assert_uint_eq(sc->hitch_counts_per_rev, 16384u);
-    ck_assert_double_eq(sc->hitch_offset_deg[3], 3.0);
+    ck_assert_uint_eq(sc->mission.encoders.wheel_ticks_per_rev, 2000u);
+    ck_assert_uint_eq(sc->mission.encoders.hitch_counts_per_rev, 16384u);
+    ck_assert_double_eq(sc->mission.encoders.hitch_offset_deg[3], 3.0);
     marv_sim_scenario_set_free(&set);
 }
 END_TEST
@@ -201,16 +201,16 @@ START_TEST(test_path_types)
         "{\"name\":\"p\",\"path\":{\"type\":\"polyline\",\"points\":[[0,0],[1,0],[1,1.5]]},"
         "\"speed_mps\":0.2,\"duration_s\":5,\"initial\":{\"x_m\":0,\"y_m\":0,\"heading_deg\":0}}";
     ck_assert_int_eq(parse(line, &set, err, sizeof(err)), 0);
-    ck_assert_int_eq(set.cases[0].path.type, MARV_SIM_PATH_LINE);
-    ck_assert_double_eq(set.cases[0].path.x0_m, 1.0);
-    ck_assert_double_eq(set.cases[0].path.y0_m, -2.0);
-    ck_assert_double_eq(set.cases[0].path.heading_deg, 30.0);
-    ck_assert_double_eq(set.cases[0].initial.gamma_deg[2], -7.5);
+    ck_assert_int_eq(set.cases[0].mission.path.type, MARV_PATH_LINE);
+    ck_assert_double_eq(set.cases[0].mission.path.x0_m, 1.0);
+    ck_assert_double_eq(set.cases[0].mission.path.y0_m, -2.0);
+    ck_assert_double_eq(set.cases[0].mission.path.heading_deg, 30.0);
+    ck_assert_double_eq(set.cases[0].mission.initial.gamma_deg[2], -7.5);
     marv_sim_scenario_set_free(&set);
     ck_assert_int_eq(parse(poly, &set, err, sizeof(err)), 0);
-    ck_assert_int_eq(set.cases[0].path.type, MARV_SIM_PATH_POLYLINE);
-    ck_assert_int_eq(set.cases[0].path.n_points, 3);
-    ck_assert_double_eq(set.cases[0].path.points[2][1], 1.5);
+    ck_assert_int_eq(set.cases[0].mission.path.type, MARV_PATH_POLYLINE);
+    ck_assert_int_eq(set.cases[0].mission.path.n_points, 3);
+    ck_assert_double_eq(set.cases[0].mission.path.points[2][1], 1.5);
     marv_sim_scenario_set_free(&set);
 }
 END_TEST
@@ -228,10 +228,10 @@ START_TEST(test_cases_file)
         "\"method\":\"fixed\"}\n]}";
     ck_assert_int_eq(parse(text, &set, err, sizeof(err)), 0);
     ck_assert_uint_eq(set.count, 2);
-    ck_assert_str_eq(set.cases[0].name, "a");
-    ck_assert_str_eq(set.cases[1].name, "b");
-    ck_assert_int_eq(set.cases[1].method, MARV_SIM_METHOD_FIXED);
-    ck_assert_double_eq(set.cases[1].path.a_m, 3.0);
+    ck_assert_str_eq(set.cases[0].mission.name, "a");
+    ck_assert_str_eq(set.cases[1].mission.name, "b");
+    ck_assert_int_eq(set.cases[1].mission.method, MARV_MISSION_METHOD_FIXED);
+    ck_assert_double_eq(set.cases[1].mission.path.a_m, 3.0);
     marv_sim_scenario_set_free(&set);
 }
 END_TEST
@@ -239,30 +239,30 @@ END_TEST
 START_TEST(test_method_table)
 {
     size_t n = 0, i;
-    const marv_sim_method_info *t = marv_sim_method_table(&n);
+    const marv_mission_method_info *t = marv_mission_method_table(&n);
     marv_sim_scenario_set set;
     char err[512];
     ck_assert_uint_ge(n, 4);
     for (i = 0; i < n; ++i) {
-        ck_assert_ptr_eq(marv_sim_method_find(t[i].name), &t[i]);
-        ck_assert_ptr_eq(marv_sim_method_info_get(t[i].id), &t[i]);
+        ck_assert_ptr_eq(marv_mission_method_find(t[i].name), &t[i]);
+        ck_assert_ptr_eq(marv_mission_method_info_get(t[i].id), &t[i]);
     }
-    ck_assert_ptr_null(marv_sim_method_find("Paper"));
-    ck_assert_int_eq(marv_sim_method_find("fixed")->adjusts_gains, 0);
-    ck_assert_int_eq(marv_sim_method_find("paper")->adjusts_gains, 1);
+    ck_assert_ptr_null(marv_mission_method_find("Paper"));
+    ck_assert_int_eq(marv_mission_method_find("fixed")->adjusts_gains, 0);
+    ck_assert_int_eq(marv_mission_method_find("paper")->adjusts_gains, 1);
     /* variants set their reading of eqs. 26-28 */
     ck_assert_int_eq(parse(with(",\"method\":\"paper_rad\""), &set, err, sizeof(err)), 0);
-    ck_assert_int_eq(set.cases[0].method, MARV_SIM_METHOD_PAPER_RAD);
-    ck_assert_int_eq(set.cases[0].gains.gain_unit, MARV_SIM_GAIN_UNIT_RAD);
+    ck_assert_int_eq(set.cases[0].mission.method, MARV_MISSION_METHOD_PAPER_RAD);
+    ck_assert_int_eq(set.cases[0].mission.gains.gain_unit, MARV_GAINS_UNIT_RAD);
     marv_sim_scenario_set_free(&set);
     ck_assert_int_eq(parse(with(",\"method\":\"paper_compound\""), &set, err, sizeof(err)), 0);
-    ck_assert_int_eq(set.cases[0].gains.gain_update, MARV_SIM_GAIN_UPDATE_COMPOUND);
-    ck_assert_int_eq(set.cases[0].gains.gain_unit, MARV_SIM_GAIN_UNIT_DEG);
+    ck_assert_int_eq(set.cases[0].mission.gains.gain_update, MARV_GAINS_UPDATE_COMPOUND);
+    ck_assert_int_eq(set.cases[0].mission.gains.gain_unit, MARV_GAINS_UNIT_DEG);
     marv_sim_scenario_set_free(&set);
     /* explicit gain_* overrides the default of "paper" */
     ck_assert_int_eq(parse(with(",\"gains\":{\"gain_unit\":\"rad\"}"), &set, err, sizeof(err)),
                      0);
-    ck_assert_int_eq(set.cases[0].gains.gain_unit, MARV_SIM_GAIN_UNIT_RAD);
+    ck_assert_int_eq(set.cases[0].mission.gains.gain_unit, MARV_GAINS_UNIT_RAD);
     marv_sim_scenario_set_free(&set);
     /* ... but may not contradict what a variant pins */
     reject_exact(with(",\"method\":\"paper_rad\",\"gains\":{\"gain_unit\":\"deg\"}"),
@@ -303,8 +303,8 @@ START_TEST(test_canonical_round_trip)
         ck_assert_msg(parse(ja, &b, err, sizeof(err)) == 0, "%s: %s", ja, err);
         jb = marv_sim_scenario_to_json(&b.cases[0]);
         ck_assert_str_eq(ja, jb);
-        ck_assert_double_eq(a.cases[0].initial.x_m, b.cases[0].initial.x_m);
-        ck_assert_double_eq(a.cases[0].vehicle.L[1], b.cases[0].vehicle.L[1]);
+        ck_assert_double_eq(a.cases[0].mission.initial.x_m, b.cases[0].mission.initial.x_m);
+        ck_assert_double_eq(a.cases[0].mission.vehicle.L[1], b.cases[0].mission.vehicle.L[1]);
         ck_assert_uint_eq(a.cases[0].seed, b.cases[0].seed);
         free(ja);
         free(jb);
@@ -388,7 +388,7 @@ START_TEST(test_reject_unknown_key)
 {
     reject_exact(with(",\"colour\":\"red\""), MARV_SIM_SCENARIO_E_INVALID,
                  "scenario error: colour: unknown key (expected one of: name, path, speed_mps, "
-                 "duration_s, initial, method, sensors, limits, seed, vehicle, gains, sim, "
+                 "drive, duration_s, initial, method, sensors, limits, seed, vehicle, gains, sim, "
                  "saturation, jackknife_deg, noise, encoders)");
     reject_path(with(",\"limits\":{\"u_mps\":1,\"v_mps\":1}"), "limits.v_mps");
     reject_path(with(",\"vehicle\":{\"mass_kg\":3}"), "vehicle.mass_kg");
@@ -609,12 +609,12 @@ START_TEST(test_validate_struct)
     char err[512];
     ck_assert_int_eq(parse(with(""), &set, err, sizeof(err)), 0);
     ck_assert_int_eq(marv_sim_scenario_validate(&set.cases[0], NULL, err, sizeof(err)), 0);
-    set.cases[0].speed_mps = NAN;
+    set.cases[0].mission.speed_mps = NAN;
     ck_assert_int_eq(marv_sim_scenario_validate(&set.cases[0], "cases[4]", err, sizeof(err)),
                      MARV_SIM_SCENARIO_E_INVALID);
     ck_assert_str_eq(err, "scenario error: cases[4].speed_mps: must be within +-2.0 m/s");
-    set.cases[0].speed_mps = 0.3;
-    set.cases[0].path.r_m = NAN;
+    set.cases[0].mission.speed_mps = 0.3;
+    set.cases[0].mission.path.r_m = NAN;
     ck_assert_int_eq(marv_sim_scenario_validate(&set.cases[0], "", err, sizeof(err)),
                      MARV_SIM_SCENARIO_E_INVALID);
     ck_assert_str_eq(err, "scenario error: path.r_m: must be > 0");
@@ -650,7 +650,7 @@ START_TEST(test_load_file)
     fputs(ISSUE_EXAMPLE, f);
     fclose(f);
     ck_assert_int_eq(marv_sim_scenario_load_file(path, &set, err, sizeof(err)), 0);
-    ck_assert_str_eq(set.cases[0].name, "paper_a");
+    ck_assert_str_eq(set.cases[0].mission.name, "paper_a");
     marv_sim_scenario_set_free(&set);
     ck_assert_int_eq(marv_sim_scenario_load_file("/nonexistent/dir/x.json", &set, err,
                                                  sizeof(err)),

@@ -20,7 +20,8 @@
 #include "marv/marv_protocol.h"
 #include "marv_linux/can_transport.h"
 #include "marv_linux/realtime.h"
-#include "marv_sim/batch.h"
+#include "marv/marv_mission.h"
+#include "marv_mission/mission.h"
 
 static volatile sig_atomic_t g_signal = 0;
 
@@ -364,13 +365,11 @@ static void reset_stampers(sensors *s)
 int main(int argc, char **argv)
 {
     options o;
-    marv_sim_scenario_set set;
-    marv_sim_scenario *sc = NULL;
+    static marv_mission mission;
+    marv_mission_params mp;
     marv_controller_config cfg;
     marv_controller ctrl;
     marv_controller_outputs out;
-    marv_sim_plant pl;
-    marv_sim_plant_params pp;
     link_state l;
     sensors s;
     marv_can_options co;
@@ -387,36 +386,26 @@ int main(int argc, char **argv)
     if (rc != 0) {
         return rc == 1 ? 0 : rc;
     }
-    if (marv_sim_scenario_load_file(o.scenario, &set, err, sizeof(err)) != 0) {
+    rc = marv_mission_load_file(o.scenario, o.case_name, &mission, err, sizeof(err));
+    if (rc == MARV_MISSION_E_NO_CASE) {
+        fprintf(stderr, "marv_controller: no case '%s' in %s\n", o.case_name, o.scenario);
+        return 2;
+    }
+    if (rc != 0) {
         fprintf(stderr, "%s\n", err);
         return 2;
     }
-    for (i = 0; i < (int)set.count; ++i) {
-        if (o.case_name == NULL || strcmp(set.cases[i].name, o.case_name) == 0) {
-            sc = &set.cases[i];
-            break;
-        }
-    }
-    if (sc == NULL) {
-        fprintf(stderr, "marv_controller: no case '%s' in %s\n", o.case_name, o.scenario);
-        marv_sim_scenario_set_free(&set);
+    if (o.method != NULL && marv_mission_apply_method(&mission, o.method) != 0) {
+        fprintf(stderr, "marv_controller: --method: unknown method '%s'\n", o.method);
         return 2;
     }
-    if (o.method != NULL) {
-        const marv_sim_method_info *mi = marv_sim_method_find(o.method);
-        if (mi == NULL) {
-            fprintf(stderr, "marv_controller: --method: unknown method '%s'\n", o.method);
-            marv_sim_scenario_set_free(&set);
-            return 2;
-        }
-        sc->method = mi->id;
-        sc->gains.gain_unit = mi->unit;
-        sc->gains.gain_sign = mi->sign;
-        sc->gains.gain_update = mi->update;
+    rc = marv_mission_to_params(&mission, &mp);
+    if (rc == 0) {
+        rc = marv_mission_controller_config(&mp, &cfg);
     }
-    if (marv_sim_controller_config(sc, &cfg, err, sizeof(err)) != 0) {
-        fprintf(stderr, "marv_controller: %s\n", err);
-        marv_sim_scenario_set_free(&set);
+    if (rc != 0) {
+        fprintf(stderr, "marv_controller: %s: rejected by the controller (code %d)\n",
+                marv_mission_section_of_code(rc), rc);
         return 2;
     }
     cfg.est.counter_bits = MARV_PROTO_TICKS_BITS; /* WHEEL_ODOM carries 24-bit counters */
@@ -426,25 +415,14 @@ int main(int argc, char **argv)
     if (cfg.est.max_tick_step >= (1u << (MARV_PROTO_TICKS_BITS - 1u))) {
         cfg.est.max_tick_step = (1u << (MARV_PROTO_TICKS_BITS - 1u)) - 1u;
     }
-    /* the known start pose: the scenario's control point and chain, back to the tractor */
-    if (marv_sim_scenario_plant_params(sc, &pp) != 0 || marv_sim_plant_init(&pl, &pp) != 0 ||
-        marv_sim_scenario_apply_initial(sc, &pl) != 0) {
+    /* the known start pose: the mission's control point and chain, back to the tractor */
+    if (marv_mission_start_pose(&mp, &cfg, &tractor, gamma0) != 0) {
         fprintf(stderr, "marv_controller: the scenario's initial pose is invalid\n");
-        marv_sim_scenario_set_free(&set);
         return 2;
     }
-    n = sc->vehicle.n_trailers;
-    tractor.x = (float)pl.s.x0;
-    tractor.y = (float)pl.s.y0;
-    tractor.psi = (float)pl.s.psi0;
-    gamma0[0] = 0.0f;
-    for (i = 1; i <= n; ++i) {
-        gamma0[i] = (float)pl.s.gamma[i];
-    }
-    n_steps = (uint32_t)ceil(((o.duration > 0.0) ? o.duration : sc->duration_s + 1.0) * 1000.0 /
-                             (double)cfg.period_ms);
-    marv_sim_scenario_set_free(&set);
-    sc = NULL;
+    n = mission.vehicle.n_trailers;
+    n_steps = (uint32_t)ceil(((o.duration > 0.0) ? o.duration : mission.duration_s + 1.0) *
+                             1000.0 / (double)cfg.period_ms);
 
     if (o.rt_priority > 0) {
         /* before the bus is opened: a refusal needs no clean-up, and every page the run

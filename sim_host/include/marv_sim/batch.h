@@ -3,8 +3,10 @@
  * @brief Batch mode: the plant and the real controller core stepped in lockstep, no bus, no
  *        sleeping. The fast path for the paper reproduction and sweeps.
  *
- * One run: the plant starts from the scenario's initial chain; the controller (marv_core, the
- * same code as on the robot) is initialised with the true start pose, started, and stepped at
+ * One run: the plant starts from the scenario's initial chain (placed in double precision);
+ * the controller (marv_core, the same code as on the robot) is configured from the scenario's
+ * mission alone (marv_mission_controller_config()), initialised with the mission's start pose
+ * as it computes it itself (marv_mission_start_pose()), started, and stepped at
  * the control period (10 Hz) with the sensor model's measurements; its command is held
  * constant over the plant's RK4 steps until the next control step. The run ends at
  * `duration_s` or at the first jackknife (|gamma_i| >= jackknife_deg at any RK4 step).
@@ -24,6 +26,7 @@
 #include <stdint.h>
 
 #include "marv/marv_controller.h"
+#include "marv/marv_mission.h"
 #include "marv_sim/plant.h"
 #include "marv_sim/scenario.h"
 #include "marv_sim/sensors.h"
@@ -104,12 +107,13 @@ typedef struct {
 } marv_sim_observer;
 
 /**
- * Maps a scenario to the controller's configuration (path, vehicle, speed, gains and method,
- * saturation, limits, estimator resolution). Returns MARV_OK or a negative code with a
- * message in `err`.
+ * The controller's configuration from the scenario's MISSION only (what the robot gets):
+ * marv_mission_to_params() into *mp, then the core's marv_mission_controller_config().
+ * Returns MARV_OK or MARV_SIM_BATCH_E_CONFIG with "<section>: rejected by the controller
+ * (code N)" in `err`.
  */
-int marv_sim_controller_config(const marv_sim_scenario *sc, marv_controller_config *cfg,
-                               char *err, size_t errlen);
+int marv_sim_mission_config(const marv_sim_scenario *sc, marv_mission_params *mp,
+                            marv_controller_config *cfg, char *err, size_t errlen);
 
 /** Runs one scenario. `obs` may be NULL. Returns MARV_OK or a negative code (message in err). */
 int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs,

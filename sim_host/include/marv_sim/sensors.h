@@ -7,8 +7,9 @@
  * Wheel ticks: ticks = floor(travel / (2 pi r) * ticks_per_rev) + initial_ticks, taken modulo
  * 2^32 (uint32 counter that wraps both ways; forward travel counts up on both wheels). Use
  * marv_sim_ticks_delta() for wrap-safe differences.
- * Hitch counts: count = round((gamma + offset) * counts_per_rev / (2 pi) + noise) mod
- * counts_per_rev, noise ~ N(0, hitch_noise_std^2) counts, round = floor(x + 0.5).
+ * Hitch counts: count = round((sign * gamma + offset) * counts_per_rev / (2 pi) + noise) mod
+ * counts_per_rev, noise ~ N(0, hitch_noise_std^2) counts, round = floor(x + 0.5); sign = -1
+ * for an encoder that counts the other way (marv_sim_hitch_count() takes sign * gamma).
  */
 #ifndef MARV_SIM_SENSORS_H
 #define MARV_SIM_SENSORS_H
@@ -28,6 +29,7 @@ extern "C" {
 #define MARV_SIM_E_HITCH_OFFSET (-1053)  /**< a hitch offset is non-finite */
 #define MARV_SIM_E_HITCH_NOISE (-1054)   /**< hitch noise std non-finite or < 0 */
 #define MARV_SIM_E_SENSOR_N (-1055)      /**< plant n_trailers outside 1..MAX */
+#define MARV_SIM_E_HITCH_SIGN (-1056)    /**< a hitch sign (1..N) neither +1 nor -1 */
 
 /** Real P3-DX: 500-line encoder x 4 (quadrature) x 38.3 gearbox = 76600 ticks per wheel rev. */
 #define MARV_SIM_P3DX_TICKS_PER_REV 76600u
@@ -45,6 +47,7 @@ typedef struct {
     uint32_t initial_ticks[2];                     /**< counter value at zero travel (L, R) */
     uint32_t hitch_counts_per_rev;                 /**< >= 2; default 4096 */
     double hitch_offset[MARV_SIM_MAX_ELEMENTS];    /**< rad, per hitch 1..N (index 0 unused) */
+    int hitch_sign[MARV_SIM_MAX_ELEMENTS];         /**< +1 / -1 counting direction, 1..N */
     double hitch_noise_std;                        /**< counts, >= 0; 0 = no noise */
     uint64_t seed;                                 /**< PRNG seed for the noise */
 } marv_sim_sensor_params;
@@ -65,8 +68,8 @@ typedef struct {
     uint32_t hitch_count[MARV_SIM_MAX_ELEMENTS];   /**< hitch 1..N (index 0 unused) */
 } marv_sim_measurement;
 
-/** Defaults: IDEAL, 76600 ticks/rev, initial ticks 0, 4096 counts/rev, no offsets, no noise,
- *  seed 1. */
+/** Defaults: IDEAL, 76600 ticks/rev, initial ticks 0, 4096 counts/rev, no offsets, signs +1,
+ *  no noise, seed 1. */
 void marv_sim_sensor_params_default(marv_sim_sensor_params *p);
 /** 0 or the first failing MARV_SIM_E_* code. */
 int marv_sim_sensor_params_validate(const marv_sim_sensor_params *p);

@@ -1,5 +1,5 @@
-/* Strict RFC 8259 JSON parser: recursive descent, malloc'ed tree. See marv_sim/json.h. */
-#include "marv_sim/json.h"
+/* Strict RFC 8259 JSON parser: recursive descent, malloc'ed tree. See marv_mission/json.h. */
+#include "marv_mission/json.h"
 
 #include <locale.h>
 #include <math.h>

@@ -1,6 +1,7 @@
 /**
  * @file json.h
- * @brief Small strict RFC 8259 JSON parser (host code; uses malloc, no global state).
+ * @brief Small strict RFC 8259 JSON parser (host code; uses malloc, no global state), used by
+ *        the mission loader and the simulator's scenario parser.
  *
  * Strictness: exactly the RFC grammar. No comments, no trailing commas, no single quotes,
  * no NaN/Infinity, no leading zeros / '+' / bare '.', no control characters in strings,
@@ -11,8 +12,8 @@
  *
  * Positions are 1-based; the column counts characters (UTF-8 sequences count as one).
  */
-#ifndef MARV_SIM_JSON_H
-#define MARV_SIM_JSON_H
+#ifndef MARV_MISSION_JSON_H
+#define MARV_MISSION_JSON_H
 
 #include <stddef.h>
 
@@ -86,4 +87,4 @@ const char *marv_json_type_name(marv_json_type t);
 }
 #endif
 
-#endif /* MARV_SIM_JSON_H */
+#endif /* MARV_MISSION_JSON_H */
