@@ -47,11 +47,10 @@ void marv_sim_scenario_default(marv_sim_scenario *sc)
 }
 
 /* ------------------------------------------------------------------------------------------ */
-/* The simulator-only keys (the mission parser has accepted and skipped them)                 */
+/* The simulator-only keys (the mission parser has checked the key names and skipped them)   */
 
 static int parse_sim_keys(marv_mission_reader *c, const marv_json_value *v, marv_sim_scenario *sc)
 {
-    static const char *const nk[] = {"hitch_counts_std"};
     const marv_json_value *sec = NULL;
     size_t s;
     int rc, e = 0, i;
@@ -93,11 +92,10 @@ static int parse_sim_keys(marv_mission_reader *c, const marv_json_value *v, marv
         return -1;
     }
     if (marv_mission_rd_member(c, v, "noise", 0, &sec) > 0) {
+        /* an object with known keys only: the mission parser has checked that */
         s = marv_mission_rd_push_key(c, "noise");
-        if (marv_mission_rd_need_object(c, sec) != 0 ||
-            marv_mission_rd_check_keys(c, sec, nk, COUNT_OF(nk)) != 0 ||
-            marv_mission_rd_number(c, sec, "hitch_counts_std", 0, &sc->hitch_noise_counts_std) <
-                0) {
+        if (marv_mission_rd_number(c, sec, "hitch_counts_std", 0, &sc->hitch_noise_counts_std) <
+            0) {
             return -1;
         }
         marv_mission_rd_pop(c, s);

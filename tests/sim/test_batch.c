@@ -184,6 +184,84 @@ START_TEST(test_config_mapping)
 }
 END_TEST
 
+/* Counts the control steps commanding the tractor backwards / forwards. */
+typedef struct {
+    int backwards, forwards;
+} direction_count;
+
+static void count_direction(void *ctx, const marv_sim_step_info *si)
+{
+    direction_count *d = (direction_count *)ctx;
+    if (si->t_s > 27.0) {
+        return; /* about the end of the path: then the controller holds the end point */
+    }
+    if (si->ctrl->enable && si->ctrl->u0_cmd < -0.01f) {
+        d->backwards++;
+    } else if (si->ctrl->enable && si->ctrl->u0_cmd > 0.01f) {
+        d->forwards++;
+    }
+}
+
+/* A polyline backed from its first waypoint to its last: "drive": "reverse" with a POSITIVE
+ * speed (towards increasing path parameter). The chain starts at the first waypoint facing
+ * -x (the rear point leads along +x). Path length 3 + sqrt(4.25) + sqrt(5) + 2.5 = 9.798 m. */
+static const char *POLYLINE_REVERSE =
+    "{\"name\":\"poly\",\"path\":{\"type\":\"polyline\",\"points\":[[0,0],[3,0],[5,0.5],[7,1.5],"
+    "[9,3]]},\"speed_mps\":0.35,\"drive\":\"reverse\",\"duration_s\":40,"
+    "\"initial\":{\"x_m\":0,\"y_m\":0,\"heading_deg\":180},\"method\":\"paper\"}";
+
+START_TEST(test_polyline_reversed_first_to_last)
+{
+    const double length = 3.0 + sqrt(4.25) + sqrt(5.0) + 2.5;
+    marv_sim_scenario sc = parse_one(POLYLINE_REVERSE);
+    direction_count d = {0, 0};
+    marv_sim_observer obs = {NULL, NULL, NULL, NULL, 0.0};
+    marv_sim_result r;
+    char err[512];
+    obs.ctx = &d;
+    obs.on_control = count_direction;
+    ck_assert_int_eq(marv_sim_batch_run(&sc, &obs, &r, err, sizeof(err)), 0);
+    ck_assert_int_eq(r.jackknife, 0);
+    ck_assert_int_eq(r.final_mode, MARV_MODE_FOLLOWING);
+    /* the whole path towards increasing parameter, ending on the last waypoint */
+    ck_assert_msg(fabs(r.progress_m - length) < 0.05, "progress %g of %g", r.progress_m, length);
+    ck_assert_msg(r.final_cross_track_m < 0.01, "final %g", r.final_cross_track_m);
+    ck_assert_msg(r.max_cross_track_m < 0.1, "max %g", r.max_cross_track_m);
+    /* reversing all the way: ~9.8 m at 0.35 m/s is 28 s of the 40 s; then it holds the end */
+    ck_assert_msg(d.backwards >= 250 && d.forwards == 0, "back %d fwd %d", d.backwards, d.forwards);
+
+    /* without "drive" only a negative speed reverses, and then towards decreasing parameter:
+     * from the first waypoint that is the end of the path already, the chain stays put */
+    sc.mission.drive = MARV_DRIVE_AUTO;
+    sc.mission.speed_mps = -0.35;
+    r = run(&sc);
+    ck_assert_msg(fabs(r.progress_m) < 0.01, "progress %g", r.progress_m);
+}
+END_TEST
+
+/* Encoder calibration is one physical fact for the sensor model and the controller: hitch
+ * encoders mounted at 90 deg and -45 deg (whole counts), hitch 1 counting the other way, give
+ * the same closed loop as encoders mounted at 0 counting + (the same hitch counts relative to
+ * the zero; only the float rounding of the estimator's angle wrap differs, ~1e-7 rad). */
+START_TEST(test_encoder_calibration_offsets_and_signs)
+{
+    marv_sim_scenario sc = parse_one(CIRCLE);
+    marv_sim_result plain, mounted;
+    sc.sensors = MARV_SIM_SENSORS_ENCODERS;
+    plain = run(&sc);
+    sc.mission.encoders.hitch_offset_deg[1] = 90.0;
+    sc.mission.encoders.hitch_offset_deg[2] = -45.0;
+    sc.mission.encoders.hitch_sign[1] = -1;
+    mounted = run(&sc);
+    ck_assert_int_eq(mounted.jackknife, 0);
+    ck_assert_int_eq(mounted.final_mode, MARV_MODE_FOLLOWING);
+    ck_assert_double_eq_tol(mounted.max_abs_gamma_deg[0], plain.max_abs_gamma_deg[0], 0.01);
+    ck_assert_double_eq_tol(mounted.max_abs_gamma_deg[1], plain.max_abs_gamma_deg[1], 0.01);
+    ck_assert_double_eq_tol(mounted.rms_cross_track_m, plain.rms_cross_track_m, 1e-4);
+    ck_assert_double_eq_tol(mounted.progress_m, plain.progress_m, 1e-2);
+}
+END_TEST
+
 static Suite *batch_suite(void)
 {
     Suite *s = suite_create("batch");
@@ -197,6 +275,8 @@ static Suite *batch_suite(void)
     tcase_add_test(tc, test_fixed_method_keeps_gains);
     tcase_add_test(tc, test_result_json_contract);
     tcase_add_test(tc, test_config_mapping);
+    tcase_add_test(tc, test_polyline_reversed_first_to_last);
+    tcase_add_test(tc, test_encoder_calibration_offsets_and_signs);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -382,6 +382,140 @@ START_TEST(test_to_plant)
 }
 END_TEST
 
+/* The keys added with the mission split: drive, limits.jackknife_deg, encoders.hitch_sign,
+ * vehicle.model_theta; and what their absence means. */
+START_TEST(test_mission_split_keys)
+{
+    marv_sim_scenario_set set;
+    char err[512];
+    const marv_sim_scenario *sc;
+    marv_sim_sensor_params sp;
+    /* absent: drive from the speed's sign, the supervisor's limit = 90, signs +1, eq. 13 */
+    ck_assert_int_eq(parse(with(""), &set, err, sizeof(err)), 0);
+    sc = &set.cases[0];
+    ck_assert_int_eq(sc->mission.drive, MARV_DRIVE_AUTO);
+    ck_assert_double_eq(sc->mission.limits.jackknife_deg, 90.0);
+    ck_assert_int_eq(sc->mission.encoders.hitch_sign[1], 1);
+    ck_assert_int_eq(sc->mission.encoders.hitch_sign[2], 1);
+    ck_assert_double_eq(sc->mission.vehicle.model_theta[0], 0.23882);
+    ck_assert_double_eq(sc->plant_theta[5], 0.92249);
+    marv_sim_scenario_set_free(&set);
+    /* the top-level jackknife_deg alone sets both (its meaning before the split) */
+    ck_assert_int_eq(parse(with(",\"jackknife_deg\":80"), &set, err, sizeof(err)), 0);
+    ck_assert_double_eq(set.cases[0].jackknife_deg, 80.0);
+    ck_assert_double_eq(set.cases[0].mission.limits.jackknife_deg, 80.0);
+    marv_sim_scenario_set_free(&set);
+    /* limits.jackknife_deg sets the supervisor's only */
+    ck_assert_int_eq(parse(with(",\"jackknife_deg\":80,\"limits\":{\"jackknife_deg\":60}"), &set,
+                           err, sizeof(err)),
+                     0);
+    ck_assert_double_eq(set.cases[0].jackknife_deg, 80.0);
+    ck_assert_double_eq(set.cases[0].mission.limits.jackknife_deg, 60.0);
+    marv_sim_scenario_set_free(&set);
+    ck_assert_int_eq(parse(with(",\"limits\":{\"jackknife_deg\":70}"), &set, err, sizeof(err)), 0);
+    ck_assert_double_eq(set.cases[0].jackknife_deg, 90.0);
+    ck_assert_double_eq(set.cases[0].mission.limits.jackknife_deg, 70.0);
+    marv_sim_scenario_set_free(&set);
+    /* drive, signs, the compensator's model; the true plant defaults to that model */
+    ck_assert_int_eq(parse(with(",\"drive\":\"reverse\",\"encoders\":{\"hitch_sign\":[-1,1],"
+                                "\"hitch_offset_deg\":[90,0]},\"sensors\":\"encoders\","
+                                "\"vehicle\":{\"model_theta\":[1,2,3,4,5,6]}"),
+                           &set, err, sizeof(err)),
+                     0);
+    sc = &set.cases[0];
+    ck_assert_int_eq(sc->mission.drive, MARV_DRIVE_REVERSE);
+    ck_assert_int_eq(sc->mission.encoders.hitch_sign[1], -1);
+    ck_assert_int_eq(sc->mission.encoders.hitch_sign[2], 1);
+    ck_assert_double_eq(sc->mission.vehicle.model_theta[3], 4.0);
+    ck_assert_double_eq(sc->plant_theta[3], 4.0);
+    /* the sensor model gets the same calibration facts */
+    ck_assert_int_eq(marv_sim_scenario_sensor_params(sc, &sp), 0);
+    ck_assert_int_eq(sp.hitch_sign[1], -1);
+    ck_assert_int_eq(sp.hitch_sign[2], 1);
+    ck_assert_double_eq_tol(sp.hitch_offset[1], MARV_SIM_PI / 2.0, 1e-15);
+    marv_sim_scenario_set_free(&set);
+    /* a mismatch: the plant's own theta next to the model */
+    ck_assert_int_eq(parse(with(",\"vehicle\":{\"theta\":[2,2,0,1,0,1],\"model_theta\":"
+                                "[1,1,0,1,0,1]},\"drive\":\"forward\""),
+                           &set, err, sizeof(err)),
+                     0);
+    ck_assert_double_eq(set.cases[0].plant_theta[0], 2.0);
+    ck_assert_double_eq(set.cases[0].mission.vehicle.model_theta[0], 1.0);
+    ck_assert_int_eq(set.cases[0].mission.drive, MARV_DRIVE_FORWARD);
+    marv_sim_scenario_set_free(&set);
+    /* rejections name the new keys */
+    reject_exact(with(",\"drive\":\"backwards\""), MARV_SIM_SCENARIO_E_INVALID,
+                 "scenario error: drive: must be one of \"reverse\", \"forward\" (got "
+                 "\"backwards\")");
+    reject_path(with(",\"drive\":-1"), "drive");
+    reject_path(with(",\"limits\":{\"jackknife_deg\":0}"), "limits.jackknife_deg");
+    reject_path(with(",\"limits\":{\"jackknife_deg\":190}"), "limits.jackknife_deg");
+    reject_path(with(",\"limits\":{\"jackknife_deg\":null}"), "limits.jackknife_deg");
+    reject_exact(with(",\"encoders\":{\"hitch_sign\":[1,0.5]}"), MARV_SIM_SCENARIO_E_INVALID,
+                 "scenario error: encoders.hitch_sign[1]: must be 1 or -1 (got 0.5)");
+    reject_path(with(",\"encoders\":{\"hitch_sign\":[1]}"), "encoders.hitch_sign");
+    reject_path(with(",\"vehicle\":{\"model_theta\":[1,0,1,1,1,1]}"), "vehicle.model_theta[1]");
+    reject_path(with(",\"vehicle\":{\"model_theta\":[1,1]}"), "vehicle.model_theta");
+    /* initial gammas within the supervisor's guard and within the plant's threshold */
+    reject_path("{\"name\":\"t\",\"path\":{\"type\":\"circle\",\"r_m\":2},\"speed_mps\":-0.3,"
+                "\"duration_s\":10,\"initial\":{\"x_m\":2,\"y_m\":0,\"heading_deg\":-90,"
+                "\"gamma1_deg\":35},\"limits\":{\"jackknife_deg\":30}}",
+                "initial.gamma1_deg");
+    {
+        marv_sim_scenario_set bad;
+        const char *t = "{\"name\":\"t\",\"path\":{\"type\":\"circle\",\"r_m\":2},"
+                        "\"speed_mps\":-0.3,\"duration_s\":10,\"initial\":{\"x_m\":2,\"y_m\":0,"
+                        "\"heading_deg\":-90,\"gamma1_deg\":35},\"jackknife_deg\":30,"
+                        "\"limits\":{\"jackknife_deg\":60}}";
+        ck_assert_int_eq(parse(t, &bad, err, sizeof(err)), MARV_SIM_SCENARIO_E_INVALID);
+        ck_assert_str_eq(err, "scenario error: initial.gamma1_deg: must be within +-jackknife_deg "
+                              "(30; the chain would start jackknifed)");
+    }
+}
+END_TEST
+
+/* The new keys survive the canonical JSON; old files keep their canonical text. */
+START_TEST(test_canonical_new_keys)
+{
+    marv_sim_scenario_set a, b;
+    char err[512];
+    char *ja, *jb;
+    const char *text =
+        "{\"name\":\"n\",\"path\":{\"type\":\"polyline\",\"points\":[[0,0],[3,0]]},"
+        "\"speed_mps\":0.35,\"drive\":\"reverse\",\"duration_s\":10,\"initial\":{\"x_m\":0,"
+        "\"y_m\":0,\"heading_deg\":180},\"jackknife_deg\":85,\"limits\":{\"jackknife_deg\":60},"
+        "\"vehicle\":{\"model_theta\":[1,2,3,4,5,6]},\"encoders\":{\"hitch_sign\":[1,-1]}}";
+    ck_assert_msg(parse(text, &a, err, sizeof(err)) == 0, "%s", err);
+    ja = marv_sim_scenario_to_json(&a.cases[0]);
+    ck_assert_ptr_nonnull(ja);
+    ck_assert_ptr_nonnull(strstr(ja, ",\"drive\":\"reverse\","));
+    ck_assert_ptr_nonnull(strstr(ja, "\"limits\":{\"u_mps\":0.75,\"w_dps\":100,"
+                                     "\"jackknife_deg\":60}"));
+    ck_assert_ptr_nonnull(strstr(ja, "\"theta\":[1,2,3,4,5,6],\"model_theta\":[1,2,3,4,5,6]"));
+    ck_assert_ptr_nonnull(strstr(ja, "\"hitch_sign\":[1,-1]"));
+    ck_assert_ptr_nonnull(strstr(ja, "\"jackknife_deg\":85"));
+    ck_assert_msg(parse(ja, &b, err, sizeof(err)) == 0, "%s: %s", ja, err);
+    jb = marv_sim_scenario_to_json(&b.cases[0]);
+    ck_assert_str_eq(ja, jb);
+    ck_assert(memcmp(&a.cases[0], &b.cases[0], sizeof(a.cases[0])) == 0);
+    free(ja);
+    free(jb);
+    marv_sim_scenario_set_free(&a);
+    marv_sim_scenario_set_free(&b);
+    /* limits.jackknife_deg equal to the plant's: not written, and read back the same */
+    ck_assert_int_eq(parse(with(",\"jackknife_deg\":70,\"limits\":{\"jackknife_deg\":70}"), &a,
+                           err, sizeof(err)),
+                     0);
+    ja = marv_sim_scenario_to_json(&a.cases[0]);
+    ck_assert_ptr_null(strstr(ja, "\"w_dps\":100,\"jackknife_deg\""));
+    ck_assert_int_eq(parse(ja, &b, err, sizeof(err)), 0);
+    ck_assert_double_eq(b.cases[0].mission.limits.jackknife_deg, 70.0);
+    free(ja);
+    marv_sim_scenario_set_free(&a);
+    marv_sim_scenario_set_free(&b);
+}
+END_TEST
+
 /* ---- rejections: one test per kind ---- */
 
 START_TEST(test_reject_unknown_key)
@@ -677,6 +811,8 @@ static Suite *suite(void)
     tcase_add_test(ok, test_describe);
     tcase_add_test(ok, test_to_plant);
     tcase_add_test(ok, test_load_file);
+    tcase_add_test(ok, test_mission_split_keys);
+    tcase_add_test(ok, test_canonical_new_keys);
     tcase_add_test(bad, test_reject_unknown_key);
     tcase_add_test(bad, test_reject_wrong_type);
     tcase_add_test(bad, test_reject_wrong_types);

@@ -221,6 +221,35 @@ START_TEST(test_sample_hitch_counts_and_ideal)
 }
 END_TEST
 
+/* An encoder that counts the other way (hitch_sign -1) reads -gamma: 45 deg -> -512 counts =
+ * 3584; with a 90 deg mounting offset -30 deg reads 1024 + 341.33 -> 1365. */
+START_TEST(test_sample_hitch_sign)
+{
+    marv_sim_plant pl;
+    marv_sim_sensors s;
+    marv_sim_sensor_params sp;
+    marv_sim_measurement m;
+    double g[MARV_SIM_MAX_ELEMENTS] = {0.0, 45.0 * DEG, -30.0 * DEG};
+    make_plant(&pl);
+    ck_assert_int_eq(marv_sim_plant_set_from_control_point(&pl, 1.0, 2.0, 0.5, g), 0);
+    marv_sim_sensor_params_default(&sp);
+    ck_assert_int_eq(sp.hitch_sign[1], 1);
+    ck_assert_int_eq(sp.hitch_sign[2], 1);
+    sp.mode = MARV_SIM_SENSORS_ENCODERS;
+    sp.hitch_sign[1] = -1;
+    sp.hitch_sign[2] = -1;
+    sp.hitch_offset[2] = 90.0 * DEG;
+    ck_assert_int_eq(marv_sim_sensors_init(&s, &sp), 0);
+    ck_assert_int_eq(marv_sim_sensors_sample(&s, &pl, &m), 0);
+    ck_assert_uint_eq(m.hitch_count[1], 4096u - 512u);
+    ck_assert_uint_eq(m.hitch_count[2], 1365u);
+    sp.hitch_sign[2] = 0;
+    ck_assert_int_eq(marv_sim_sensor_params_validate(&sp), MARV_SIM_E_HITCH_SIGN);
+    sp.hitch_sign[2] = 2;
+    ck_assert_int_eq(marv_sim_sensors_init(&s, &sp), MARV_SIM_E_HITCH_SIGN);
+}
+END_TEST
+
 /* splitmix64 reference: seed 1234567 gives 6457827717110365317, 3203168211198807973, ... */
 START_TEST(test_rng_reference)
 {
@@ -311,6 +340,7 @@ static Suite *suite(void)
     tcase_add_test(tc, test_ticks_counter_wraps);
     tcase_add_test(tc, test_hitch_count_mapping);
     tcase_add_test(tc, test_sample_hitch_counts_and_ideal);
+    tcase_add_test(tc, test_sample_hitch_sign);
     tcase_add_test(tc, test_rng_reference);
     tcase_add_test(tc, test_rng_normal_moments);
     tcase_add_test(tc, test_hitch_noise_seeded);

@@ -231,6 +231,8 @@ static const char *const gains_keys[] = {"K1",        "K2",        "ku",        
                                          "gain_sign", "gain_update", "gain_input"};
 static const char *const encoder_keys[] = {"wheel_ticks_per_rev", "hitch_counts_per_rev",
                                            "hitch_offset_deg", "hitch_sign"};
+/* "noise" is simulator-only as a whole: its keys are checked here, its value read there */
+static const char *const noise_keys[] = {"hitch_counts_std"};
 
 static const char *tname(const marv_json_value *v) { return marv_json_type_name(v->type); }
 
@@ -618,6 +620,16 @@ int marv_mission_parse_case(marv_mission_reader *c, const marv_json_value *v, ma
         if (marv_mission_rd_need_object(c, sec) != 0 ||
             marv_mission_rd_check_keys(c, sec, sim_keys, COUNT_OF(sim_keys)) != 0 ||
             marv_mission_rd_number(c, sec, "control_dt_s", 0, &m->control_dt_s) < 0) {
+            return -1;
+        }
+        marv_mission_rd_pop(c, s);
+    }
+
+    rc = section(c, v, "noise", &sec);
+    if (rc > 0) {
+        s = marv_mission_rd_push_key(c, "noise");
+        if (marv_mission_rd_need_object(c, sec) != 0 ||
+            marv_mission_rd_check_keys(c, sec, noise_keys, COUNT_OF(noise_keys)) != 0) {
             return -1;
         }
         marv_mission_rd_pop(c, s);
