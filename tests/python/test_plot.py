@@ -196,3 +196,18 @@ def test_plot_command_usage_errors():
     assert run_tool("plot").returncode == 2
     r = run_tool("plot", "x.lcmlog", "--format", "gif")
     assert r.returncode == 2 and "invalid choice" in r.stderr
+
+
+def test_reversing_from_the_drive_key_else_the_speed_sign():
+    from types import SimpleNamespace
+
+    from marvtools.logread import RunInfo
+
+    def run(scenario):
+        return SimpleNamespace(info=RunInfo(scenario=scenario), state=None)
+
+    assert plot.is_reversing(run({"speed_mps": -0.35}))
+    assert not plot.is_reversing(run({"speed_mps": 0.35}))
+    # "drive" wins over the speed's sign: a polyline backed from its first waypoint
+    assert plot.is_reversing(run({"speed_mps": 0.35, "drive": "reverse"}))
+    assert not plot.is_reversing(run({"speed_mps": -0.35, "drive": "forward"}))

@@ -50,6 +50,11 @@ def chain_length_m(vehicle: geometry.Vehicle) -> float:
 
 
 def is_reversing(run: RunLog) -> bool:
+    """The scenario's "drive" when it has one, else the sign of its speed (negative reverses),
+    else the tractor's mean speed."""
+    drive = run.info.scenario.get("drive")
+    if drive in ("reverse", "forward"):
+        return drive == "reverse"
     speed = run.info.speed_mps
     if speed is not None and speed != 0:
         return speed < 0

@@ -50,9 +50,12 @@
  *                    "hitch_offset_deg": [0 x N] (the encoder's mounting offset = the
  *                      controller's calibrated zero),
  *                    "hitch_sign": [1 x N] (+1 or -1, the counting direction)}
- * Simulator-only keys (skipped here, parsed by the scenario parser): "sensors", "seed",
- * "jackknife_deg" (the plant's threshold; read here only as the default of
- * limits.jackknife_deg), "noise", "sim.rk4_dt_s", "vehicle.theta" (the true plant).
+ * Simulator-only keys (their names are known here and their values skipped; the scenario
+ * parser reads them): "sensors", "seed", "jackknife_deg" (the plant's threshold; read here
+ * only as the default of limits.jackknife_deg), "noise" (an object whose key names are
+ * checked here: "hitch_counts_std"), "sim.rk4_dt_s", "vehicle.theta" (the true plant).
+ * A new mission key is added in mission.c; a new simulator-only key in the scenario parser and
+ * its name in mission.c's key tables.
  *
  * Messages: "scenario error: [<file>: ]<key path>: <problem>" (see io.h).
  */
