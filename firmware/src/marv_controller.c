@@ -364,8 +364,10 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
     ki.yd = pr.pt.y;
     ki.xd_dot = speed * pr.pt.tx;
     ki.yd_dot = speed * pr.pt.ty;
-    if (pr.end != 0) {
-        ki.xd_dot = ki.yd_dot = MARV_R(0.0); /* end of an open path: hold the end point */
+    if ((pr.end < 0 && speed < MARV_R(0.0)) || (pr.end > 0 && speed > MARV_R(0.0))) {
+        /* at the end of an open path that the motion leads to: hold the end point (at the
+         * other end, e.g. starting on the first waypoint with a positive speed, keep going) */
+        ki.xd_dot = ki.yd_dot = MARV_R(0.0);
     }
     rc = marv_kin_law(&c->kin, &ki, &ko);
     if (rc == MARV_OK) {

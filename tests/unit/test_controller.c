@@ -245,6 +245,45 @@ START_TEST(test_reverse_drive_with_positive_speed)
 }
 END_TEST
 
+/* A polyline backed from its first waypoint: the control point starts exactly on it (the end
+ * of the path behind the motion), so the controller must not hold it there; at the last
+ * waypoint it holds. Polyline (0,0) -> (6,0), speed +0.35, drive REVERSE, the chain facing -x. */
+START_TEST(test_polyline_from_its_first_waypoint)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    marv_pose tr;
+    float g[N_TR + 1] = {0.0f, 0.0f, 0.0f};
+    const float px[2] = {0.0f, 6.0f}, py[2] = {0.0f, 0.0f};
+    plant s;
+    double xc, yc, psiN;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    cfg.speed_mps = 0.35f;
+    cfg.drive = MARV_DRIVE_REVERSE;
+    ck_assert_int_eq(marv_path_init_polyline(&cfg.path, px, py, 2u), MARV_OK);
+    memset(&s, 0, sizeof(s));
+    s.psi0 = M_PI;
+    s.x0 = -(LH[0] + LEN[1] + LH[1] + LEN[2] + B);
+    tr.x = (float)s.x0;
+    tr.y = (float)s.y0;
+    tr.psi = (float)s.psi0;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, g, NULL, NULL), MARV_OK);
+    ck_assert_int_eq(marv_controller_start(&c), MARV_OK);
+    run(&c, &s, 0.1, &out);
+    ck_assert_float_eq_tol(out.xc, 0.0f, 1e-5f); /* on the first waypoint */
+    ck_assert_msg(out.u0_cmd < -0.01f, "u0 %g: held at the start", (double)out.u0_cmd);
+    run(&c, &s, 9.9, &out);
+    plant_control_point(&s, &xc, &yc, &psiN);
+    ck_assert_msg(xc > 0.35 * 10.0 * 0.8, "x %g", xc);
+    /* 6 m at 0.35 m/s: at the last waypoint after ~17 s, and held there */
+    run(&c, &s, 20.0, &out);
+    plant_control_point(&s, &xc, &yc, &psiN);
+    ck_assert_msg(fabs(xc - 6.0) < 0.05, "x %g", xc);
+    ck_assert_msg(fabs(out.u0_cmd) < 0.02f, "u0 %g at the end", (double)out.u0_cmd);
+}
+END_TEST
+
 /* drive = FORWARD with a NEGATIVE speed: the tractor pulls the chain along -x (line T = +x,
  * speed * T = -x); the control point is b AHEAD of the last axle (alpha = 0). Aligned on the
  * line: pulling, the chain's internal dynamics are not those of the reversing case the gains
@@ -554,6 +593,7 @@ static Suite *controller_suite(void)
     tcase_add_test(tc, test_reverse_circle_follows);
     tcase_add_test(tc, test_reverse_drive_with_positive_speed);
     tcase_add_test(tc, test_forward_drive_with_negative_speed);
+    tcase_add_test(tc, test_polyline_from_its_first_waypoint);
     tcase_add_test(tc, test_fixed_method_keeps_nominal_gains);
     tcase_add_test(tc, test_stop_then_done);
     tcase_add_test(tc, test_jackknife_guard_stops);

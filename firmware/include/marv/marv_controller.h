@@ -21,7 +21,9 @@
  *     (alpha = pi: the control point b behind the last axle, leading) or drives forward
  *     (alpha = 0: the point b ahead of the last axle); with MARV_DRIVE_AUTO (0, the default)
  *     it comes from the sign of the speed: speed < 0 (the paper's -0.35 m/s) reverses,
- *     speed > 0 drives forward;
+ *     speed > 0 drives forward; at the end of an open path (polyline) that the motion leads
+ *     to (the last waypoint with speed > 0, the first with speed < 0) the desired velocity is
+ *     0 and the controller holds the end point;
  *  4. the gain adjustment (eqs 26-28) updates K1, ku, kw from the previous step's omega0ref
  *     (the kinematic reference by default, see marv_gain_input) and this step's heading rates;
  *  5. the kinematic law gives (u_N, omega_N)_ref, handed down the chain (eqs 8-11) to
