@@ -59,3 +59,12 @@ add_test(NAME unit.mission_standalone
     --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/standalone
     --expect ${MARV_GEN_DIR}/mission_paper_a_perp.c)
 set_tests_properties(unit.mission_standalone PROPERTIES LABELS "unit" TIMEOUT 300)
+
+# The robot's program and the mission library hold no simulator code: no marv_sim_ symbol.
+find_program(MARV_NM NAMES nm)
+if(MARV_NM AND TARGET marv_controller)
+  add_test(NAME unit.mission_no_simulator_symbols
+    COMMAND sh -c "if '${MARV_NM}' \"$1\" \"$2\" | grep marv_sim_; then exit 1; fi" sh
+            $<TARGET_FILE:marv_controller> $<TARGET_FILE:marv_mission>)
+  set_tests_properties(unit.mission_no_simulator_symbols PROPERTIES LABELS "unit")
+endif()
