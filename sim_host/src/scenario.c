@@ -111,20 +111,37 @@ static int validate_ctx(marv_mission_reader *c, const marv_sim_scenario *sc)
     const marv_mission *m = &sc->mission;
     char key[64];
     int i, n;
-    if (marv_mission_check(c, m) != 0) {
-        return -1;
-    }
+    /* the plant's threshold and the initial gammas against it first (as before the split:
+     * the supervisor's guard defaults to the same value), then the mission's checks */
     if (!isfinite(sc->jackknife_deg) || !(sc->jackknife_deg > 0.0) || sc->jackknife_deg > 180.0) {
         return marv_mission_rd_fail(c, "jackknife_deg", "must be in (0, 180]");
     }
     n = m->vehicle.n_trailers;
-    for (i = 1; i <= n; ++i) {
+    for (i = 1; i <= n && i < MARV_SIM_MAX_ELEMENTS; ++i) {
         snprintf(key, sizeof(key), "initial.gamma%d_deg", i);
         if (!(fabs(m->initial.gamma_deg[i]) < sc->jackknife_deg)) {
             return marv_mission_rd_fail(c, key, "must be within +-jackknife_deg (%.17g; the "
                                                 "chain would start jackknifed)",
                                         sc->jackknife_deg);
         }
+    }
+    /* the plant's step, and the control period against it (the simulator's rules; the
+     * mission checks the period itself next: a whole number of milliseconds, at most 10 s) */
+    if (!isfinite(sc->rk4_dt_s) || !(sc->rk4_dt_s > 0.0) || sc->rk4_dt_s > 0.1) {
+        return marv_mission_rd_fail(c, "sim.rk4_dt_s", "must be in (0, 0.1] s");
+    }
+    if (!(m->control_dt_s >= sc->rk4_dt_s) || !(m->control_dt_s <= 10.0)) {
+        return marv_mission_rd_fail(c, "sim.control_dt_s", "must be in [sim.rk4_dt_s, 10] s");
+    }
+    {
+        double r = m->control_dt_s / sc->rk4_dt_s;
+        if (fabs(r - floor(r + 0.5)) > 1e-6 * r) {
+            return marv_mission_rd_fail(c, "sim.control_dt_s",
+                                        "must be an integer multiple of sim.rk4_dt_s");
+        }
+    }
+    if (marv_mission_check(c, m) != 0) {
+        return -1;
     }
     if (sc->sensors != MARV_SIM_SENSORS_IDEAL && sc->sensors != MARV_SIM_SENSORS_ENCODERS) {
         return marv_mission_rd_fail(c, "sensors", "invalid sensor mode");
@@ -140,19 +157,6 @@ static int validate_ctx(marv_mission_reader *c, const marv_sim_scenario *sc)
             }
         } else if (!isfinite(sc->plant_theta[i])) {
             return marv_mission_rd_fail(c, key, "must be a finite number");
-        }
-    }
-    if (!isfinite(sc->rk4_dt_s) || !(sc->rk4_dt_s > 0.0) || sc->rk4_dt_s > 0.1) {
-        return marv_mission_rd_fail(c, "sim.rk4_dt_s", "must be in (0, 0.1] s");
-    }
-    if (!(m->control_dt_s >= sc->rk4_dt_s)) {
-        return marv_mission_rd_fail(c, "sim.control_dt_s", "must be in [sim.rk4_dt_s, 10] s");
-    }
-    {
-        double r = m->control_dt_s / sc->rk4_dt_s;
-        if (fabs(r - floor(r + 0.5)) > 1e-6 * r) {
-            return marv_mission_rd_fail(c, "sim.control_dt_s",
-                                        "must be an integer multiple of sim.rk4_dt_s");
         }
     }
     if (!isfinite(sc->hitch_noise_counts_std) || !(sc->hitch_noise_counts_std >= 0.0)) {
