@@ -21,7 +21,7 @@ run() { # name, injector function or "none"
         > "$OUT/$name.sim.out" 2> "$OUT/$name.sim.err" &
     sim=$!
     sleep 0.3
-    "$B/sim_host/marv_controller" --can "$BUS" --scenario "$SCEN" --stale-periods "$STALE" \
+    "$B/firmware/port/linux/marv_controller" --can "$BUS" --scenario "$SCEN" --stale-periods "$STALE" \
         > "$OUT/$name.ctl.out" 2>&1 &
     ctl=$!
     if [ "$inject" != none ]; then $inject; fi
@@ -46,7 +46,7 @@ inject_bad_frames() {
 
 : > "$OUT/exit.txt"
 # page the programs in first (a cold start over the guest's 9p share can take a while)
-"$B/sim_host/marv_sim" --help > /dev/null; "$B/sim_host/marv_controller" --help > /dev/null
+"$B/sim_host/marv_sim" --help > /dev/null; "$B/firmware/port/linux/marv_controller" --help > /dev/null
 run A none
 run B inject_bad_frames
 echo done

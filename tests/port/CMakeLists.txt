@@ -62,3 +62,14 @@ if(EXISTS "${_marv_py}")
     message(STATUS "marv: ${MARV_VENV} lacks cantools/pytest; port.protocol_dbc not added")
   endif()
 endif()
+
+# The robot's program links no simulator code: `nm marv_controller` (and the mission library)
+# must show no marv_sim_ symbol, and must show the node, the mission mapping and the controller
+# step (so that a broken nm or an empty binary cannot pass).
+find_program(MARV_NM NAMES nm)
+if(MARV_NM)
+  add_test(NAME port.controller_no_simulator
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/symbols_check.sh ${MARV_NM}
+            $<TARGET_FILE:marv_controller> $<TARGET_FILE:marv_mission>)
+  set_tests_properties(port.controller_no_simulator PROPERTIES LABELS "port")
+endif()

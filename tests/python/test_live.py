@@ -19,7 +19,7 @@ import pytest
 from marvtools import ROOT, VENV, build_dir, simrun
 
 SIM = build_dir() / "sim_host" / "marv_sim"
-CTL = build_dir() / "sim_host" / "marv_controller"
+CTL = build_dir() / "firmware" / "port" / "linux" / "marv_controller"
 pytestmark = pytest.mark.skipif(not (SIM.exists() and CTL.exists()),
                                 reason="marv_sim / marv_controller not built")
 

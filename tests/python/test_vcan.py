@@ -29,7 +29,7 @@ def guest_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     backend, why = guest.available()
     if backend is None:
         pytest.skip(f"no Linux guest with vcan can start here: {why}")
-    if not (build_dir() / "sim_host" / "marv_controller").exists():
+    if not (build_dir() / "firmware" / "port" / "linux" / "marv_controller").exists():
         pytest.skip("marv_controller not built")
     d = tmp_path_factory.mktemp("vcan")
     scen = d / "scenario.json"

@@ -134,7 +134,7 @@ def choose_bus(bus: str) -> tuple[str, str]:
 
 def _programs() -> tuple[Path, Path, Path]:
     b = build_dir()
-    sim, ctl = b / "sim_host" / "marv_sim", b / "sim_host" / "marv_controller"
+    sim, ctl = b / "sim_host" / "marv_sim", b / "firmware" / "port" / "linux" / "marv_controller"
     logger = VENV / "bin" / "lcm-logger"
     for p in (sim, ctl):
         if not p.exists():

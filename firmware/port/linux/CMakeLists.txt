@@ -14,3 +14,13 @@ target_link_libraries(marv_codec PRIVATE marv_core)
 set_target_properties(marv_codec PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON
                                             C_EXTENSIONS OFF)
 marv_host_warnings(marv_codec)
+
+# marv_controller: the robot's Linux program, a thin main around marv_node (the core) and the
+# Linux CAN transport. It reads mission (or scenario) files through the mission loader
+# (firmware/mission) and links nothing of the simulator: ctest port.controller_no_simulator
+# fails if any marv_sim_ symbol is in the binary.
+add_executable(marv_controller controller_main.c)
+set_target_properties(marv_controller PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON
+                                                 C_EXTENSIONS OFF)
+target_link_libraries(marv_controller PRIVATE marv_mission marv_linux_port marv_core)
+marv_host_warnings(marv_controller)

@@ -21,7 +21,8 @@
 #include "marv/marv_protocol.h"
 #include "marv_linux/can_transport.h"
 #include "marv_linux/realtime.h"
-#include "marv_sim/batch.h"
+#include "marv/marv_mission.h"
+#include "marv_mission/mission.h"
 
 static volatile sig_atomic_t g_signal = 0;
 
@@ -213,18 +214,16 @@ static int receive(program *p, int64_t until_us)
 int main(int argc, char **argv)
 {
     options o;
-    marv_sim_scenario_set set;
-    marv_sim_scenario *sc = NULL;
+    static marv_mission mission; /* a few kB of parsed document */
+    marv_mission_params mp;
     marv_node_config ncfg;
-    marv_sim_plant pl;
-    marv_sim_plant_params pp;
     program p;
     marv_can_options co;
     char err[1024];
     struct sigaction sa;
     FILE *timing = NULL;
     const char *bus_name;
-    int rc, i, n, exit_code = 0, shut = 0;
+    int rc, i, exit_code = 0, shut = 0;
     uint32_t last_steps = 0u;
     const marv_node_status *st;
 
@@ -233,63 +232,43 @@ int main(int argc, char **argv)
     if (rc != 0) {
         return rc == 1 ? 0 : rc;
     }
-    if (marv_sim_scenario_load_file(o.scenario, &set, err, sizeof(err)) != 0) {
+    /* the mission: a mission file, or a scenario file (its simulator-only keys are skipped) */
+    rc = marv_mission_load_file(o.scenario, o.case_name, &mission, err, sizeof(err));
+    if (rc == MARV_MISSION_E_NO_CASE) {
+        fprintf(stderr, "marv_controller: no case '%s' in %s\n", o.case_name, o.scenario);
+        return 2;
+    }
+    if (rc != 0) {
         fprintf(stderr, "%s\n", err);
         return 2;
     }
-    for (i = 0; i < (int)set.count; ++i) {
-        if (o.case_name == NULL || strcmp(set.cases[i].name, o.case_name) == 0) {
-            sc = &set.cases[i];
-            break;
-        }
-    }
-    if (sc == NULL) {
-        fprintf(stderr, "marv_controller: no case '%s' in %s\n", o.case_name, o.scenario);
-        marv_sim_scenario_set_free(&set);
+    if (o.method != NULL && marv_mission_apply_method(&mission, o.method) != 0) {
+        fprintf(stderr, "marv_controller: --method: unknown method '%s'\n", o.method);
         return 2;
     }
-    if (o.method != NULL) {
-        const marv_sim_method_info *mi = marv_sim_method_find(o.method);
-        if (mi == NULL) {
-            fprintf(stderr, "marv_controller: --method: unknown method '%s'\n", o.method);
-            marv_sim_scenario_set_free(&set);
-            return 2;
-        }
-        sc->method = mi->id;
-        sc->gains.gain_unit = mi->unit;
-        sc->gains.gain_sign = mi->sign;
-        sc->gains.gain_update = mi->update;
-    }
     marv_node_default_config(&ncfg);
-    if (marv_sim_controller_config(sc, &ncfg.ctrl, err, sizeof(err)) != 0) {
-        fprintf(stderr, "marv_controller: %s\n", err);
-        marv_sim_scenario_set_free(&set);
+    rc = marv_mission_to_params(&mission, &mp);
+    if (rc == 0) {
+        rc = marv_mission_controller_config(&mp, &ncfg.ctrl);
+    }
+    if (rc != 0) {
+        fprintf(stderr, "marv_controller: %s: rejected by the controller (code %d)\n",
+                marv_mission_section_of_code(rc), rc);
         return 2;
     }
     if (o.stale_periods > 0) {
         ncfg.ctrl.sup.stale_periods = (uint32_t)o.stale_periods;
     }
-    /* the known start pose: the scenario's control point and chain, back to the tractor */
-    if (marv_sim_scenario_plant_params(sc, &pp) != 0 || marv_sim_plant_init(&pl, &pp) != 0 ||
-        marv_sim_scenario_apply_initial(sc, &pl) != 0) {
-        fprintf(stderr, "marv_controller: the scenario's initial pose is invalid\n");
-        marv_sim_scenario_set_free(&set);
+    /* the known start pose: the mission's control point and chain, back to the tractor */
+    if (marv_mission_start_pose(&mp, &ncfg.ctrl, &ncfg.start_tractor, ncfg.start_gamma) != 0) {
+        fprintf(stderr, "marv_controller: the mission's initial pose is invalid\n");
         return 2;
     }
-    n = sc->vehicle.n_trailers;
-    ncfg.start_tractor.x = (float)pl.s.x0;
-    ncfg.start_tractor.y = (float)pl.s.y0;
-    ncfg.start_tractor.psi = (float)pl.s.psi0;
-    for (i = 1; i <= n; ++i) {
-        ncfg.start_gamma[i] = (float)pl.s.gamma[i];
-    }
-    ncfg.max_steps = (uint32_t)ceil(((o.duration > 0.0) ? o.duration : sc->duration_s + 1.0) *
+    ncfg.max_steps = (uint32_t)ceil(((o.duration > 0.0) ? o.duration : mission.duration_s + 1.0) *
                                     1000.0 / (double)ncfg.ctrl.period_ms);
     ncfg.sync_window_us = (uint32_t)o.sync_ms * 1000u;
     ncfg.sync_lead_us = (uint32_t)o.sync_lead_ms * 1000u;
     ncfg.rx_sample_times = (uint8_t)(o.rx_stamps ? 1 : 0);
-    marv_sim_scenario_set_free(&set);
-    sc = NULL;
     rc = marv_node_init(&p.node, &ncfg, (uint64_t)mono_us());
     if (rc != MARV_OK) {
         fprintf(stderr, "marv_controller: the controller rejected the configuration (code %d)\n", rc);
