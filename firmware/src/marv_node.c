@@ -31,6 +31,9 @@ int marv_node_default_config(marv_node_config *cfg)
     return rc;
 }
 
+static uint32_t ms_boot(marv_node *n, uint64_t t);
+static void clock_start(marv_node_ms_clock *c, uint64_t origin_us);
+
 /* ------------------------------------------------------------------------ outbox */
 static void push(marv_node *n, const marv_can_frame *f)
 {
@@ -107,7 +110,7 @@ static void push_heartbeat(marv_node *n, uint64_t now_us)
     marv_can_frame f;
     hb.node_id = MARV_PROTO_NODE_CONTROLLER;
     hb.state = heartbeat_state(n);
-    hb.uptime_ms = (uint32_t)((now_us - n->boot_us) / US_PER_MS);
+    hb.uptime_ms = ms_boot(n, now_us);
     hb.counter = n->c_hb;
     n->c_hb = marv_proto_counter_next(n->c_hb);
     if (marv_proto_pack_heartbeat(&hb, &f) == MARV_OK) {
@@ -186,6 +189,7 @@ int marv_node_init(marv_node *node, const marv_node_config *cfg, uint64_t now_us
     node->period_us = node->cfg.ctrl.period_ms * US_PER_MS;
     node->boot_us = now_us;
     node->last_rx_us = now_us;
+    clock_start(&node->clk_boot, now_us);
     node->next_hb_us = now_us; /* a BOOT heartbeat at the first poll */
     node->st.state = MARV_NODE_WAITING;
     node->st.ctrl_rc = MARV_OK;
@@ -202,19 +206,46 @@ static void latch_stop(marv_node *n, uint8_t source)
     }
 }
 
-/* Milliseconds of the checkers' clock (since init) and of the controller's (since the epoch;
- * 0 before the start). */
-static uint32_t ms_boot(const marv_node *n, uint64_t t)
+/* floor((t - origin) / 1000) modulo 2^32 with 32-bit divisions: t - base stays below 2^31 us
+ * (the base moves forward by whole milliseconds when it gets there, a 64-bit division once in
+ * ~35 minutes); a time before the base (not expected: every time passed in is at least the
+ * one that set the base) takes the exact 64-bit way. */
+static uint32_t clock_ms(marv_node_ms_clock *c, uint64_t t)
 {
-    return t > n->boot_us ? (uint32_t)((t - n->boot_us) / US_PER_MS) : 0u;
+    uint64_t d;
+    if (t < c->base_us) {
+        const uint64_t back = c->base_us - t;
+        return c->base_ms - (uint32_t)((back + (US_PER_MS - 1u)) / US_PER_MS);
+    }
+    d = t - c->base_us;
+    if (d >= 0x80000000u) {
+        const uint64_t whole = d / US_PER_MS;
+        c->base_us += whole * US_PER_MS;
+        c->base_ms += (uint32_t)whole;
+        d = t - c->base_us;
+    }
+    return c->base_ms + (uint32_t)d / US_PER_MS;
 }
 
-static uint32_t ms_epoch(const marv_node *n, uint64_t t)
+static void clock_start(marv_node_ms_clock *c, uint64_t origin_us)
+{
+    c->base_us = origin_us;
+    c->base_ms = 0u;
+}
+
+/* Milliseconds of the checkers' clock (since init) and of the controller's (since the epoch;
+ * 0 before the start). */
+static uint32_t ms_boot(marv_node *n, uint64_t t)
+{
+    return t > n->boot_us ? clock_ms(&n->clk_boot, t) : 0u;
+}
+
+static uint32_t ms_epoch(marv_node *n, uint64_t t)
 {
     if (n->st.state != MARV_NODE_RUNNING || t <= n->st.epoch_us) {
         return 0u;
     }
-    return (uint32_t)((t - n->st.epoch_us) / US_PER_MS);
+    return clock_ms(&n->clk_epoch, t);
 }
 
 static uint32_t sample_ms(marv_node *n, marv_proto_stamper *s, const marv_can_frame *f,
@@ -346,6 +377,7 @@ static void start_clock(marv_node *n, uint64_t now_us)
 {
     int rc;
     n->st.epoch_us = now_us;
+    clock_start(&n->clk_epoch, now_us);
     n->k = 0u;
     n->odom_ms = n->hitch_ms = 0u;
     (void)marv_proto_stamper_init_default(&n->st_odom, MARV_PROTO_ID_WHEEL_ODOM);

@@ -303,6 +303,33 @@ START_TEST(test_boot_heartbeats_and_startup_timeout)
 }
 END_TEST
 
+/* The millisecond clocks over long runs: uptime in the heartbeat exact after 5 h (beyond the
+ * 2^32 us of a 32-bit microsecond count) and modulo 2^32 ms after 60 days. */
+START_TEST(test_uptime_long_run)
+{
+    marv_node_config cfg;
+    marv_can_frame out[8];
+    uint64_t next;
+    const uint64_t t0 = 1000000000000ull; /* any origin */
+    const uint64_t h = 3600000000ull;
+    int k;
+    node_cfg(&cfg);
+    start_node(&cfg, t0);
+    ck_assert_int_eq(marv_node_poll(&g_node, t0, out, 8u, &next), 1);
+    ck_assert_uint_eq(hb_of(&(out_rec){t0, out[0]}).uptime_ms, 0u);
+    k = marv_node_poll(&g_node, t0 + 2u * h + 777u, out, 8u, &next);
+    ck_assert_int_eq(k, 1);
+    ck_assert_uint_eq(hb_of(&(out_rec){0u, out[0]}).uptime_ms, 7200000u);
+    k = marv_node_poll(&g_node, t0 + 5u * h + 1999u, out, 8u, &next);
+    ck_assert_int_eq(k, 1);
+    ck_assert_uint_eq(hb_of(&(out_rec){0u, out[0]}).uptime_ms, 18000001u);
+    k = marv_node_poll(&g_node, t0 + 60u * 24u * h + 5000u, out, 8u, &next);
+    ck_assert_int_eq(k, 1);
+    /* 60 days = 5,184,000,000 ms; modulo 2^32 = 889,032,704; + 5 ms */
+    ck_assert_uint_eq(hb_of(&(out_rec){0u, out[0]}).uptime_ms, 889032709u);
+}
+END_TEST
+
 /* ----------------------------------------------------------------- the synchronised schedule */
 START_TEST(test_lock_and_sync_schedule)
 {
@@ -815,6 +842,7 @@ static Suite *suite(void)
     tcase_add_test(tc, test_init_rejects);
     tcase_add_test(tc, test_protocol_facts_applied);
     tcase_add_test(tc, test_boot_heartbeats_and_startup_timeout);
+    tcase_add_test(tc, test_uptime_long_run);
     tcase_add_test(tc, test_lock_and_sync_schedule);
     tcase_add_test(tc, test_window_lead);
     tcase_add_test(tc, test_free_running);

@@ -59,6 +59,41 @@ START_TEST(test_crc_check_value)
 }
 END_TEST
 
+/* The table-driven CRC against the definition, shifted bit by bit (written here, MSB first,
+ * polynomial 0x1D, init 0xFF, xorout 0xFF), on every single byte and on random messages. */
+static uint8_t crc_bitwise(const uint8_t *d, size_t n)
+{
+    unsigned crc = 0xFFu, b;
+    size_t i;
+    for (i = 0u; i < n; ++i) {
+        crc ^= d[i];
+        for (b = 0u; b < 8u; ++b) {
+            crc = (crc & 0x80u) ? ((crc << 1) ^ 0x1Du) & 0xFFu : (crc << 1) & 0xFFu;
+        }
+    }
+    return (uint8_t)(crc ^ 0xFFu);
+}
+
+START_TEST(test_crc_table_matches_definition)
+{
+    uint8_t msg[16];
+    int k, v;
+    for (v = 0; v < 256; ++v) {
+        msg[0] = (uint8_t)v;
+        ck_assert_uint_eq(marv_crc8_j1850(msg, 1u), crc_bitwise(msg, 1u));
+    }
+    rng_state = 0x5EEDu;
+    for (k = 0; k < 5000; ++k) {
+        const size_t n = (size_t)(rnd() % 16u);
+        size_t i;
+        for (i = 0u; i < n; ++i) {
+            msg[i] = (uint8_t)rnd();
+        }
+        EXPECT_EQ(marv_crc8_j1850(msg, n), crc_bitwise(msg, n));
+    }
+}
+END_TEST
+
 START_TEST(test_crc_residue)
 {
     /* Catalogue residue 0xC4 (register before the final XOR) for a message followed by its
@@ -935,6 +970,7 @@ static Suite *protocol_suite(void)
     Suite *s = suite_create("protocol");
     TCase *tc = tcase_create("core");
     tcase_add_test(tc, test_crc_check_value);
+    tcase_add_test(tc, test_crc_table_matches_definition);
     tcase_add_test(tc, test_crc_residue);
     tcase_add_test(tc, test_crc_autosar_vectors);
     tcase_add_test(tc, test_frame_crc_includes_id);

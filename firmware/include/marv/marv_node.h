@@ -122,6 +122,13 @@ typedef struct {
     uint64_t last_step_us;     /**< when the last step ran */
 } marv_node_status;
 
+/** A millisecond clock over the node's microseconds: floor((t - origin) / 1000) modulo 2^32,
+ *  with 32-bit divisions only (the base moves forward in whole milliseconds every ~35 min). */
+typedef struct {
+    uint64_t base_us;
+    uint32_t base_ms;
+} marv_node_ms_clock;
+
 /** The node. All fields are private except through the accessors below; the caller owns it. */
 typedef struct {
     marv_node_config cfg;
@@ -137,6 +144,7 @@ typedef struct {
     uint32_t n_odom, n_hitch;          /**< accepted frames */
     uint32_t lock_n_odom, lock_n_hitch;
     uint64_t last_rx_us;               /**< the receive clock never goes backwards */
+    marv_node_ms_clock clk_boot, clk_epoch; /**< checkers' ms (from init), controller's ms */
     uint32_t ticks[2], hitch[MARV_MAX_TRAILERS + 1];
     uint32_t odom_ms, hitch_ms;        /**< sample times (controller clock) */
     uint8_t have_odom, have_hitch, new_odom, new_hitch;

@@ -1,4 +1,4 @@
-/* marv_mission_gen MISSION.json [--case NAME] --out FILE.c [--name SYMBOL]
+/* marv_mission_gen MISSION.json [--case NAME] [--method M] --out FILE.c [--name SYMBOL]
  *
  * Parses and checks one mission (a mission or a scenario file; the simulator-only keys of a
  * scenario are skipped), runs the core's own checks on it, and writes a C99 source that
@@ -15,7 +15,7 @@
 #include "marv_mission/mission.h"
 
 static const char usage[] =
-    "usage: marv_mission_gen MISSION.json [--case NAME] --out FILE.c [--name SYMBOL]\n"
+    "usage: marv_mission_gen MISSION.json [--case NAME] [--method M] --out FILE.c [--name SYMBOL]\n"
     "Writes FILE.c defining `const marv_mission_params SYMBOL` (default SYMBOL:\n"
     "marv_mission_data) from one case of a mission or scenario file (default: the first).\n"
     "exit: 0 written, 1 cannot write FILE.c, 2 bad usage or bad mission\n";
@@ -279,6 +279,7 @@ static void write_source(FILE *f, const marv_mission_params *p, const char *symb
 int main(int argc, char **argv)
 {
     const char *file = NULL, *case_name = NULL, *out = NULL, *symbol = "marv_mission_data";
+    const char *method = NULL;
     static marv_mission m;
     marv_mission_params p;
     char err[1024];
@@ -293,6 +294,8 @@ int main(int argc, char **argv)
             return 0;
         } else if (strcmp(a, "--case") == 0 && has_val) {
             case_name = argv[++i];
+        } else if (strcmp(a, "--method") == 0 && has_val) {
+            method = argv[++i];
         } else if (strcmp(a, "--out") == 0 && has_val) {
             out = argv[++i];
         } else if (strcmp(a, "--name") == 0 && has_val) {
@@ -319,6 +322,10 @@ int main(int argc, char **argv)
     rc = marv_mission_load_file(file, case_name, &m, err, sizeof(err));
     if (rc != 0) {
         fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    if (method != NULL && marv_mission_apply_method(&m, method) != 0) {
+        fprintf(stderr, "marv_mission_gen: --method: unknown method '%s'\n", method);
         return 2;
     }
     if (marv_mission_core_check(&m, file, NULL, err, sizeof(err)) != 0) {

@@ -32,8 +32,15 @@ void marv_port_init(void);
 /** Milliseconds since marv_port_init(). */
 uint32_t marv_port_millis(void);
 
-/** SysTick clock ticks since marv_port_init() (coherent read across the 1 ms reload). */
+/** SysTick clock ticks since marv_port_init() (coherent read across the 1 ms reload; never
+ *  earlier than the previous reading, also where the reload's interrupt is still pending). */
 uint64_t marv_port_clock(void);
+
+/** Microseconds since marv_port_init() (no 64-bit division). */
+uint64_t marv_port_micros(void);
+
+/** marv_port_clock() and, in *us (may be NULL), the microseconds of the same reading. */
+uint64_t marv_port_clock_us(uint64_t *us);
 
 /** Sleep until the next interrupt (WFI). */
 void marv_port_idle(void);

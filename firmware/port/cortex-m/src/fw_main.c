@@ -14,7 +14,8 @@
  * clock ticks of each step (the sensor frames that completed its pair: SLCAN decoding and
  * marv_node_on_frame; the step in marv_node_poll; its frames out: packing, SLCAN formatting,
  * the UART queue) and of each whole control period (everything the processor did but sleep);
- * under qemu -icount shift=0 a tick is MARV_NS_PER_TICK instructions. The stack's high-water
+ * under qemu -icount shift=0 a tick is 1e9 / MARV_BOARD_CPU_HZ instructions (the figures are
+ * printed in instructions). The stack's high-water
  * mark. The image ends (semihosting exit, status 0) when the mission is over; status 3 when
  * the mission was rejected, 4 when the bus could not be set up.
  */
@@ -28,15 +29,16 @@
 #include "marv_port.h"
 #include "marv_semihost.h"
 
-#define NS_PER_TICK (1000000000u / (uint32_t)MARV_BOARD_CPU_HZ)
-#define TICKS_PER_US ((uint32_t)MARV_BOARD_CPU_HZ / 1000000u)
+/* nanoseconds per SysTick tick = instructions per tick under qemu -icount shift=0: 40 on the
+ * 25-MHz MPS2, 62.5 on the 16-MHz nRF51 (so: ticks * 1e9 / HZ, not ticks * an integer) */
+#define TICKS_TO_INSN(t) ((uint64_t)(t) * 1000000000u / (uint64_t)MARV_BOARD_CPU_HZ)
 #define STATS_EVERY_US 10000000u
 
 /* A histogram of step costs for the percentiles: 128 bins of HIST_W ticks. */
 #if defined(__ARM_ARCH_6M__)
 #define HIST_W 64u /* 4,000 instructions on the 16-MHz nRF51 (soft float) */
 #else
-#define HIST_W 4u  /* 160 instructions on the 25-MHz MPS2 */
+#define HIST_W 8u  /* 320 instructions on the 25-MHz MPS2 */
 #endif
 #define HIST_N 128u
 
@@ -51,14 +53,17 @@ typedef struct {
     cost_stats step, period;
     uint32_t odom_ticks, hitch_ticks; /* receive cost of the newest sensor frames */
     uint64_t period_busy;             /* ticks busy since the last step */
+    uint64_t sum_in, sum_poll, sum_out; /* the parts of the step figure, summed over steps */
     uint32_t last_steps;
     uint32_t rx_frames, rx_ignored, tx_frames, tx_busy, tx_closed, tx_dropped;
     uintptr_t stack_ref;
 } fw_state;
 
 static fw_state g_fw;
+/* The node's configuration is needed once, at init: not on the stack (it is ~0.8 kB). */
+static marv_node_config g_cfg;
 
-static uint64_t now_us(void) { return marv_port_clock() / TICKS_PER_US; }
+static uint64_t now_us(void) { return marv_port_micros(); }
 
 static void cost_add(cost_stats *c, uint32_t ticks)
 {
@@ -87,10 +92,15 @@ static uint32_t cost_pct(const cost_stats *c, uint32_t p)
     for (i = 0u; i < HIST_N; ++i) {
         acc += c->hist[i];
         if (acc >= want && want > 0u) {
-            return (i + 1u) * HIST_W * NS_PER_TICK;
+            return (uint32_t)TICKS_TO_INSN((i + 1u) * HIST_W);
         }
     }
-    return c->max * NS_PER_TICK;
+    return (uint32_t)TICKS_TO_INSN(c->max);
+}
+
+static uint32_t mean_insn(uint64_t sum_ticks, uint32_t n)
+{
+    return n ? (uint32_t)(TICKS_TO_INSN(sum_ticks) / n) : 0u;
 }
 
 static void put_cost(marv_line *l, const char *name, const cost_stats *c)
@@ -98,7 +108,7 @@ static void put_cost(marv_line *l, const char *name, const cost_stats *c)
     marv_line_str(l, " ");
     marv_line_str(l, name);
     marv_line_str(l, "_insn_mean=");
-    marv_line_u32(l, c->n ? (uint32_t)(c->sum * NS_PER_TICK / c->n) : 0u);
+    marv_line_u32(l, mean_insn(c->sum, c->n));
     marv_line_str(l, " ");
     marv_line_str(l, name);
     marv_line_str(l, "_insn_p50=");
@@ -110,7 +120,7 @@ static void put_cost(marv_line *l, const char *name, const cost_stats *c)
     marv_line_str(l, " ");
     marv_line_str(l, name);
     marv_line_str(l, "_insn_max=");
-    marv_line_u32(l, c->max * NS_PER_TICK);
+    marv_line_u32(l, (uint32_t)TICKS_TO_INSN(c->max));
 }
 
 static void report(const char *kind)
@@ -165,9 +175,18 @@ static void report(const char *kind)
     marv_line_flush(&l);
     marv_line_str(&l, "marv_fw: ");
     marv_line_str(&l, kind);
-    marv_line_str(&l, ": ns_per_tick=");
-    marv_line_u32(&l, NS_PER_TICK);
+    marv_line_str(&l, ": cpu_hz=");
+    marv_line_u32(&l, (uint32_t)MARV_BOARD_CPU_HZ);
     put_cost(&l, "step", &g_fw.step);
+    marv_line_flush(&l);
+    marv_line_str(&l, "marv_fw: ");
+    marv_line_str(&l, kind);
+    marv_line_str(&l, ": step_in_insn_mean=");
+    marv_line_u32(&l, mean_insn(g_fw.sum_in, g_fw.step.n));
+    marv_line_str(&l, " step_node_insn_mean=");
+    marv_line_u32(&l, mean_insn(g_fw.sum_poll, g_fw.step.n));
+    marv_line_str(&l, " step_out_insn_mean=");
+    marv_line_u32(&l, mean_insn(g_fw.sum_out, g_fw.step.n));
     marv_line_flush(&l);
     marv_line_str(&l, "marv_fw: ");
     marv_line_str(&l, kind);
@@ -208,7 +227,8 @@ static void receive_all(void)
     for (;;) {
         marv_can_hal_frame hf;
         marv_can_frame f;
-        const uint64_t t0 = marv_port_clock();
+        uint64_t t0_us;
+        const uint64_t t0 = marv_port_clock_us(&t0_us);
         int rc;
         if (marv_can_receive(&hf, 0u) != MARV_CAN_OK) {
             return;
@@ -221,7 +241,7 @@ static void receive_all(void)
         f.id = hf.id;
         f.len = hf.dlc;
         memcpy(f.data, hf.data, sizeof(f.data));
-        rc = marv_node_on_frame(&g_fw.node, &f, t0 / TICKS_PER_US);
+        rc = marv_node_on_frame(&g_fw.node, &f, t0_us);
         if (rc == MARV_OK) {
             const uint32_t cost = (uint32_t)(marv_port_clock() - t0);
             if (f.id == MARV_PROTO_ID_WHEEL_ODOM) {
@@ -243,7 +263,6 @@ static void send_all(const marv_can_frame *out, int n)
         hf.id = out[i].id;
         hf.dlc = out[i].len;
         memcpy(hf.data, out[i].data, sizeof(hf.data));
-        marv_fw_partner_on_tx(&out[i]);
         rc = marv_can_send(&hf);
         if (rc == MARV_CAN_OK) {
             g_fw.tx_frames++;
@@ -259,16 +278,15 @@ static void send_all(const marv_can_frame *out, int n)
 
 int main(void)
 {
-    marv_node_config cfg;
     marv_can_config cc;
     uint64_t next_report;
     int rc;
 
     marv_port_init();
     g_fw.stack_ref = marv_port_stack_paint();
-    rc = configure(&cfg);
+    rc = configure(&g_cfg);
     if (rc == MARV_OK) {
-        rc = marv_node_init(&g_fw.node, &cfg, now_us());
+        rc = marv_node_init(&g_fw.node, &g_cfg, now_us());
     }
     if (rc != MARV_OK) {
         marv_line l;
@@ -298,21 +316,31 @@ int main(void)
     next_report = now_us() + STATS_EVERY_US;
     for (;;) {
         marv_can_frame out[MARV_NODE_OUTBOX];
-        uint64_t next = 0u, t_wake = marv_port_clock(), t_poll, t_done;
+        uint64_t next = 0u, t_wake_us, t_poll_us, t_done_us;
+        const uint64_t t_wake = marv_port_clock_us(&t_wake_us);
+        uint64_t t_poll, t_sent, t_done;
         const marv_node_status *st = marv_node_get_status(&g_fw.node);
-        int n;
-        marv_fw_partner_poll(t_wake / TICKS_PER_US);
+        int n, i;
+        marv_fw_partner_poll(t_wake_us);
         receive_all();
-        t_poll = marv_port_clock();
-        n = marv_node_poll(&g_fw.node, t_poll / TICKS_PER_US, out, MARV_NODE_OUTBOX, &next);
+        t_poll = marv_port_clock_us(&t_poll_us);
+        n = marv_node_poll(&g_fw.node, t_poll_us, out, MARV_NODE_OUTBOX, &next);
+        t_sent = marv_port_clock();
         if (n > 0) {
             send_all(out, n);
         }
-        t_done = marv_port_clock();
+        t_done = marv_port_clock_us(&t_done_us);
+        for (i = 0; i < n; ++i) {
+            marv_fw_partner_on_tx(&out[i]); /* the loopback partner's work is not the node's */
+        }
         g_fw.period_busy += t_done - t_wake;
         if (st->steps != g_fw.last_steps) {
-            /* a step ran: its pair in, the step, its frames out */
-            cost_add(&g_fw.step, (uint32_t)(t_done - t_poll) + g_fw.odom_ticks + g_fw.hitch_ticks);
+            /* a step ran: its pair in, the step (with packing its frames), its frames out */
+            const uint32_t in = g_fw.odom_ticks + g_fw.hitch_ticks;
+            cost_add(&g_fw.step, (uint32_t)(t_done - t_poll) + in);
+            g_fw.sum_in += in;
+            g_fw.sum_poll += t_sent - t_poll;
+            g_fw.sum_out += t_done - t_sent;
             if (g_fw.last_steps > 0u) {
                 cost_add(&g_fw.period, (uint32_t)g_fw.period_busy);
             }
@@ -328,11 +356,11 @@ int main(void)
             }
             return MARV_FW_EXIT_OK;
         }
-        if (t_done / TICKS_PER_US >= next_report) {
+        if (t_done_us >= next_report) {
             report("stats");
             next_report += STATS_EVERY_US;
         }
-        if (next > t_done / TICKS_PER_US && !marv_fw_partner_pending()) {
+        if (next > t_done_us && !marv_fw_partner_pending()) {
             marv_port_idle(); /* a UART byte, or the next SysTick (1 ms) */
         }
     }

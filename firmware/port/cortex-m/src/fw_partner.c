@@ -23,6 +23,7 @@ typedef struct {
     uint8_t valid;
     uint8_t c_odom, c_hitch;
     uint32_t injected, refused;
+    marv_real track, u_max, w_max; /* the drive clamps u and w to its limits (0: none) */
 } partner;
 
 static partner g_p;
@@ -36,6 +37,9 @@ void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
     g_p.next_us = now_us + SENSOR_PERIOD_US;
     g_p.ticks_per_m = marv_div((marv_real)m->calib.wheel_ticks_per_rev,
                                MARV_TWO_PI * m->chain.wheel_radius_m, MARV_R(0.0));
+    g_p.track = m->chain.track_m;
+    g_p.u_max = m->limits.u_enabled ? m->limits.u_max_mps : MARV_R(0.0);
+    g_p.w_max = m->limits.w_enabled ? m->limits.w_max_rps : MARV_R(0.0);
     g_p.ticks_left = 1000u;
     g_p.ticks_right = 1000u;
     for (i = 1; i <= n && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
@@ -107,8 +111,19 @@ void marv_fw_partner_on_tx(const marv_can_frame *f)
 {
     marv_msg_wheel_cmd c;
     if (f->id == MARV_PROTO_ID_WHEEL_CMD && marv_proto_unpack_wheel_cmd(f, &c) == MARV_OK) {
-        g_p.v_left = c.enable ? (marv_real)c.left_mm_s * MARV_R(0.001) : MARV_R(0.0);
-        g_p.v_right = c.enable ? (marv_real)c.right_mm_s * MARV_R(0.001) : MARV_R(0.0);
+        const marv_real vl = c.enable ? (marv_real)c.left_mm_s * MARV_R(0.001) : MARV_R(0.0);
+        const marv_real vr = c.enable ? (marv_real)c.right_mm_s * MARV_R(0.001) : MARV_R(0.0);
+        marv_real u = MARV_R(0.5) * (vl + vr);
+        marv_real w = marv_div(vr - vl, g_p.track, MARV_R(0.0));
+        /* as the drive does: each of u and w clamped to its limit on its own */
+        if (g_p.u_max > MARV_R(0.0)) {
+            u = marv_clamp(u, -g_p.u_max, g_p.u_max);
+        }
+        if (g_p.w_max > MARV_R(0.0)) {
+            w = marv_clamp(w, -g_p.w_max, g_p.w_max);
+        }
+        g_p.v_left = u - MARV_R(0.5) * w * g_p.track;
+        g_p.v_right = u + MARV_R(0.5) * w * g_p.track;
     }
 }
 

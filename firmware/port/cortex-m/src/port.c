@@ -7,6 +7,8 @@
 #define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
 #define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
 #define SCB_SHPR3 (*(volatile uint32_t *)0xE000ED20u)
+#define SCB_ICSR (*(volatile uint32_t *)0xE000ED04u)
+#define SCB_ICSR_PENDSTSET 0x04000000u /* SysTick exception pending */
 
 #define SYST_CSR_ENABLE 0x1u
 #define SYST_CSR_TICKINT 0x2u
@@ -22,15 +24,21 @@ extern uint32_t __stack_top__;
 void SysTick_Handler(void);
 
 static volatile uint32_t g_millis;
+static volatile uint32_t g_millis_hi; /* wraps of g_millis (every 49.7 days) */
 
 void SysTick_Handler(void)
 {
-    g_millis = g_millis + 1u;
+    const uint32_t m = g_millis + 1u;
+    if (m == 0u) {
+        g_millis_hi = g_millis_hi + 1u;
+    }
+    g_millis = m;
 }
 
 void marv_port_init(void)
 {
     g_millis = 0u;
+    g_millis_hi = 0u;
     SYST_CSR = 0u;
     SYST_RVR = TICKS_PER_MS - 1u;
     SYST_CVR = 0u;
@@ -44,15 +52,78 @@ uint32_t marv_port_millis(void)
     return g_millis;
 }
 
-uint64_t marv_port_clock(void)
+/* The last reading (main loop only): a wrap of the counter whose interrupt has not been taken
+ * yet shows as a count above the last one within the same millisecond. */
+static uint32_t g_last_ms, g_last_cvr, g_wrapped_ms;
+static uint8_t g_wrapped;
+static uint64_t g_last_ms64;
+static uint32_t g_last_elapsed;
+
+/* Milliseconds (64 bit) and the SysTick ticks elapsed in the current millisecond, never
+ * earlier than the previous reading. */
+static void read_time(uint64_t *ms64, uint32_t *elapsed)
 {
-    uint32_t ms, cvr;
+    uint32_t ms, hi, cvr, pend, el;
+    uint64_t m;
     do {
+        hi = g_millis_hi;
         ms = g_millis;
         cvr = SYST_CVR;
-    } while (ms != g_millis); /* a reload (and its interrupt) in between: read again */
-    /* The counter runs down from TICKS_PER_MS - 1 to 0; elapsed in this ms = RVR - CVR. */
-    return (uint64_t)ms * TICKS_PER_MS + (uint64_t)(TICKS_PER_MS - 1u - cvr);
+    } while (ms != g_millis || hi != g_millis_hi); /* the interrupt ran in between */
+    pend = SCB_ICSR & SCB_ICSR_PENDSTSET;
+    m = ((uint64_t)hi << 32) | ms;
+    /* The counter runs down from TICKS_PER_MS - 1 to 0 and reloads; the interrupt that counts
+     * the millisecond may not have been taken yet (it is pending, or qemu's timer model shows
+     * the reloaded count before it raises the exception). Either way that reading belongs to
+     * the next millisecond. */
+    if (g_wrapped && g_wrapped_ms == ms) {
+        m += 1u;
+    } else if ((pend != 0u && cvr > TICKS_PER_MS / 2u) ||
+               (ms == g_last_ms && cvr > g_last_cvr)) {
+        g_wrapped = 1u;
+        g_wrapped_ms = ms;
+        m += 1u;
+    } else {
+        g_wrapped = 0u;
+        g_last_ms = ms;
+        g_last_cvr = cvr;
+    }
+    el = TICKS_PER_MS - 1u - cvr;
+    if (m < g_last_ms64 || (m == g_last_ms64 && el < g_last_elapsed)) {
+        m = g_last_ms64; /* never backwards */
+        el = g_last_elapsed;
+    }
+    g_last_ms64 = m;
+    g_last_elapsed = el;
+    *ms64 = m;
+    *elapsed = el;
+}
+
+uint64_t marv_port_clock(void)
+{
+    uint64_t ms;
+    uint32_t el;
+    read_time(&ms, &el);
+    return ms * TICKS_PER_MS + el;
+}
+
+uint64_t marv_port_clock_us(uint64_t *us)
+{
+    uint64_t ms;
+    uint32_t el;
+    read_time(&ms, &el);
+    if (us != 0) {
+        *us = ms * 1000u + el / (TICKS_PER_MS / 1000u);
+    }
+    return ms * TICKS_PER_MS + el;
+}
+
+uint64_t marv_port_micros(void)
+{
+    uint64_t ms;
+    uint32_t el;
+    read_time(&ms, &el);
+    return ms * 1000u + el / (TICKS_PER_MS / 1000u);
 }
 
 void marv_port_idle(void)
