@@ -194,7 +194,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     int have_s1 = 0, rc, i, n, estop = 0, started = 0, line_closed = 0;
     uint8_t c_odom = 0, c_hitch = 0, c_hb = 0;
     double u_ref = 0.0, w_ref = 0.0, duration = sc->mission.duration_s;
-    int64_t t0, next, next_sensor, next_state, next_info, next_hb, next_path;
+    int64_t t0, t_wait0, next, next_sensor, next_state, next_info, next_hb, next_path;
     char *json = NULL;
     struct sigaction sa;
     uint32_t cmds_accepted = 0;
@@ -293,6 +293,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     memset(&st, 0, sizeof(st));
 
     t0 = mono_us();
+    t_wait0 = t0; /* t0 moves with the wait for the first command; this does not */
     io.t0_wall_us = wall_us();
     next = t0;
     next_sensor = next_state = next_info = next_hb = next_path = t0;
@@ -417,9 +418,9 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
                     break;
                 }
                 marv_sim_metrics_plant(&met, &pl, (double)opt->tick_ms * 1e-3);
-            } else if ((double)(now - t0) * 1e-6 > opt->startup_timeout_s) {
+            } else if ((double)(now - t_wait0) * 1e-6 > opt->startup_timeout_s) {
                 snprintf(err, errlen, "no valid WHEEL_CMD from the controller within %.0f s "
-                         "(is marv_controller running on this bus?)", opt->startup_timeout_s);
+                         "(is the controller running on this bus?)", opt->startup_timeout_s);
                 rc = MARV_SIM_LIVE_E_NO_CONTROLLER;
                 break;
             } else {

@@ -89,14 +89,16 @@ def build_image(target: Target, mission: str, case: str | None = None,
 
 
 def qemu_command(target: Target, image: Path) -> list[str]:
-    """qemu with the board's UART on a new pty. -icount shift=0: while the processor runs, guest
-    time advances one nanosecond per instruction, so the firmware's SysTick counts its own
-    instructions (the step costs it reports); while it sleeps in WFI, guest time follows the
-    host's clock (sleep=on, the default), so the 10 Hz loop keeps real time."""
+    """qemu with the board's UART on a new pty, in real time: guest time is the host's clock, so
+    the firmware's SysTick and the simulator's 50 Hz sensors share one time scale. (Not
+    -icount: there guest time advances one nanosecond per executed instruction while the
+    processor runs, but the host takes longer than that to emulate it, so the guest clock falls
+    behind the host's by the emulation overhead -- measured: 5 % with this firmware, enough to
+    change the closed loop; the instruction counts come from the loopback image instead, which
+    runs alone under -icount, see docs/microcontroller.md.)"""
     qemu = _tool("qemu-system-arm", "qemu-system-arm")
     return [qemu, "-M", target.board, "-nographic", "-monitor", "none", "-serial", "pty",
-            "-semihosting-config", "enable=on,target=native", "-icount", "shift=0",
-            "-kernel", str(image)]
+            "-semihosting-config", "enable=on,target=native", "-kernel", str(image)]
 
 
 class Qemu:
@@ -105,21 +107,22 @@ class Qemu:
     def __init__(self, target: Target, image: Path, out_file: Path) -> None:
         self.out_file = out_file
         self._out: IO[str] = out_file.open("w")
-        self.proc = subprocess.Popen(qemu_command(target, image), stdout=self._out,
-                                     stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
+        # qemu names its pty on stdout; the firmware's semihosting output goes to stderr
+        self.proc = subprocess.Popen(qemu_command(target, image), stdout=subprocess.PIPE,
+                                     stderr=self._out, stdin=subprocess.DEVNULL,
                                      text=True, start_new_session=True)
         self.pty = self._wait_pty(10.0)
-        assert self.proc.stderr is not None
-        self._drain = threading.Thread(target=self._copy_stderr, args=(self.proc.stderr,),
+        assert self.proc.stdout is not None
+        self._drain = threading.Thread(target=self._copy_stderr, args=(self.proc.stdout,),
                                        daemon=True)
         self._drain.start()
 
     def _wait_pty(self, timeout: float) -> str:
-        assert self.proc.stderr is not None
+        assert self.proc.stdout is not None
         deadline = time.monotonic() + timeout
         seen: list[str] = []
         while time.monotonic() < deadline:
-            line = self.proc.stderr.readline()
+            line = self.proc.stdout.readline()
             if not line:
                 break
             seen.append(line)
@@ -127,7 +130,8 @@ class Qemu:
             if m:
                 return m.group(1)
         self.stop()
-        raise FirmwareError("qemu did not open its serial pty: " + "".join(seen)[-600:])
+        raise FirmwareError("qemu did not open its serial pty: " + "".join(seen)[-300:] +
+                            self.out_file.read_text()[-300:])
 
     def _copy_stderr(self, stream: IO[str]) -> None:
         for line in stream:
@@ -160,20 +164,24 @@ STEP_RE = re.compile(r"^marv_fw: (?P<kind>stats|end): (?P<body>.*)$")
 
 
 def parse_stats(text: str) -> dict[str, Any]:
-    """The last `marv_fw: stats:` / `end:` line of the firmware's output as a dict
-    (key=value pairs)."""
+    """The firmware's last report (`marv_fw: stats: ...` every 10 s, `marv_fw: end: ...` at the
+    end; several lines, the first one with `board=`) as one dict of its key=value pairs."""
     last: dict[str, Any] = {}
+    cur: dict[str, Any] = {}
     for line in text.splitlines():
         m = STEP_RE.match(line.strip())
         if not m:
             continue
-        d: dict[str, Any] = {"kind": m.group("kind")}
-        for item in m.group("body").split():
+        body = m.group("body")
+        if "board=" in body:
+            if cur:
+                last = cur
+            cur = {"kind": m.group("kind")}
+        for item in body.split():
             if "=" in item:
                 k, v = item.split("=", 1)
                 try:
-                    d[k] = int(v)
+                    cur[k] = int(v)
                 except ValueError:
-                    d[k] = v
-        last = d
-    return last
+                    cur[k] = v
+    return cur or last

@@ -7,6 +7,9 @@
  * sends go to the host as frame lines while the channel is open. A board without a CAN
  * controller talks to the rest of the robot this way over a USB-serial link.
  *
+ * The channel starts open (MARV_SLCAN_DEV_START_OPEN): a host that sends no commands gets the
+ * frames at once; C / Sn / O from a host close and reopen it as on an adapter.
+ *
  * Receive: marv_can_receive() takes bytes out of the UART's receive ring, assembles lines,
  * answers commands at once, and returns the first frame that passes the acceptance filter.
  * Transmit: a frame line goes into the UART's transmit ring whole, or not at all
@@ -54,6 +57,10 @@ int marv_can_init(const marv_can_config *cfg)
         return MARV_CAN_E_HW;
     }
     dc.bitrate_code = code; /* a host may still send its own S command */
+    /* The serial line is this node's bus: frames flow from power-up, whether or not the
+     * host opens the channel (marv_sim live does not; slcand and python-can send C, Sn, O,
+     * which close and reopen it). */
+    dc.options |= MARV_SLCAN_DEV_START_OPEN;
     if (marv_slcan_device_init(&g_hal.dev, &dc) != MARV_OK) {
         return MARV_CAN_E_HW;
     }

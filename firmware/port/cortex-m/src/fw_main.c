@@ -14,9 +14,8 @@
  * clock ticks of each step (the sensor frames that completed its pair: SLCAN decoding and
  * marv_node_on_frame; the step in marv_node_poll; its frames out: packing, SLCAN formatting,
  * the UART queue) and of each whole control period (everything the processor did but sleep);
- * under qemu -icount shift=0 a tick is 1e9 / MARV_BOARD_CPU_HZ instructions (the figures are
- * printed in instructions). The stack's high-water
- * mark. The image ends (semihosting exit, status 0) when the mission is over; status 3 when
+ * printed in nanoseconds of the processor clock, which under qemu -icount shift=0 are
+ * executed instructions. The stack's high-water mark. The image ends (semihosting exit, status 0) when the mission is over; status 3 when
  * the mission was rejected, 4 when the bus could not be set up.
  */
 #include <stdint.h>
@@ -29,9 +28,11 @@
 #include "marv_port.h"
 #include "marv_semihost.h"
 
-/* nanoseconds per SysTick tick = instructions per tick under qemu -icount shift=0: 40 on the
- * 25-MHz MPS2, 62.5 on the 16-MHz nRF51 (so: ticks * 1e9 / HZ, not ticks * an integer) */
-#define TICKS_TO_INSN(t) ((uint64_t)(t) * 1000000000u / (uint64_t)MARV_BOARD_CPU_HZ)
+/* Figures are printed in nanoseconds of the processor clock (ticks * 1e9 / HZ: 40 ns per tick on
+ * the 25-MHz MPS2, 62.5 on the 16-MHz nRF51). Under qemu -icount shift=0 one nanosecond is one
+ * executed instruction (the loopback image's budget figures); in a real-time run it is
+ * emulated time, whatever the host took. */
+#define TICKS_TO_NS(t) ((uint64_t)(t) * 1000000000u / (uint64_t)MARV_BOARD_CPU_HZ)
 #define STATS_EVERY_US 10000000u
 
 /* A histogram of step costs for the percentiles: 128 bins of HIST_W ticks. */
@@ -92,35 +93,35 @@ static uint32_t cost_pct(const cost_stats *c, uint32_t p)
     for (i = 0u; i < HIST_N; ++i) {
         acc += c->hist[i];
         if (acc >= want && want > 0u) {
-            return (uint32_t)TICKS_TO_INSN((i + 1u) * HIST_W);
+            return (uint32_t)TICKS_TO_NS((i + 1u) * HIST_W);
         }
     }
-    return (uint32_t)TICKS_TO_INSN(c->max);
+    return (uint32_t)TICKS_TO_NS(c->max);
 }
 
-static uint32_t mean_insn(uint64_t sum_ticks, uint32_t n)
+static uint32_t mean_ns(uint64_t sum_ticks, uint32_t n)
 {
-    return n ? (uint32_t)(TICKS_TO_INSN(sum_ticks) / n) : 0u;
+    return n ? (uint32_t)(TICKS_TO_NS(sum_ticks) / n) : 0u;
 }
 
 static void put_cost(marv_line *l, const char *name, const cost_stats *c)
 {
     marv_line_str(l, " ");
     marv_line_str(l, name);
-    marv_line_str(l, "_insn_mean=");
-    marv_line_u32(l, mean_insn(c->sum, c->n));
+    marv_line_str(l, "_ns_mean=");
+    marv_line_u32(l, mean_ns(c->sum, c->n));
     marv_line_str(l, " ");
     marv_line_str(l, name);
-    marv_line_str(l, "_insn_p50=");
+    marv_line_str(l, "_ns_p50=");
     marv_line_u32(l, cost_pct(c, 50u));
     marv_line_str(l, " ");
     marv_line_str(l, name);
-    marv_line_str(l, "_insn_p99=");
+    marv_line_str(l, "_ns_p99=");
     marv_line_u32(l, cost_pct(c, 99u));
     marv_line_str(l, " ");
     marv_line_str(l, name);
-    marv_line_str(l, "_insn_max=");
-    marv_line_u32(l, (uint32_t)TICKS_TO_INSN(c->max));
+    marv_line_str(l, "_ns_max=");
+    marv_line_u32(l, (uint32_t)TICKS_TO_NS(c->max));
 }
 
 static void report(const char *kind)
@@ -181,12 +182,12 @@ static void report(const char *kind)
     marv_line_flush(&l);
     marv_line_str(&l, "marv_fw: ");
     marv_line_str(&l, kind);
-    marv_line_str(&l, ": step_in_insn_mean=");
-    marv_line_u32(&l, mean_insn(g_fw.sum_in, g_fw.step.n));
-    marv_line_str(&l, " step_node_insn_mean=");
-    marv_line_u32(&l, mean_insn(g_fw.sum_poll, g_fw.step.n));
-    marv_line_str(&l, " step_out_insn_mean=");
-    marv_line_u32(&l, mean_insn(g_fw.sum_out, g_fw.step.n));
+    marv_line_str(&l, ": step_in_ns_mean=");
+    marv_line_u32(&l, mean_ns(g_fw.sum_in, g_fw.step.n));
+    marv_line_str(&l, " step_node_ns_mean=");
+    marv_line_u32(&l, mean_ns(g_fw.sum_poll, g_fw.step.n));
+    marv_line_str(&l, " step_out_ns_mean=");
+    marv_line_u32(&l, mean_ns(g_fw.sum_out, g_fw.step.n));
     marv_line_flush(&l);
     marv_line_str(&l, "marv_fw: ");
     marv_line_str(&l, kind);

@@ -1,0 +1,106 @@
+"""Processor in the loop: the Cortex-M firmware marv_fw (built with the scenario's mission)
+runs in qemu-system-arm with its UART on a pty, and marv_sim live plays the robot on the other
+end of that serial line (SLCAN). `tools/marv run --controller qemu-m4` does it all; the result
+must match batch mode within the live tolerances (same jackknife outcome, max |gamma| within
+3 deg, final cross-track within 5 cm), with the same result JSON and LCM log as a run with the
+Linux controller. Real time: 30 s of run plus the firmware build (once)."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from marvtools import ROOT, build_dir, simrun
+
+SIM = build_dir() / "sim_host" / "marv_sim"
+HAVE_TOOLS = all(shutil.which(t) for t in ("arm-none-eabi-gcc", "qemu-system-arm"))
+pytestmark = [
+    pytest.mark.skipif(not SIM.exists(), reason="marv_sim not built"),
+    pytest.mark.skipif(not HAVE_TOOLS, reason="arm-none-eabi-gcc or qemu-system-arm missing "
+                                              "(Debian: gcc-arm-none-eabi, qemu-system-arm)"),
+]
+
+
+def private_lcm_url() -> str:
+    return f"udpm://239.255.76.67:{7500 + os.getpid() % 200}?ttl=0"
+
+
+def marv_run(*args: str, timeout: float = 400) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, MARV_NO_SETUP="1", PYTHONPATH=str(ROOT / "tools"))
+    return subprocess.run([sys.executable, "-m", "marvtools", "run", *args], capture_output=True,
+                          text=True, env=env, cwd=ROOT, timeout=timeout)
+
+
+def read_channels(path: Path) -> dict[str, int]:
+    import lcm
+
+    counts: dict[str, int] = {}
+    for ev in lcm.EventLog(str(path), "r"):
+        counts[ev.channel] = counts.get(ev.channel, 0) + 1
+    return counts
+
+
+def pil(tmp_path: Path, controller: str, duration: float) -> tuple[dict, dict]:
+    scen = json.loads((ROOT / "scenarios" / "paper_a_perp.json").read_text())
+    scen["duration_s"] = duration
+    path = tmp_path / "paper_a_perp.json"
+    path.write_text(json.dumps(scen))
+    r = marv_run(str(path), "--controller", controller, "--out", str(tmp_path / "run"),
+                 "--lcm", private_lcm_url())
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "paper_a_perp [paper]:" in r.stdout
+    live = json.loads((tmp_path / "run" / "result.json").read_text())
+    batch = simrun.run_case(str(path), 0, None)
+    return live, batch
+
+
+def check_matches_batch(live: dict, batch: dict, duration: float) -> None:
+    for key in simrun.RESULT_KEYS:
+        assert key in live
+    assert live["jackknife"] == batch["jackknife"], (live, batch)
+    for g_live, g_batch in zip(live["max_abs_gamma_deg"], batch["max_abs_gamma_deg"]):
+        assert abs(g_live - g_batch) <= 3.0, (live, batch)
+    assert abs(live["final_cross_track_m"] - batch["final_cross_track_m"]) <= 0.05, (live, batch)
+    assert live["sim_time_s"] == pytest.approx(duration, abs=0.05)
+
+
+def test_pil_cortex_m4_paper_a_perp_matches_batch(tmp_path: Path) -> None:
+    live, batch = pil(tmp_path, "qemu-m4", 30.0)
+    check_matches_batch(live, batch, 30.0)
+    assert live["controller"] == "qemu-m4"
+    # the drive took every command, none lost or rejected on the serial line
+    stats = live["bus_stats"]["wheel_cmd"]
+    assert stats["accepted"] >= 290                    # 10 Hz for 30 s
+    assert stats["bad_crc"] == stats["bad_len"] == stats["stale"] == stats["repeated"] == 0
+    # the firmware's own figures (semihosting): it stepped at 10 Hz on every sensor pair
+    fw = live["firmware"]
+    assert fw["board"] == "mps2-an386" and fw["steps"] >= 290
+    assert fw["odom_bad_crc"] == 0 and fw["rx_overruns"] == 0
+    assert fw["faults"] == 0
+    # the LCM log holds the run as a Linux-controller run's does
+    counts = read_channels(Path(live["log"]))
+    assert counts.get("MARV_STATE", 0) >= 50 * 29
+    assert counts.get("MARV_WHEEL_CMD", 0) >= 290
+    assert counts.get("MARV_CTRL_STATUS", 0) >= 290
+
+
+def test_pil_cortex_m0_keeps_real_time(tmp_path: Path) -> None:
+    """The M0+ image (soft float, ~240k instructions a step) under qemu: it keeps the 10 Hz
+    schedule and gives the batch result too."""
+    live, batch = pil(tmp_path, "qemu-m0", 20.0)
+    check_matches_batch(live, batch, 20.0)
+    fw = live["firmware"]
+    assert fw["board"] == "microbit" and fw["steps"] >= 190
+    assert fw["skipped_periods"] == 0
+
+
+def test_pil_rejects_other_buses(tmp_path: Path) -> None:
+    r = marv_run(str(ROOT / "scenarios" / "paper_a_perp.json"), "--controller", "qemu-m4",
+                 "--bus", "vcan0", "--out", str(tmp_path / "x"), timeout=60)
+    assert r.returncode == 2
+    assert "--bus must be auto or pty" in r.stderr
