@@ -54,3 +54,17 @@ foreach(pair ${_marv_cross_cpus})
   set_tests_properties(cross.${name}_slcan_echo PROPERTIES
     SKIP_RETURN_CODE 77 TIMEOUT 240 LABELS "cross")
 endforeach()
+
+# The controller firmware marv_fw (both cores): the image is a real node (node, protocol,
+# controller step linked, no allocator, .bin/.hex), and its loopback build runs the default
+# mission to the end without a fault under qemu. See run_fw.sh.
+foreach(pair ${_marv_cross_cpus})
+  string(REPLACE "=" ";" pair "${pair}")
+  list(GET pair 0 name)
+  list(GET pair 1 cpu)
+  add_test(NAME cross.${name}_fw
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_fw.sh
+      --cpu ${cpu} --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/fw-${name}
+      --cmake ${CMAKE_COMMAND} --generator ${CMAKE_GENERATOR})
+  set_tests_properties(cross.${name}_fw PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "cross")
+endforeach()
