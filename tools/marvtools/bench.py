@@ -197,6 +197,24 @@ def bench_cross() -> dict[str, Any] | None:
         return {"error": "budgets.py printed no JSON"}
 
 
+def bench_firmware() -> dict[str, Any]:
+    """The controller firmware's budgets per core (marvtools.firmware.budgets)."""
+    import shutil
+
+    from marvtools import firmware
+
+    out: dict[str, Any] = {}
+    if shutil.which("arm-none-eabi-gcc") is None or shutil.which("qemu-system-arm") is None:
+        return {"all": {"error": "arm-none-eabi-gcc or qemu-system-arm missing"}}
+    print("[bench] controller firmware marv_fw: sizes, node step under qemu -icount ...")
+    for name, target in firmware.TARGETS.items():
+        try:
+            out[name] = firmware.budgets(target)
+        except (firmware.FirmwareError, subprocess.SubprocessError) as e:
+            out[name] = {"error": str(e)}
+    return out
+
+
 def main(args: argparse.Namespace) -> int:
     figures: dict[str, Any] = {"host": os.uname().nodename, "cores": os.cpu_count(), "goals": GOALS}
     print("[bench] batch speed and controller step cost (release build) ...")
@@ -249,6 +267,20 @@ def main(args: argparse.Namespace) -> int:
                   f"instructions/step median {e.get('insn_per_step_median')} max after the first "
                   f"{e.get('insn_per_step_max_after_first')} (goal <= 10000 on M4F), replay max rel "
                   f"diff {e.get('replay', {}).get('max_rel_outputs')}")
+    figures["firmware"] = bench_firmware()
+    for name, e in figures["firmware"].items():
+        if "error" in e:
+            print(f"  marv_fw {name}: {e['error']}")
+            continue
+        goal = " (goals on the M4F: flash <= 49152 B, RAM <= 8192 B with the stack, node step " \
+               "<= 12000 instructions)" if name == "qemu-m4" else ""
+        print(f"  marv_fw {e['label']}: flash {e['flash_bytes']} B, RAM {e['ram_bytes']} B "
+              f"({e['static_ram_bytes']} static + {e['stack_reserved_bytes']} stack, "
+              f"{e['stack_used_bytes']} used); node step (pair in, control step, frames out) "
+              f"median {e['node_step_insn_p50']} mean {e['node_step_insn_mean']} p99 "
+              f"{e['node_step_insn_p99']} max {e['node_step_insn_max']} instructions over "
+              f"{e['steps']} steps (in {e['step_in_insn_mean']}, node {e['step_node_insn_mean']}, "
+              f"out {e['step_out_insn_mean']}); whole period mean {e['period_insn_mean']}{goal}")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(figures, indent=1) + "\n")

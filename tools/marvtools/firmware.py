@@ -185,3 +185,70 @@ def parse_stats(text: str) -> dict[str, Any]:
                 except ValueError:
                     cur[k] = v
     return cur or last
+
+
+# --------------------------------------------------------------------------------------------
+# budgets (tools/marv bench)
+
+FW_GOALS = {"flash_bytes": 48 * 1024, "ram_bytes": 8 * 1024, "node_step_insn": 12000}
+FLASH_SECTIONS = (".isr_vector", ".text", ".rodata", ".ARM.exidx", ".ARM.extab", ".data")
+RAM_SECTIONS = (".data", ".bss", ".stack")
+
+
+def section_sizes(elf: Path) -> dict[str, int]:
+    size = _tool("arm-none-eabi-size", "gcc-arm-none-eabi")
+    r = subprocess.run([size, "-A", str(elf)], capture_output=True, text=True, check=True)
+    out: dict[str, int] = {}
+    for line in r.stdout.splitlines():
+        parts = line.split()
+        if len(parts) >= 2 and parts[0].startswith(".") and parts[1].isdigit():
+            out[parts[0]] = int(parts[1])
+    return out
+
+
+def budgets(target: Target, mission: Path | None = None) -> dict[str, Any]:
+    """Flash and RAM of marv_fw.elf (the SLCAN firmware) and the node step's instructions from
+    its loopback image under qemu -icount shift=0,sleep=off (one instruction per nanosecond of
+    guest time; deterministic)."""
+    mission = mission or ROOT / "scenarios" / "paper_a_perp.json"
+    cmake = _tool("cmake", "cmake")
+    qemu = _tool("qemu-system-arm", "qemu-system-arm")
+    bdir = ROOT / "build" / f"fw-bench-{target.name}"
+    cfg = [cmake, "-S", str(ROOT), "-B", str(bdir),
+           f"-DCMAKE_TOOLCHAIN_FILE={ROOT / 'cmake' / 'arm-none-eabi.cmake'}",
+           f"-DMARV_ARM_CPU={target.cpu}", "-DCMAKE_BUILD_TYPE=RelWithDebInfo",
+           f"-DMARV_MISSION={mission}"]
+    if not (bdir / "CMakeCache.txt").exists() and shutil.which("ninja"):
+        cfg += ["-G", "Ninja"]
+    for cmd in (cfg, [cmake, "--build", str(bdir), "--target", "marv_fw", "marv_fw_loopback"]):
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            raise FirmwareError(f"firmware build for {target.name} failed: "
+                                f"{(r.stdout + r.stderr).strip()[-600:]}")
+    d = bdir / "firmware" / "port" / "cortex-m"
+    sec = section_sizes(d / "marv_fw.elf")
+    flash = sum(sec.get(s, 0) for s in FLASH_SECTIONS)
+    ram = sum(sec.get(s, 0) for s in RAM_SECTIONS)
+    t0 = time.monotonic()
+    r = subprocess.run([qemu, "-M", target.board, "-nographic", "-monitor", "none", "-serial",
+                        "null", "-semihosting-config", "enable=on,target=native", "-icount",
+                        "shift=0,sleep=off", "-kernel", str(d / "marv_fw_loopback.elf")],
+                       capture_output=True, text=True, timeout=300)
+    wall = time.monotonic() - t0
+    st = parse_stats(r.stdout + r.stderr)
+    res: dict[str, Any] = {
+        "target": target.name, "label": target.label, "mission": str(mission),
+        "flash_bytes": flash, "ram_bytes": ram, "stack_reserved_bytes": sec.get(".stack", 0),
+        "static_ram_bytes": sec.get(".data", 0) + sec.get(".bss", 0),
+        "sections": sec, "loopback_exit": r.returncode, "loopback_wall_s": round(wall, 2),
+        "steps": st.get("steps"), "faults": st.get("faults"),
+        "node_step_insn_mean": st.get("step_ns_mean"), "node_step_insn_p50": st.get("step_ns_p50"),
+        "node_step_insn_p99": st.get("step_ns_p99"), "node_step_insn_max": st.get("step_ns_max"),
+        "step_in_insn_mean": st.get("step_in_ns_mean"),
+        "step_node_insn_mean": st.get("step_node_ns_mean"),
+        "step_out_insn_mean": st.get("step_out_ns_mean"),
+        "period_insn_mean": st.get("period_ns_mean"), "stack_used_bytes": st.get("stack_bytes"),
+    }
+    if target.name == "qemu-m4":
+        res["goals"] = FW_GOALS
+    return res

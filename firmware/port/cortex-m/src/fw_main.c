@@ -44,6 +44,7 @@
 #define HIST_N 128u
 
 typedef struct {
+    uint32_t w; /* bin width, ticks (HIST_W for steps, 4 HIST_W for whole periods) */
     uint32_t n, min, max;
     uint64_t sum;
     uint16_t hist[HIST_N];
@@ -68,7 +69,7 @@ static uint64_t now_us(void) { return marv_port_micros(); }
 
 static void cost_add(cost_stats *c, uint32_t ticks)
 {
-    uint32_t bin = ticks / HIST_W;
+    uint32_t bin = ticks / c->w;
     if (c->n == 0u || ticks < c->min) {
         c->min = ticks;
     }
@@ -93,7 +94,7 @@ static uint32_t cost_pct(const cost_stats *c, uint32_t p)
     for (i = 0u; i < HIST_N; ++i) {
         acc += c->hist[i];
         if (acc >= want && want > 0u) {
-            return (uint32_t)TICKS_TO_NS((i + 1u) * HIST_W);
+            return (uint32_t)TICKS_TO_NS((i + 1u) * c->w);
         }
     }
     return (uint32_t)TICKS_TO_NS(c->max);
@@ -285,6 +286,8 @@ int main(void)
 
     marv_port_init();
     g_fw.stack_ref = marv_port_stack_paint();
+    g_fw.step.w = HIST_W;
+    g_fw.period.w = 4u * HIST_W;
     rc = configure(&g_cfg);
     if (rc == MARV_OK) {
         rc = marv_node_init(&g_fw.node, &g_cfg, now_us());
@@ -317,12 +320,13 @@ int main(void)
     next_report = now_us() + STATS_EVERY_US;
     for (;;) {
         marv_can_frame out[MARV_NODE_OUTBOX];
-        uint64_t next = 0u, t_wake_us, t_poll_us, t_done_us;
-        const uint64_t t_wake = marv_port_clock_us(&t_wake_us);
+        uint64_t next = 0u, t_poll_us, t_done_us, t_wake;
         uint64_t t_poll, t_sent, t_done;
         const marv_node_status *st = marv_node_get_status(&g_fw.node);
         int n, i;
-        marv_fw_partner_poll(t_wake_us);
+        /* the loopback partner's frames first, outside the measured work (not the node's) */
+        marv_fw_partner_poll(marv_port_micros());
+        t_wake = marv_port_clock();
         receive_all();
         t_poll = marv_port_clock_us(&t_poll_us);
         n = marv_node_poll(&g_fw.node, t_poll_us, out, MARV_NODE_OUTBOX, &next);

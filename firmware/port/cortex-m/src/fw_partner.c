@@ -1,10 +1,14 @@
 /* Scripted bus partner of the loopback build of marv_fw (see marv_fw.h): the robot's drive and
- * hitch encoders, reduced to what the node needs to run its mission without a host. Every
- * 20 ms it injects a WHEEL_ODOM (the wheel ticks of an ideal differential drive that follows
- * the node's newest enabled WHEEL_CMD) and a HITCH frame (every hitch at its calibrated zero:
- * the trailers straight) into the CAN emulator's receive queue, with their alive counters and
- * CRCs. Open loop in the trailers, so not a plant model: the simulator (sim_host) is the plant;
- * this only gives the node realistic work for its step-cost figures. */
+ * hitch encoders, reduced to what the node needs to run its mission without a host, so that
+ * its step-cost figures come from a realistic workload (a chain that moves as the commands
+ * say keeps the path tracker in its local search, as in a real run). Every 20 ms it injects a
+ * WHEEL_ODOM (the wheel ticks of a differential drive that follows the node's newest enabled
+ * WHEEL_CMD, u and w clamped to the mission's limits as the drive does, through the paper's
+ * first-order robot dynamics, eq. (12), with the mission's theta) and a HITCH
+ * frame (the hitch angles of the kinematic chain driven by that tractor motion, Euler steps of
+ * 4 ms, as encoder counts with the mission's zero offsets and signs), with their alive counters
+ * and CRCs. Not the judge: the simulator (sim_host) is the plant that proves the controller;
+ * this is a workload generator written apart from the core's chain model. */
 #include <string.h>
 
 #include "marv/marv_math.h"
@@ -19,11 +23,18 @@ typedef struct {
     marv_real v_left, v_right; /* m/s commanded (0 when disabled) */
     marv_real rem_left, rem_right;
     uint32_t ticks_left, ticks_right;
-    uint32_t hitch[MARV_PROTO_HITCH_MAX];
     uint8_t valid;
     uint8_t c_odom, c_hitch;
     uint32_t injected, refused;
     marv_real track, u_max, w_max; /* the drive clamps u and w to its limits (0: none) */
+    marv_real u_ref, w_ref;        /* the drive's set-points (clamped) */
+    marv_real u, w;                /* tractor velocities */
+    marv_real th[6];               /* eq. (12) model, theta1..6 */
+    int n;
+    marv_real L[MARV_MAX_TRAILERS + 1], Lh[MARV_MAX_TRAILERS + 1];
+    marv_real gamma[MARV_MAX_TRAILERS + 1];
+    int32_t zero[MARV_MAX_TRAILERS + 1], sign[MARV_MAX_TRAILERS + 1];
+    int32_t res;
 } partner;
 
 static partner g_p;
@@ -42,23 +53,73 @@ void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
     g_p.w_max = m->limits.w_enabled ? m->limits.w_max_rps : MARV_R(0.0);
     g_p.ticks_left = 1000u;
     g_p.ticks_right = 1000u;
+    g_p.n = n;
+    for (i = 0; i < 6; ++i) {
+        g_p.th[i] = m->theta[i];
+    }
+    g_p.res = (int32_t)m->calib.hitch_counts_per_rev;
     for (i = 1; i <= n && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
         /* the count at gamma = 0: the calibrated offset, in counts, modulo one revolution */
         int32_t z = marv_round_sat_i32(m->calib.hitch_offset_rad[i] / MARV_TWO_PI * res,
-                                       -16777216, 16777216);
-        const int32_t r = (int32_t)m->calib.hitch_counts_per_rev;
-        z %= r;
+                                       -16777216, 16777216) % g_p.res;
         if (z < 0) {
-            z += r;
+            z += g_p.res;
         }
-        g_p.hitch[i - 1] = (uint32_t)z;
+        g_p.zero[i] = z;
+        g_p.sign[i] = m->calib.hitch_sign[i] < 0 ? -1 : 1;
+        g_p.L[i] = m->chain.L[i];
+        g_p.Lh[i - 1] = m->chain.Lh[i - 1];
+        g_p.gamma[i] = m->start.gamma_rad[i];
         g_p.valid = (uint8_t)(g_p.valid | (1u << (i - 1)));
     }
 }
 
+/* The chain's hitch angles over dt: each trailer follows the hitch point Lh_{i-1} behind the
+ * axle of the element ahead (velocity u_{i-1} along it, -w_{i-1} Lh_{i-1} across):
+ * u_i = u_{i-1} cos g_i + w_{i-1} Lh_{i-1} sin g_i, w_i = (u_{i-1} sin g_i -
+ * w_{i-1} Lh_{i-1} cos g_i) / L_i, g_i' = w_{i-1} - w_i. */
+static void chain_step(marv_real dt)
+{
+    marv_real u, w;
+    int i;
+    /* the robot, eq. (12): u' = (t3 w^2 - t4 u + u_ref) / t1, w' = (-t5 u w - t6 w + w_ref) / t2 */
+    const marv_real du = marv_div(g_p.th[2] * g_p.w * g_p.w - g_p.th[3] * g_p.u + g_p.u_ref,
+                                  g_p.th[0], MARV_R(0.0));
+    const marv_real dw = marv_div(-g_p.th[4] * g_p.u * g_p.w - g_p.th[5] * g_p.w + g_p.w_ref,
+                                  g_p.th[1], MARV_R(0.0));
+    g_p.u += du * dt;
+    g_p.w += dw * dt;
+    g_p.v_left = g_p.u - MARV_R(0.5) * g_p.w * g_p.track;
+    g_p.v_right = g_p.u + MARV_R(0.5) * g_p.w * g_p.track;
+    u = g_p.u;
+    w = g_p.w;
+    for (i = 1; i <= g_p.n; ++i) {
+        marv_real s, c, ui, wi;
+        marv_sincos(g_p.gamma[i], &s, &c);
+        ui = u * c + w * g_p.Lh[i - 1] * s;
+        wi = marv_div(u * s - w * g_p.Lh[i - 1] * c, g_p.L[i], MARV_R(0.0));
+        g_p.gamma[i] = marv_wrap_angle(g_p.gamma[i] + (w - wi) * dt);
+        u = ui;
+        w = wi;
+    }
+}
+
+static uint32_t hitch_count(int i)
+{
+    const marv_real res = (marv_real)g_p.res;
+    int32_t c = g_p.zero[i] +
+                g_p.sign[i] * marv_round_sat_i32(g_p.gamma[i] / MARV_TWO_PI * res, -16777216,
+                                                 16777216);
+    c %= g_p.res;
+    if (c < 0) {
+        c += g_p.res;
+    }
+    return (uint32_t)c;
+}
+
 static uint32_t advance(uint32_t ticks, marv_real v, marv_real *rem)
 {
-    const marv_real d = v * MARV_R(0.02) * g_p.ticks_per_m + *rem;
+    const marv_real d = v * MARV_R(0.004) * g_p.ticks_per_m + *rem;
     const int32_t whole = marv_round_sat_i32(d, -1000000, 1000000);
     *rem = d - (marv_real)whole;
     return (ticks + (uint32_t)whole) & MARV_PROTO_TICKS_MASK;
@@ -84,8 +145,12 @@ void marv_fw_partner_poll(uint64_t now_us)
         marv_msg_wheel_odom od;
         marv_msg_hitch h;
         marv_can_frame f;
-        g_p.ticks_left = advance(g_p.ticks_left, g_p.v_left, &g_p.rem_left);
-        g_p.ticks_right = advance(g_p.ticks_right, g_p.v_right, &g_p.rem_right);
+        int i, sub;
+        for (sub = 0; sub < 5; ++sub) {
+            chain_step(MARV_R(0.004));
+            g_p.ticks_left = advance(g_p.ticks_left, g_p.v_left, &g_p.rem_left);
+            g_p.ticks_right = advance(g_p.ticks_right, g_p.v_right, &g_p.rem_right);
+        }
         memset(&od, 0, sizeof(od));
         od.left_ticks = g_p.ticks_left;
         od.right_ticks = g_p.ticks_right;
@@ -96,7 +161,9 @@ void marv_fw_partner_poll(uint64_t now_us)
             inject(&f);
         }
         memset(&h, 0, sizeof(h));
-        memcpy(h.count, g_p.hitch, sizeof(h.count));
+        for (i = 1; i <= g_p.n && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
+            h.count[i - 1] = hitch_count(i);
+        }
         h.valid = g_p.valid;
         h.counter = g_p.c_hitch;
         g_p.c_hitch = marv_proto_counter_next(g_p.c_hitch);
@@ -122,8 +189,8 @@ void marv_fw_partner_on_tx(const marv_can_frame *f)
         if (g_p.w_max > MARV_R(0.0)) {
             w = marv_clamp(w, -g_p.w_max, g_p.w_max);
         }
-        g_p.v_left = u - MARV_R(0.5) * w * g_p.track;
-        g_p.v_right = u + MARV_R(0.5) * w * g_p.track;
+        g_p.u_ref = u;
+        g_p.w_ref = w;
     }
 }
 
