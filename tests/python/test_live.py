@@ -364,3 +364,17 @@ def test_the_demo_report_stage_says_which_log_is_damaged(tmp_path: Path) -> None
     ctx = demo.Context(out=tmp_path, build=build_dir())
     with pytest.raises(demo.StageFailed, match="broken.lcmlog: truncated or corrupt log"):
         demo.stage_report(ctx)
+
+
+def test_simulator_gives_up_without_a_controller(tmp_path: Path) -> None:
+    """No controller on the line: marv_sim live waits for the first command for 10 s (its run
+    clock starts with it), then says so and fails instead of waiting for ever."""
+    scen = tmp_path / "circle.json"
+    scen.write_text(json.dumps(CIRCLE))
+    t0 = time.monotonic()
+    r = subprocess.run([str(SIM), "live", str(scen), "--bus", "pty", "--lcm", "memq://"],
+                       capture_output=True, text=True, timeout=60)
+    waited = time.monotonic() - t0
+    assert r.returncode == 1, r.stderr
+    assert "no valid WHEEL_CMD from the controller within 10 s" in r.stderr
+    assert 9.5 <= waited <= 20.0, waited
