@@ -377,6 +377,8 @@ static void start_clock(marv_node *n, uint64_t now_us)
 {
     int rc;
     n->st.epoch_us = now_us;
+    n->sched_us = now_us;
+    n->st.phase_us = 0;
     clock_start(&n->clk_epoch, now_us);
     n->k = 0u;
     n->odom_ms = n->hitch_ms = 0u;
@@ -429,7 +431,38 @@ static void run_step(marv_node *n, uint64_t now_us, uint64_t deadline_us)
 
 static uint64_t deadline_of(const marv_node *n, uint32_t k)
 {
-    return n->st.epoch_us + (uint64_t)k * n->period_us;
+    return n->sched_us + (uint64_t)k * n->period_us;
+}
+
+/* The schedule follows the sensors' phase: the pair that made step k due completed at p
+ * (its later frame's receive time); e = p - d is how far from its deadline. A quarter of it,
+ * at most MAX_PHASE_STEP_US a step, moves every later deadline, so the pairs settle on the
+ * deadlines, in the middle of the window, whatever phase the start had (a lock pair that
+ * came in a burst) and whatever the drift between this clock and the sensors'. */
+#define MAX_PHASE_STEP_US 2000
+static void follow_phase(marv_node *n, uint64_t d)
+{
+    const uint64_t p = n->odom_rx_us > n->hitch_rx_us ? n->odom_rx_us : n->hitch_rx_us;
+    int64_t e, c;
+    if (p >= d) {
+        if (p - d > n->cfg.sync_window_us) {
+            return;
+        }
+        e = (int64_t)(p - d);
+    } else {
+        if (d - p > n->cfg.sync_lead_us) {
+            return;
+        }
+        e = -(int64_t)(d - p);
+    }
+    c = e / 4;
+    if (c > MAX_PHASE_STEP_US) {
+        c = MAX_PHASE_STEP_US;
+    } else if (c < -MAX_PHASE_STEP_US) {
+        c = -MAX_PHASE_STEP_US;
+    }
+    n->sched_us = c >= 0 ? n->sched_us + (uint64_t)c : n->sched_us - (uint64_t)(-c);
+    n->st.phase_us += (int32_t)c;
 }
 
 /* Runs what is due at now_us; returns the time of the next event of the state machine. */
@@ -472,9 +505,10 @@ static uint64_t advance(marv_node *n, uint64_t now_us)
     d = deadline_of(n, n->k);
     if (now_us > d && now_us - d > n->period_us) {
         /* an overrun: skip the missed periods rather than run them on old data */
-        const uint32_t k_now = (uint32_t)((now_us - n->st.epoch_us) / n->period_us);
+        const uint32_t k_now = (uint32_t)((now_us - n->sched_us) / n->period_us);
         n->st.skipped_periods += k_now - n->k;
         n->k = k_now;
+        n->just_skipped = 1u;
         d = deadline_of(n, n->k);
     }
     if (n->cfg.sync_window_us == 0u || n->k == 0u) {
@@ -488,7 +522,10 @@ static uint64_t advance(marv_node *n, uint64_t now_us)
         if (now_us >= close || (now_us >= open && fresh)) {
             if (!fresh) {
                 n->st.sync_timeouts++;
+            } else if (!n->just_skipped) {
+                follow_phase(n, d);
             }
+            n->just_skipped = 0u;
             run_step(n, now_us, d);
         }
     }

@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "marv/marv_node.h"
+#include "test_util.h"
 
 #define MS 1000u
 #define MAX_EV 4096
@@ -386,6 +387,51 @@ START_TEST(test_window_lead)
     ck_assert_uint_eq(marv_node_get_status(&g_node)->epoch_us, 20200u);
     ck_assert_uint_eq(nth_out(MARV_PROTO_ID_WHEEL_CMD, 1)->t, 120200u);
     ck_assert_uint_eq(nth_out(MARV_PROTO_ID_WHEEL_CMD, 2)->t, 220200u);
+}
+END_TEST
+
+/* A start on a burst: the first two sensor pairs were queued (a serial line the node did not
+ * read yet) and arrive together at 1030.5 ms, so the clock starts on that instant, 10.5 ms
+ * after the sensors' grid (1000 + 20 j ms). The window of step k then opens at 1120.5 + 100 k:
+ * right at the grid, where the pairs come with +-3 ms of jitter; a fixed schedule would take
+ * the pair at the grid point one step and the one 20 ms later the next (periods of 80 and
+ * 120 ms). Following the phase, the deadlines move onto the pairs and the steps keep 100 ms
+ * within the jitter. */
+START_TEST(test_follows_sensor_phase)
+{
+    marv_node_config cfg;
+    script s;
+    const marv_node_status *st;
+    int i, k, bad = 0;
+    node_cfg(&cfg);
+    start_node(&cfg, 0u);
+    script_init(&s, 0.0);
+    lcg_seed(7u);
+    for (i = 0; i < 200; ++i) {
+        const uint64_t ts = 1000000u + (uint64_t)i * 20000u;
+        const uint64_t jitter = (uint64_t)(lcg_range(0.0, 6000.0)); /* 0..6 ms, mean 3 */
+        marv_can_frame o = odom_frame(&s, ts), h = hitch_frame(&s);
+        if (i < 2) { /* the burst: odometry, hitch, odometry, hitch, 50 us apart */
+            add_frame(1030500u + (uint64_t)i * 100u, &o);
+            add_frame(1030550u + (uint64_t)i * 100u, &h);
+        } else {
+            add_frame(ts + jitter, &o);
+            add_frame(ts + jitter + 200u, &h);
+        }
+    }
+    run_until(&g_node, 4900000u);
+    st = marv_node_get_status(&g_node);
+    ck_assert_uint_eq(st->epoch_us, 1030650u);
+    for (k = 10; k + 1 < count_out(MARV_PROTO_ID_WHEEL_CMD); ++k) {
+        const uint64_t a = nth_out(MARV_PROTO_ID_WHEEL_CMD, k)->t;
+        const uint64_t b = nth_out(MARV_PROTO_ID_WHEEL_CMD, k + 1)->t;
+        bad += (b - a > 107000u || b - a < 93000u);
+    }
+    ck_assert_msg(bad == 0, "%d step periods off 100 +- 7 ms", bad);
+    ck_assert_uint_eq(st->sync_timeouts, 0u);
+    /* the deadlines moved by about the 10.5 ms of the burst, minus the 3 ms mean jitter */
+    ck_assert_int_lt(st->phase_us, -4000);
+    ck_assert_int_gt(st->phase_us, -11000);
 }
 END_TEST
 
@@ -845,6 +891,7 @@ static Suite *suite(void)
     tcase_add_test(tc, test_uptime_long_run);
     tcase_add_test(tc, test_lock_and_sync_schedule);
     tcase_add_test(tc, test_window_lead);
+    tcase_add_test(tc, test_follows_sensor_phase);
     tcase_add_test(tc, test_free_running);
     tcase_add_test(tc, test_stall_then_stale_fault);
     tcase_add_test(tc, test_burst_sample_times);

@@ -39,7 +39,13 @@
  *    what there is, and the supervisor's stale rule decides). With sync_window_us = 0 the step
  *    runs at D_k (free-running). Step 0 runs at the epoch. When the target could not poll for
  *    more than a period (an overrun), the missed steps are skipped (counted), never run back to
- *    back on old data.
+ *    back on old data. The deadlines follow the sensors' phase: after a step on a fresh pair
+ *    that completed e before or after its deadline, every later deadline moves by e / 4 (at
+ *    most 2 ms a step; status.phase_us sums it), so the pairs settle on the deadlines, in the
+ *    middle of the window, whatever phase the start had (a lock pair that came in a burst,
+ *    e.g. queued in a serial line before the node listened) and whatever the drift between the
+ *    node's clock and the sensors' (crystals: 50 ppm is 5 ms in 100 s). The controller's
+ *    clock (sample and step times) stays on the epoch: only the schedule moves.
  *  - the stale-sensor rule is the supervisor's (cfg.ctrl.sup.stale_periods): the node hands it
  *    the sample times, and which sensors are new in each step.
  *  - the frames out, each with its own alive counter: after every step WHEEL_CMD (the command,
@@ -118,6 +124,7 @@ typedef struct {
     uint32_t outbox_dropped;   /**< frames lost because the outbox was full (0 with a sane max) */
     int ctrl_rc;               /**< the last step's return code (MARV_OK or a rejection) */
     uint64_t epoch_us;         /**< start of the control clock (valid once RUNNING) */
+    int32_t phase_us;          /**< how far the deadlines moved after the sensors' phase */
     uint64_t last_deadline_us; /**< deadline of the last step */
     uint64_t last_step_us;     /**< when the last step ran */
 } marv_node_status;
@@ -138,6 +145,8 @@ typedef struct {
     marv_proto_stamper st_odom, st_hitch;
     marv_node_status st;
     uint64_t boot_us, next_hb_us, lock_until_us;
+    uint64_t sched_us;                 /**< the schedule's origin: epoch + the phase moves */
+    uint8_t just_skipped;              /**< the next step follows an overrun */
     uint64_t odom_rx_us, hitch_rx_us;  /**< receive time of the newest accepted frames */
     uint32_t period_us;
     uint32_t k;                        /**< index of the next step */
