@@ -48,6 +48,9 @@ def read_channels(path: Path) -> dict[str, int]:
 def pil(tmp_path: Path, controller: str, duration: float) -> tuple[dict, dict]:
     scen = json.loads((ROOT / "scenarios" / "paper_a_perp.json").read_text())
     scen["duration_s"] = duration
+    # on a bus the controller gets encoder counts (the simulator turns ideal into encoders):
+    # the batch run it is compared with gets them too
+    scen["sensors"] = "encoders"
     path = tmp_path / "paper_a_perp.json"
     path.write_text(json.dumps(scen))
     r = marv_run(str(path), "--controller", controller, "--out", str(tmp_path / "run"),
@@ -59,14 +62,43 @@ def pil(tmp_path: Path, controller: str, duration: float) -> tuple[dict, dict]:
     return live, batch
 
 
+def latency_ms(log: Path) -> dict[str, float]:
+    """Sensor frame sent -> the next WHEEL_CMD received, at the simulator (MARV_CAN stamps):
+    what the serial line and the firmware added to the loop."""
+    import lcm
+
+    from marvtools import lcmtypes
+
+    marv = lcmtypes.import_types()
+    last, lat = None, []
+    for ev in lcm.EventLog(str(log), "r"):
+        if ev.channel != "MARV_CAN":
+            continue
+        m = marv.can_frame_t.decode(ev.data)
+        if not m.rx and m.id in (0x110, 0x120):
+            last = m.utime
+        elif m.rx and m.id == 0x100 and last is not None:
+            lat.append((m.utime - last) / 1000.0)
+    lat.sort()
+    if not lat:
+        return {"n": 0}
+    return {"n": len(lat), "p50": lat[len(lat) // 2], "p99": lat[int(len(lat) * 0.99)],
+            "max": lat[-1]}
+
+
 def check_matches_batch(live: dict, batch: dict, duration: float) -> None:
+    lat = latency_ms(Path(live["log"]))
+    why = f"live {live} batch {batch}; sensor-to-command latency {lat}"
     for key in simrun.RESULT_KEYS:
         assert key in live
-    assert live["jackknife"] == batch["jackknife"], (live, batch)
+    assert live["jackknife"] == batch["jackknife"], why
     for g_live, g_batch in zip(live["max_abs_gamma_deg"], batch["max_abs_gamma_deg"]):
-        assert abs(g_live - g_batch) <= 3.0, (live, batch)
-    assert abs(live["final_cross_track_m"] - batch["final_cross_track_m"]) <= 0.05, (live, batch)
+        assert abs(g_live - g_batch) <= 3.0, why
+    assert abs(live["final_cross_track_m"] - batch["final_cross_track_m"]) <= 0.05, why
     assert live["sim_time_s"] == pytest.approx(duration, abs=0.05)
+    print(f"max|gamma| live {live['max_abs_gamma_deg']} batch {batch['max_abs_gamma_deg']}; "
+          f"final cross-track live {live['final_cross_track_m']:.4f} batch "
+          f"{batch['final_cross_track_m']:.4f} m; sensor-to-command {lat}")
 
 
 def test_pil_cortex_m4_paper_a_perp_matches_batch(tmp_path: Path) -> None:
