@@ -12,6 +12,45 @@
 #define STOP_SOURCE_FRAME 1u
 #define STOP_SOURCE_ESTOP 2u
 #define STOP_SOURCE_DRIVE_FAULT 3u
+#define MAX_PHASE_STEP_US 2000u /* the schedule follows the sensors' phase by at most this a step */
+
+
+int marv_node_fit_sync(marv_node_config *cfg)
+{
+    uint32_t p;
+    if (cfg == NULL) {
+        return MARV_E_NULL;
+    }
+    if (cfg->ctrl.period_ms == 0u || cfg->ctrl.period_ms > MAX_PERIOD_MS) {
+        return MARV_NODE_E_PERIOD;
+    }
+    p = cfg->ctrl.period_ms * US_PER_MS;
+    /* 25 ms and 10 ms with the paper's 100 ms and the sensors' 20 ms; a quarter and a tenth of
+     * shorter periods */
+    cfg->sync_window_us = p / 4u < 25000u ? p / 4u : 25000u;
+    cfg->sync_lead_us = p / 10u < 10000u ? p / 10u : 10000u;
+    return MARV_OK;
+}
+
+int marv_node_steps_for(marv_real seconds, uint32_t period_ms, uint32_t *steps)
+{
+    marv_real n;
+    if (steps == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!marv_isfinite(seconds) || !(seconds > MARV_R(0.0)) || period_ms == 0u) {
+        return MARV_E_RANGE;
+    }
+    n = seconds * MARV_R(1000.0) / (marv_real)period_ms;
+    if (!(n < MARV_R(4.0e9))) {
+        return MARV_E_RANGE;
+    }
+    *steps = (uint32_t)n;
+    if ((marv_real)*steps < n) {
+        *steps += 1u; /* rounded up: the last step at or after `seconds` */
+    }
+    return MARV_OK;
+}
 
 int marv_node_default_config(marv_node_config *cfg)
 {
@@ -121,7 +160,17 @@ static void push_heartbeat(marv_node *n, uint64_t now_us)
 /* ------------------------------------------------------------------------ init */
 static int check_config(const marv_node_config *cfg)
 {
+    uint64_t period_us;
     if (cfg->sync_window_us > MAX_SYNC_WINDOW_US || cfg->sync_lead_us > MAX_SYNC_LEAD_US) {
+        return MARV_NODE_E_SYNC;
+    }
+    if (cfg->ctrl.period_ms == 0u || cfg->ctrl.period_ms > MAX_PERIOD_MS) {
+        return MARV_NODE_E_PERIOD;
+    }
+    /* the window and the lead fit in a period, with room for two phase moves: a step that
+     * waited for the window's end is then still in its own period (not an overrun) */
+    period_us = (uint64_t)cfg->ctrl.period_ms * US_PER_MS;
+    if ((uint64_t)cfg->sync_window_us + cfg->sync_lead_us + 2u * MAX_PHASE_STEP_US >= period_us) {
         return MARV_NODE_E_SYNC;
     }
     if (cfg->lock_timeout_us == 0u || cfg->startup_timeout_us == 0u) {
@@ -129,9 +178,6 @@ static int check_config(const marv_node_config *cfg)
     }
     if (cfg->stop_frames < 1u || cfg->stop_frames > MARV_NODE_MAX_STOP_FRAMES) {
         return MARV_NODE_E_STOP_FRAMES;
-    }
-    if (cfg->ctrl.period_ms == 0u || cfg->ctrl.period_ms > MAX_PERIOD_MS) {
-        return MARV_NODE_E_PERIOD;
     }
     return MARV_OK;
 }
@@ -392,6 +438,7 @@ static void start_clock(marv_node *n, uint64_t now_us)
     if (rc != MARV_OK) {
         /* validated at init, so only an impossible counter state gets here: end safely */
         n->st.ctrl_rc = rc;
+        n->st.start_failed = 1u;
         begin_end(n, now_us);
         return;
     }
@@ -439,7 +486,6 @@ static uint64_t deadline_of(const marv_node *n, uint32_t k)
  * at most MAX_PHASE_STEP_US a step, moves every later deadline, so the pairs settle on the
  * deadlines, in the middle of the window, whatever phase the start had (a lock pair that
  * came in a burst) and whatever the drift between this clock and the sensors'. */
-#define MAX_PHASE_STEP_US 2000
 static void follow_phase(marv_node *n, uint64_t d)
 {
     const uint64_t p = n->odom_rx_us > n->hitch_rx_us ? n->odom_rx_us : n->hitch_rx_us;
@@ -456,10 +502,14 @@ static void follow_phase(marv_node *n, uint64_t d)
         e = -(int64_t)(d - p);
     }
     c = e / 4;
-    if (c > MAX_PHASE_STEP_US) {
-        c = MAX_PHASE_STEP_US;
-    } else if (c < -MAX_PHASE_STEP_US) {
-        c = -MAX_PHASE_STEP_US;
+    if (c > (int64_t)MAX_PHASE_STEP_US) {
+        c = (int64_t)MAX_PHASE_STEP_US;
+    } else if (c < -(int64_t)MAX_PHASE_STEP_US) {
+        c = -(int64_t)MAX_PHASE_STEP_US;
+    }
+    if (c < 0 && n->sched_us < (uint64_t)(-c) + n->period_us) {
+        return; /* the schedule's origin stays above one period: no deadline minus the lead
+                   can wrap (a clock that starts near 0, an early phase) */
     }
     n->sched_us = c >= 0 ? n->sched_us + (uint64_t)c : n->sched_us - (uint64_t)(-c);
     n->st.phase_us += (int32_t)c;

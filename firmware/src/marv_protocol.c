@@ -43,11 +43,10 @@ const marv_proto_frame_info *marv_proto_frame_info_find(uint32_t id)
 }
 
 /* ---------------------------------------------------------------- bit fields (Intel order) */
-/* Write the low `len` bits of v at bit `start` (bit k = bit k%8 of byte k/8); start+len <= 64,
- * len <= 32. The frame's bytes must be zeroed before (fields only OR bits in). */
 /* Fields in the DBC's Intel order: bit k of the payload is bit k % 8 of byte k / 8, a field of
  * len bits (1..32) from bit `start` (start + len <= 64) spans the bytes start/8 ..
- * (start + len - 1)/8; it is moved a byte at a time. */
+ * (start + len - 1)/8; it is moved a byte at a time. put_bits only ORs bits in: the frame's
+ * bytes must be zeroed before. */
 static uint64_t field_mask(unsigned len)
 {
     return (((uint64_t)1u << len) - 1u);

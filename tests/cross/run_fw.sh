@@ -12,7 +12,9 @@
 #      .text + .rodata + .data of the ELF), the .hex has the same bytes
 #   3. marv_fw_loopback under qemu (-icount shift=0,sleep=off: deterministic, fast) runs the
 #      whole mission: exit status 0 = the node ended its mission without a controller fault
-#      (the image checks itself), every sensor frame accepted, no period skipped
+#      (the image checks itself), every sensor frame the partner made was queued and accepted
+#      (none missed, none with a bad CRC, no overrun), no period skipped, no step waited for
+#      its sensors
 # Exit status 0 pass, 1 fail, 77 when arm-none-eabi-gcc or qemu-system-arm is missing.
 set -u
 cpu="" source="" work="" cmake_bin="cmake" generator="" mission=""
@@ -106,7 +108,8 @@ fi
 grep "marv_fw: end:" "$work/loopback.log"
 [ $rc -eq 0 ] || { tail -20 "$work/loopback.log"; echo "FAIL: loopback exit status $rc"; fail=1; }
 endline=$(grep "marv_fw: end:" "$work/loopback.log" | tr '\n' ' ')
-for kv in "faults=0" "skipped_periods=0" "sync_timeouts=0" "odom_bad_crc=0" "state=3"; do
+for kv in "faults=0" "skipped_periods=0" "sync_timeouts=0" "odom_bad_crc=0" "hitch_bad_crc=0" \
+          "odom_missed=0" "hitch_missed=0" "partner_refused=0" "rx_overruns=0" "state=3"; do
   case "$endline" in *" $kv "*|*" $kv") echo "ok: $kv" ;; *) echo "FAIL: expected $kv"; fail=1 ;; esac
 done
 steps=$(printf '%s' "$endline" | sed -n 's/.* steps=\([0-9]*\).*/\1/p')

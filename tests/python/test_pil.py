@@ -31,9 +31,33 @@ def private_lcm_url() -> str:
 
 
 def marv_run(*args: str, timeout: float = 400) -> subprocess.CompletedProcess[str]:
+    """`tools/marv run ...` in its own process group: on a timeout the whole group (the driver,
+    qemu, marv_sim, lcm-logger) is killed, so no run outlives the test."""
     env = dict(os.environ, MARV_NO_SETUP="1", PYTHONPATH=str(ROOT / "tools"))
-    return subprocess.run([sys.executable, "-m", "marvtools", "run", *args], capture_output=True,
-                          text=True, env=env, cwd=ROOT, timeout=timeout)
+    p = subprocess.Popen([sys.executable, "-m", "marvtools", "run", *args],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                         cwd=ROOT, start_new_session=True)
+    try:
+        out, err = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        kill_tree(p.pid)
+        out, err = p.communicate()
+        pytest.fail(f"tools/marv run did not end within {timeout} s: {out[-500:]} {err[-500:]}")
+    return subprocess.CompletedProcess(p.args, p.returncode, out, err)
+
+
+def kill_tree(pid: int) -> None:
+    """The driver's group, then every process it started in a session of its own."""
+    import signal
+
+    children = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    for child in children.split():
+        kill_tree(int(child))
+    for sig_target in (lambda: os.killpg(pid, signal.SIGKILL), lambda: os.kill(pid, signal.SIGKILL)):
+        try:
+            sig_target()
+        except (ProcessLookupError, PermissionError):
+            pass
 
 
 def read_channels(path: Path) -> dict[str, int]:
@@ -109,11 +133,14 @@ def test_pil_cortex_m4_paper_a_perp_matches_batch(tmp_path: Path) -> None:
     stats = live["bus_stats"]["wheel_cmd"]
     assert stats["accepted"] >= 290                    # 10 Hz for 30 s
     assert stats["bad_crc"] == stats["bad_len"] == stats["stale"] == stats["repeated"] == 0
-    # the firmware's own figures (semihosting): it stepped at 10 Hz on every sensor pair
+    # the firmware's own figures (its last report, at most 5 s before the end of the run): it
+    # stepped at 10 Hz on every sensor pair, no frame lost or damaged on the line
     fw = live["firmware"]
-    assert fw["board"] == "mps2-an386" and fw["steps"] >= 290
-    assert fw["odom_bad_crc"] == 0 and fw["rx_overruns"] == 0
-    assert fw["faults"] == 0
+    assert fw["board"] == "mps2-an386" and fw["steps"] >= 240, fw
+    assert fw["odom_bad_crc"] == fw["hitch_bad_crc"] == fw["rx_overruns"] == 0, fw
+    assert fw["odom_missed"] == fw["hitch_missed"] == 0, fw
+    assert fw["faults"] == 0 and fw["skipped_periods"] == 0, fw
+    assert live["controller_stopped"] == "by the driver at the end of the run"
     # the LCM log holds the run as a Linux-controller run's does
     counts = read_channels(Path(live["log"]))
     assert counts.get("MARV_STATE", 0) >= 50 * 29
@@ -127,8 +154,9 @@ def test_pil_cortex_m0_keeps_real_time(tmp_path: Path) -> None:
     live, batch = pil(tmp_path, "qemu-m0", 20.0)
     check_matches_batch(live, batch, 20.0)
     fw = live["firmware"]
-    assert fw["board"] == "microbit" and fw["steps"] >= 190
-    assert fw["skipped_periods"] == 0
+    assert fw["board"] == "microbit" and fw["steps"] >= 140, fw
+    assert fw["skipped_periods"] == 0 and fw["faults"] == 0, fw
+    assert fw["odom_missed"] == fw["hitch_missed"] == fw["rx_overruns"] == 0, fw
 
 
 def test_pil_rejects_other_buses(tmp_path: Path) -> None:

@@ -881,6 +881,167 @@ START_TEST(test_command_is_the_controllers)
 }
 END_TEST
 
+/* A sync window that does not fit in the period is refused; marv_node_fit_sync() scales the
+ * defaults to a short period (20 ms: window 5 ms, lead 2 ms). */
+START_TEST(test_sync_must_fit_the_period)
+{
+    marv_node_config cfg;
+    node_cfg(&cfg);
+    cfg.ctrl.period_ms = 20u;
+    cfg.ctrl.sup.period_ms = 20u;
+    cfg.ctrl.dyn.dt = 0.02f;
+    ck_assert_int_eq(marv_node_init(&g_node, &cfg, 0u), MARV_NODE_E_SYNC); /* 25 + 10 + 4 */
+    ck_assert_int_eq(marv_node_fit_sync(&cfg), MARV_OK);
+    ck_assert_uint_eq(cfg.sync_window_us, 5000u);
+    ck_assert_uint_eq(cfg.sync_lead_us, 2000u);
+    ck_assert_int_eq(marv_node_init(&g_node, &cfg, 0u), MARV_OK);
+    node_cfg(&cfg);
+    ck_assert_int_eq(marv_node_fit_sync(&cfg), MARV_OK); /* 100 ms: the defaults */
+    ck_assert_uint_eq(cfg.sync_window_us, 25000u);
+    ck_assert_uint_eq(cfg.sync_lead_us, 10000u);
+    cfg.sync_window_us = 86000u; /* 86 + 10 + 4 = 100: no room */
+    ck_assert_int_eq(marv_node_init(&g_node, &cfg, 0u), MARV_NODE_E_SYNC);
+    cfg.sync_window_us = 85999u;
+    ck_assert_int_eq(marv_node_init(&g_node, &cfg, 0u), MARV_OK);
+    cfg.ctrl.period_ms = 0u;
+    ck_assert_int_eq(marv_node_fit_sync(&cfg), MARV_NODE_E_PERIOD);
+    ck_assert_int_eq(marv_node_fit_sync(NULL), MARV_E_NULL);
+}
+END_TEST
+
+/* A 20-ms controller whose sensors stop: it keeps stepping (each step at its window's end,
+ * inside its own period) and the stale rule stops the vehicle 3 periods after the last data. */
+START_TEST(test_short_period_stall_goes_stale)
+{
+    marv_node_config cfg;
+    script s;
+    int i, fault = -1;
+    node_cfg(&cfg);
+    cfg.ctrl.period_ms = 20u;
+    cfg.ctrl.sup.period_ms = 20u;
+    cfg.ctrl.dyn.dt = 0.02f;
+    ck_assert_int_eq(marv_node_fit_sync(&cfg), MARV_OK);
+    start_node(&cfg, 0u);
+    script_init(&s, 0.0);
+    schedule(&s, 0u, 11, 0u); /* 0..200 ms */
+    run_until(&g_node, 600u * MS);
+    /* epoch 20.2; steps every 20 ms on the pairs to 200.2 (10 steps), then at each window's
+     * end (d + 5 ms): 225.2, 245.2, ... 585.2: 19 more */
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->steps, 29u);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->skipped_periods, 0u);
+    for (i = 0; i < count_out(MARV_PROTO_ID_CTRL_STATUS1); ++i) {
+        const marv_msg_ctrl_status1 s1 = st1_of(nth_out(MARV_PROTO_ID_CTRL_STATUS1, i));
+        if (s1.mode == MARV_MODE_FAULT) {
+            ck_assert_uint_ne(s1.faults & (MARV_FAULT_STALE_WHEEL | MARV_FAULT_STALE_HITCH), 0u);
+            fault = i;
+            break;
+        }
+    }
+    /* newest odometry sample stamped 179 ms (controller clock); older than 60 ms first at the
+     * step at 265.2 ms (controller 245): step 12 */
+    ck_assert_int_eq(fault, 12);
+}
+END_TEST
+
+/* The lock: when the second pair does not come within lock_timeout_us, the clock starts anyway
+ * (and the supervisor judges the sensors). */
+START_TEST(test_lock_timeout_starts)
+{
+    marv_node_config cfg;
+    script s;
+    node_cfg(&cfg);
+    start_node(&cfg, 0u);
+    script_init(&s, 0.0);
+    schedule(&s, 50u * MS, 1, 0u); /* one pair at 50 / 50.2 ms, then nothing */
+    run_until(&g_node, 400u * MS);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->epoch_us, 250200u); /* 50.2 + 200 */
+    ck_assert_uint_eq(nth_out(MARV_PROTO_ID_WHEEL_CMD, 0)->t, 250200u);
+}
+END_TEST
+
+/* Shutdown before any sensor frame: the end frames at once. */
+START_TEST(test_shutdown_while_waiting)
+{
+    marv_node_config cfg;
+    marv_can_frame out[16];
+    uint64_t next;
+    int k;
+    node_cfg(&cfg);
+    start_node(&cfg, 0u);
+    ck_assert_int_eq(marv_node_poll(&g_node, 0u, out, 16u, &next), 1); /* BOOT heartbeat */
+    marv_node_shutdown(&g_node);
+    k = marv_node_poll(&g_node, 5000u, out, 16u, &next);
+    ck_assert_int_eq(k, 4);
+    ck_assert_uint_eq(out[0].id, MARV_PROTO_ID_WHEEL_CMD);
+    ck_assert_uint_eq(out[3].id, 0x701u);
+    ck_assert_uint_eq(hb_of(&(out_rec){0u, out[3]}).state, MARV_PROTO_STATE_STOPPED);
+    ck_assert_int_eq(marv_node_finished(&g_node), 1);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->steps, 0u);
+}
+END_TEST
+
+/* A STOP before the start: latched; the first step already ends the mission. */
+START_TEST(test_stop_before_start)
+{
+    marv_node_config cfg;
+    script s;
+    marv_can_frame stop;
+    marv_msg_stop m;
+    node_cfg(&cfg);
+    start_node(&cfg, 0u);
+    script_init(&s, 0.0);
+    m.request = 1u;
+    ck_assert_int_eq(marv_proto_pack_stop(&m, &stop), MARV_OK);
+    add_frame(1u * MS, &stop);
+    schedule(&s, 10u * MS, 20, 0u);
+    run_until(&g_node, 300u * MS);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->stop_latched, 1u);
+    ck_assert_uint_ne(st1_of(nth_out(MARV_PROTO_ID_CTRL_STATUS1, 0)).mode, MARV_MODE_FOLLOWING);
+    ck_assert_int_eq(cmd_of(nth_out(MARV_PROTO_ID_WHEEL_CMD, 0)).left_mm_s, 0);
+}
+END_TEST
+
+/* Receive times before init, and going backwards: clamped (the receive clock never runs
+ * backwards), the frames still count. */
+START_TEST(test_receive_times_clamped)
+{
+    marv_node_config cfg;
+    script s;
+    marv_can_frame o, h;
+    node_cfg(&cfg);
+    start_node(&cfg, 1000000u);
+    script_init(&s, 0.0);
+    o = odom_frame(&s, 0u);
+    h = hitch_frame(&s);
+    ck_assert_int_eq(marv_node_on_frame(&g_node, &o, 10u), MARV_OK); /* before init */
+    ck_assert_int_eq(marv_node_on_frame(&g_node, &h, 5u), MARV_OK);
+    o = odom_frame(&s, 0u);
+    ck_assert_int_eq(marv_node_on_frame(&g_node, &o, 1500000u), MARV_OK);
+    h = hitch_frame(&s);
+    ck_assert_int_eq(marv_node_on_frame(&g_node, &h, 1400000u), MARV_OK); /* backwards */
+    ck_assert_uint_eq(g_node.hitch_rx_us, 1500000u);
+    ck_assert_uint_eq(marv_node_rx_stats(&g_node, 0)->accepted, 2u);
+    ck_assert_uint_eq(marv_node_rx_stats(&g_node, 1)->accepted, 2u);
+}
+END_TEST
+
+START_TEST(test_steps_for)
+{
+    uint32_t n = 0u;
+    ck_assert_int_eq(marv_node_steps_for(91.0f, 100u, &n), MARV_OK);
+    ck_assert_uint_eq(n, 910u);
+    ck_assert_int_eq(marv_node_steps_for(90.05f, 100u, &n), MARV_OK);
+    ck_assert_uint_eq(n, 901u); /* rounded up */
+    ck_assert_int_eq(marv_node_steps_for(1.0f, 20u, &n), MARV_OK);
+    ck_assert_uint_eq(n, 50u);
+    ck_assert_int_eq(marv_node_steps_for(0.0f, 100u, &n), MARV_E_RANGE);
+    ck_assert_int_eq(marv_node_steps_for(NAN, 100u, &n), MARV_E_RANGE);
+    ck_assert_int_eq(marv_node_steps_for(1.0f, 0u, &n), MARV_E_RANGE);
+    ck_assert_int_eq(marv_node_steps_for(1e9f, 100u, &n), MARV_E_RANGE);
+    ck_assert_int_eq(marv_node_steps_for(1.0f, 100u, NULL), MARV_E_NULL);
+}
+END_TEST
+
 static Suite *suite(void)
 {
     Suite *s = suite_create("node");
@@ -906,6 +1067,13 @@ static Suite *suite(void)
     tcase_add_test(tc, test_overrun_skips);
     tcase_add_test(tc, test_outbox_one_at_a_time);
     tcase_add_test(tc, test_command_is_the_controllers);
+    tcase_add_test(tc, test_sync_must_fit_the_period);
+    tcase_add_test(tc, test_short_period_stall_goes_stale);
+    tcase_add_test(tc, test_lock_timeout_starts);
+    tcase_add_test(tc, test_shutdown_while_waiting);
+    tcase_add_test(tc, test_stop_before_start);
+    tcase_add_test(tc, test_receive_times_clamped);
+    tcase_add_test(tc, test_steps_for);
     suite_add_tcase(s, tc);
     return s;
 }

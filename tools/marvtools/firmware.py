@@ -9,7 +9,9 @@ serial line (SLCAN, the same dialect as the Linux port's).
 """
 from __future__ import annotations
 
+import os
 import re
+import select
 import shutil
 import subprocess
 import threading
@@ -110,39 +112,55 @@ class Qemu:
         # qemu names its pty on stdout; the firmware's semihosting output goes to stderr
         self.proc = subprocess.Popen(qemu_command(target, image), stdout=subprocess.PIPE,
                                      stderr=self._out, stdin=subprocess.DEVNULL,
-                                     text=True, start_new_session=True)
-        self.pty = self._wait_pty(10.0)
+                                     start_new_session=True)
+        self.stopped_by_us = False
+        try:
+            self.pty = self._wait_pty(10.0)
+        except BaseException:
+            self.close()  # also on Ctrl-C: no qemu left behind
+            raise
         assert self.proc.stdout is not None
-        self._drain = threading.Thread(target=self._copy_stderr, args=(self.proc.stdout,),
+        self._drain = threading.Thread(target=self._copy_stdout, args=(self.proc.stdout,),
                                        daemon=True)
         self._drain.start()
 
     def _wait_pty(self, timeout: float) -> str:
+        """qemu's first stdout line names the pty; read it with a deadline (select)."""
         assert self.proc.stdout is not None
+        fd = self.proc.stdout.fileno()
         deadline = time.monotonic() + timeout
-        seen: list[str] = []
-        while time.monotonic() < deadline:
-            line = self.proc.stdout.readline()
-            if not line:
+        buf = b""
+        while b"\n" not in buf:
+            left = deadline - time.monotonic()
+            if left <= 0 or self.proc.poll() is not None:
                 break
-            seen.append(line)
-            m = PTY_RE.search(line)
-            if m:
-                return m.group(1)
+            ready, _, _ = select.select([fd], [], [], left)
+            if not ready:
+                continue
+            chunk = os.read(fd, 4096)
+            if not chunk:
+                break
+            buf += chunk
+        m = PTY_RE.search(buf.decode(errors="replace"))
+        if m:
+            return m.group(1)
         self.stop()
-        raise FirmwareError("qemu did not open its serial pty: " + "".join(seen)[-300:] +
-                            self.out_file.read_text()[-300:])
+        raise FirmwareError("qemu did not open its serial pty within "
+                            f"{timeout:.0f} s: {buf.decode(errors='replace')[-300:]}"
+                            f"{self.out_file.read_text()[-300:]}")
 
-    def _copy_stderr(self, stream: IO[str]) -> None:
-        for line in stream:
+    def _copy_stdout(self, stream: IO[bytes]) -> None:
+        for raw in stream:
             try:
-                self._out.write("[qemu] " + line)
+                self._out.write("[qemu] " + raw.decode(errors="replace"))
                 self._out.flush()
             except ValueError:
                 return
 
     def stop(self, timeout: float = 5.0) -> int | None:
+        """SIGTERM (qemu exits at once), SIGKILL after `timeout`; the exit status."""
         if self.proc.poll() is None:
+            self.stopped_by_us = True
             self.proc.terminate()
             try:
                 self.proc.wait(timeout=timeout)
@@ -157,6 +175,8 @@ class Qemu:
 
     def close(self) -> None:
         self.stop()
+        if self.proc.stdout is not None:
+            self.proc.stdout.close()
         self._out.close()
 
 
@@ -236,6 +256,10 @@ def budgets(target: Target, mission: Path | None = None) -> dict[str, Any]:
                        capture_output=True, text=True, timeout=300)
     wall = time.monotonic() - t0
     st = parse_stats(r.stdout + r.stderr)
+    if r.returncode != 0 or st.get("kind") != "end":
+        raise FirmwareError(f"the loopback image of {target.name} did not end its mission "
+                            f"cleanly (exit status {r.returncode}, last report "
+                            f"{st.get('kind')}): {(r.stdout + r.stderr)[-500:]}")
     res: dict[str, Any] = {
         "target": target.name, "label": target.label, "mission": str(mission),
         "flash_bytes": flash, "ram_bytes": ram, "stack_reserved_bytes": sec.get(".stack", 0),

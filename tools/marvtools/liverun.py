@@ -179,24 +179,30 @@ def repair_log_tail(log: Path) -> str:
 
 
 def _follow_sim_qemu(sim_p: subprocess.Popen[Any], qemu: Any, out: Path) -> int:
-    """Relays the simulator's lines until it ends; the firmware is stopped when the run is
-    over (its image runs the mission's whole duration; its figures are in its output)."""
+    """Relays the simulator's lines until it ends (at the run's duration, or when it gives up
+    waiting for commands), then stops the firmware: its image runs the mission's whole
+    duration, and its figures are in the reports it prints every 5 s. A firmware that ends
+    early (a fault exit, a crash) is reported at once."""
     assert sim_p.stdout is not None
     for line in sim_p.stdout:
         line = line.rstrip("\n")
-        if line.startswith("marv_sim: run over"):
-            qemu.stop()
-        elif line.strip():
+        if line.strip() and not line.startswith("marv_sim: run over"):
             print(line)
         rc = qemu.proc.poll()
-        if rc not in (None, 0) and not line.startswith("marv_sim: run over"):
-            raise RunError(f"the firmware (qemu) ended with exit status {rc}: "
+        if rc is not None:
+            raise RunError(f"the firmware (qemu) ended during the run, exit status {rc}: "
                            f"{(out / 'controller.txt').read_text()[-600:].strip()}")
-    return sim_p.wait()
+    sim_rc = sim_p.wait()
+    if qemu.proc.poll() is not None and not qemu.stopped_by_us:
+        raise RunError(f"the firmware (qemu) ended during the run, exit status "
+                       f"{qemu.proc.returncode}: "
+                       f"{(out / 'controller.txt').read_text()[-600:].strip()}")
+    qemu.stop()
+    return sim_rc
 
 
 def _finish(out: Path, log: Path, log_p: subprocess.Popen[Any] | None, result_file: Path,
-            sim_rc: int, rt_priority: int | None, bus: str, controller_exit: int,
+            sim_rc: int, rt_priority: int | None, bus: str, controller_exit: int | None,
             controller: str, qemu: Any) -> dict[str, Any]:
     """After the simulator ended: stop the logger, check the log, write the result JSON."""
     time.sleep(0.3)                        # let the logger take the last messages
@@ -222,6 +228,11 @@ def _finish(out: Path, log: Path, log_p: subprocess.Popen[Any] | None, result_fi
     if qemu is not None:
         from marvtools import firmware
 
+        # the firmware does not exit by itself before its mission's end: the driver stopped it
+        # (qemu's status then says nothing of the firmware); its own figures say how it ran
+        res["controller_exit"] = None
+        res["controller_stopped"] = "by the driver at the end of the run" \
+            if qemu.stopped_by_us else f"ended by itself, status {qemu.proc.returncode}"
         res["firmware"] = firmware.parse_stats((out / "controller.txt").read_text())
     if repaired:
         res["log_note"] = repaired
@@ -294,8 +305,7 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
             sim_rc = _follow_sim_qemu(sim_p, qemu, out)
             return _finish(out, log, log_p, result_file, sim_rc, rt_priority,
                            f"{target.name} (SLCAN on {qemu.pty})" if target else "",
-                           qemu.proc.returncode if qemu.proc.returncode is not None else 0,
-                           controller, qemu)
+                           None, controller, qemu)
         if kind == "pty":
             first = sim_p.stdout.readline().split()
             if len(first) != 2 or first[0] != "PTY":

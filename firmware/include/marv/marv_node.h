@@ -27,10 +27,10 @@
  *    drive's latched emergency stop or a drive fault, latches a stop request; the controller then
  *    ends the mission (STOPPING: zero command until standstill, then DONE). Nothing clears it
  *    but marv_node_init().
- *  - the start: the node waits for the first WHEEL_ODOM and HITCH frames (the estimator starts
- *    from those counters), then, with sensor synchronisation, for one more fresh pair (at most
- *    `lock_timeout_us`), and starts the control clock (the epoch) when it is complete: the steps
- *    are then locked to the sensors' phase. Without any sensor frame for `startup_timeout_us`
+ *  - the start: the node waits for the first WHEEL_ODOM and HITCH frames, then, with sensor
+ *    synchronisation, for one more fresh pair (at most `lock_timeout_us`), and starts the
+ *    control clock (the epoch) when it is complete: the estimator starts from the newest
+ *    counters then, and the steps are locked to the sensors' phase. Without any sensor frame for `startup_timeout_us`
  *    the node reports it (marv_node_status.startup_timeout) and keeps waiting.
  *  - the sensor-synchronised step k at deadline D_k = epoch + k P (P the control period):
  *    frames received before D_k - `sync_lead_us` are taken as they come; the step runs as soon
@@ -73,7 +73,9 @@
 #include "marv_protocol.h"
 #include "marv_types.h"
 
-#define MARV_NODE_E_SYNC (-901)      /**< sync_window_us > 100 ms or sync_lead_us > 50 ms */
+#define MARV_NODE_E_SYNC (-901)      /**< sync_window_us > 100 ms, sync_lead_us > 50 ms, or
+                                          window + lead + 4 ms >= the period (a step that
+                                          waited for the window must stay in its period) */
 #define MARV_NODE_E_TIMEOUT (-902)   /**< lock_timeout_us or startup_timeout_us is 0 */
 #define MARV_NODE_E_STOP_FRAMES (-903) /**< stop_frames not in 1..MARV_NODE_MAX_STOP_FRAMES */
 #define MARV_NODE_E_PERIOD (-904)    /**< the control period is not 1..10000 ms */
@@ -115,6 +117,8 @@ typedef struct {
     uint8_t startup_timeout;   /**< 1: no sensor frame within startup_timeout_us of init */
     uint8_t stop_latched;      /**< 1: a STOP frame (or the drive's estop/fault) was seen */
     uint8_t stop_source;       /**< 1 STOP frame, 2 drive estop, 3 drive fault (the first) */
+    uint8_t start_failed;      /**< 1: the controller refused the start (ctrl_rc says why);
+                                    the node ended at once */
     uint32_t steps;            /**< control steps run */
     uint32_t skipped_periods;  /**< periods skipped after overruns */
     uint32_t sync_timeouts;    /**< steps run at the window's end without a fresh pair */
@@ -166,6 +170,16 @@ typedef struct {
 
 /** Defaults: marv_controller_default_config() (the paper), start pose 0, the timings above. */
 int marv_node_default_config(marv_node_config *cfg);
+
+/** The default sync window and lead for cfg->ctrl.period_ms: 25 ms and 10 ms, or a quarter
+ *  and a tenth of periods shorter than 100 ms. Call after setting the controller's period.
+ *  @return MARV_OK, MARV_E_NULL, MARV_NODE_E_PERIOD. */
+int marv_node_fit_sync(marv_node_config *cfg);
+
+/** The control steps of `seconds` at `period_ms`, rounded up (the max_steps of a mission of
+ *  that length). @return MARV_OK, MARV_E_NULL, MARV_E_RANGE (not finite, <= 0, period 0, or
+ *  more than 4e9 steps). */
+int marv_node_steps_for(marv_real seconds, uint32_t period_ms, uint32_t *steps);
 
 /**
  * Validates the configuration (the node's codes, then the controller's own: the controller is

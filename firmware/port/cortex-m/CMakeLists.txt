@@ -151,6 +151,7 @@ set(MARV_MISSION_CASE "" CACHE STRING "Case of a multi-case mission file (empty:
 set(MARV_MISSION_METHOD "" CACHE STRING "Override of the mission's method (empty: as in the file)")
 set(MARV_FW_STACK_SIZE 2560 CACHE STRING "Stack reserved for marv_fw, bytes (the budget counts it)")
 set(MARV_FW_UART_BAUD 115200 CACHE STRING "Baud rate of the SLCAN serial line")
+option(MARV_FW_SEMIHOSTING "marv_fw prints its figures and exits through semihosting (qemu, a debug probe); OFF for a board without a debugger" ON)
 if(NOT EXISTS "${MARV_MISSION}")
   message(FATAL_ERROR "MARV_MISSION=${MARV_MISSION} does not exist")
 endif()
@@ -190,11 +191,17 @@ foreach(fw marv_fw marv_fw_loopback)
   if(fw STREQUAL "marv_fw")
     add_executable(${fw} ${_fw_common} src/can_slcan.c src/uart_common.c ${_uart}
                          src/fw_partner_none.c)
+    if(MARV_ARM_CPU STREQUAL "cortex-m0plus")
+      # a soft-float step keeps the main loop away from the UART's ring for up to ~20 ms;
+      # the receive interrupt goes on filling it (qemu delivers a backlog in a burst)
+      target_compile_definitions(${fw} PRIVATE MARV_UART_RX_RING=1024u)
+    endif()
   else()
     add_executable(${fw} ${_fw_common} src/can_emu.c src/fw_partner.c)
   endif()
   target_include_directories(${fw} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_compile_definitions(${fw} PRIVATE ${_board_defs} MARV_FW_UART_BAUD=${MARV_FW_UART_BAUD}u)
+  target_compile_definitions(${fw} PRIVATE ${_board_defs} MARV_FW_UART_BAUD=${MARV_FW_UART_BAUD}u
+    $<$<AND:$<STREQUAL:${fw},marv_fw>,$<NOT:$<BOOL:${MARV_FW_SEMIHOSTING}>>>:MARV_NO_SEMIHOSTING=1>)
   target_link_libraries(${fw} PRIVATE marv_core m)
   set_target_properties(${fw} PROPERTIES
     SUFFIX .elf C_STANDARD ${MARV_C_STANDARD} C_STANDARD_REQUIRED ON C_EXTENSIONS OFF

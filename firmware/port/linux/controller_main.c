@@ -52,11 +52,12 @@ static const char usage[] =
     "  --duration S     stop after S seconds (default: the scenario's duration + 1 s)\n"
     "  --sync-ms MS     sensor-synchronised step: wait for the first odometry and hitch\n"
     "                   frames that arrive after (deadline - lead), at most until\n"
-    "                   (deadline + MS), and step at once (default 25, a little more than\n"
-    "                   the 20-ms sensor period; 0: free-running, step at each deadline)\n"
-    "  --sync-lead-ms MS  the lead (default 10, half the sensor period, 0..50): frames that\n"
-    "                   come just before the deadline are used at once instead of waiting\n"
-    "                   a whole sensor period for the next ones\n"
+    "                   (deadline + MS), and step at once (default 25 at a 100-ms period, a\n"
+    "                   little more than the 20-ms sensor period; a quarter of shorter\n"
+    "                   periods; 0: free-running, step at each deadline)\n"
+    "  --sync-lead-ms MS  the lead (default 10, half the sensor period, a tenth of shorter\n"
+    "                   periods; 0..50): frames that come just before the deadline are used\n"
+    "                   at once instead of waiting a whole sensor period for the next ones\n"
     "  --stale-periods N  sensor data older than N control periods stops the vehicle\n"
     "                   (default 3 = 300 ms; more only for slow emulated machines)\n"
     "  --timing FILE    one line per control step: deadline and start of the step (monotonic\n"
@@ -84,8 +85,8 @@ static int parse(int argc, char **argv, options *o)
 {
     int i;
     memset(o, 0, sizeof(*o));
-    o->sync_ms = 25;
-    o->sync_lead_ms = 10;
+    o->sync_ms = -1; /* -1: the node's defaults for the mission's period */
+    o->sync_lead_ms = -1;
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i];
         const int v = i + 1 < argc;
@@ -264,12 +265,27 @@ int main(int argc, char **argv)
         fprintf(stderr, "marv_controller: the mission's initial pose is invalid\n");
         return 2;
     }
-    ncfg.max_steps = (uint32_t)ceil(((o.duration > 0.0) ? o.duration : mission.duration_s + 1.0) *
-                                    1000.0 / (double)ncfg.ctrl.period_ms);
-    ncfg.sync_window_us = (uint32_t)o.sync_ms * 1000u;
-    ncfg.sync_lead_us = (uint32_t)o.sync_lead_ms * 1000u;
+    if (marv_node_steps_for((float)((o.duration > 0.0) ? o.duration : mission.duration_s + 1.0),
+                            ncfg.ctrl.period_ms, &ncfg.max_steps) != MARV_OK) {
+        fprintf(stderr, "marv_controller: the run is too long for the control period\n");
+        return 2;
+    }
+    (void)marv_node_fit_sync(&ncfg); /* 25 ms / 10 ms at 100 ms, scaled to shorter periods */
+    if (o.sync_ms >= 0) {
+        ncfg.sync_window_us = (uint32_t)o.sync_ms * 1000u;
+    }
+    if (o.sync_lead_ms >= 0) {
+        ncfg.sync_lead_us = (uint32_t)o.sync_lead_ms * 1000u;
+    }
     ncfg.rx_sample_times = (uint8_t)(o.rx_stamps ? 1 : 0);
     rc = marv_node_init(&p.node, &ncfg, (uint64_t)mono_us());
+    if (rc == MARV_NODE_E_SYNC) {
+        fprintf(stderr, "marv_controller: --sync-ms %u + --sync-lead-ms %u (+ 4 ms) must be "
+                        "shorter than the control period (%u ms)\n",
+                (unsigned)(ncfg.sync_window_us / 1000u), (unsigned)(ncfg.sync_lead_us / 1000u),
+                (unsigned)ncfg.ctrl.period_ms);
+        return 2;
+    }
     if (rc != MARV_OK) {
         fprintf(stderr, "marv_controller: the controller rejected the configuration (code %d)\n", rc);
         return 2;
@@ -378,6 +394,11 @@ int main(int argc, char **argv)
                 (unsigned long long)cs->rx_frames, (unsigned long long)cs->rx_malformed,
                 (unsigned long long)cs->rx_garbage_bytes, st->steps, st->skipped_periods,
                 st->sync_timeouts, st->drive_timeouts);
+        if (st->start_failed) {
+            fprintf(stderr, "marv_controller: the controller refused to start from the sensors' "
+                            "counters (code %d)\n", st->ctrl_rc);
+            exit_code = 2;
+        }
         if (st->stop_latched) {
             fprintf(stderr, "marv_controller: stop latched (%s)\n",
                     st->stop_source == 1 ? "STOP frame"

@@ -126,6 +126,13 @@ int marv_can_receive(marv_can_hal_frame *frame, uint32_t timeout_ms);
 /** Copy the counters (NULL is ignored). */
 void marv_can_get_stats(marv_can_stats *stats);
 
+/** Received data not taken by marv_can_receive() yet (frames, or bytes of frame lines), 0 when
+ *  there is none: the application may sleep. */
+uint32_t marv_can_rx_pending(void);
+
+/** Bytes or frames accepted by marv_can_send() that have not left yet (0: all sent). */
+uint32_t marv_can_tx_pending(void);
+
 /** 1 when frames can flow (a CAN controller joined the bus; SLCAN: the host opened the
  *  channel), 0 otherwise. */
 int marv_can_link_open(void);

@@ -9,12 +9,18 @@
  * override the method), into the build tree (mission_config.c). Nothing of the file is parsed
  * on the target.
  *
- * HAL back-ends (-DMARV_FW_HAL=...): `slcan` (default: SLCAN over the board's UART,
- * src/can_slcan.c) or `loopback` (the emulator src/can_emu.c, whose every sent frame comes
- * back, plus a scripted drive and hitch encoder, src/fw_partner.c: WHEEL_ODOM and HITCH every
- * 20 ms from an ideal differential drive that follows the node's own WHEEL_CMD, the trailers
- * kept straight). The loopback build runs without any host: the deterministic step cost
- * under qemu -icount, and a check that the node runs its mission to the end without a fault.
+ * Two images: marv_fw.elf with the SLCAN back-end of the CAN HAL (src/can_slcan.c, over the
+ * board's UART), and marv_fw_loopback.elf with the emulator (src/can_emu.c, whose every sent
+ * frame comes back) plus a scripted drive and hitch encoder (src/fw_partner.c: WHEEL_ODOM and
+ * HITCH every 20 ms from a drive that follows the node's own WHEEL_CMD through the paper's
+ * robot dynamics, eq. 12, and the trailers' kinematics). The loopback image runs without any
+ * host: the deterministic step cost under qemu -icount, and a check that the node runs its
+ * mission to the end without a fault.
+ *
+ * Semihosting (the figures, the exit status) is on by default: these images are for qemu and
+ * debug probes. -DMARV_FW_SEMIHOSTING=OFF builds marv_fw for a board without a debugger
+ * (BKPT would fault there): no output, and at the end of the mission the node stays on the
+ * bus (STOPPED heartbeats) instead of exiting.
  */
 #ifndef MARV_FW_H
 #define MARV_FW_H
@@ -43,5 +49,7 @@ void marv_fw_partner_on_tx(const marv_can_frame *f);
 int marv_fw_partner_pending(void);
 /** 1 in the loopback build. */
 int marv_fw_partner_active(void);
+/** Frames the partner put into the emulator's queue, and those the full queue refused. */
+void marv_fw_partner_stats(uint32_t *injected, uint32_t *refused);
 
 #endif /* MARV_FW_H */

@@ -10,8 +10,8 @@
  *    exactly 1 ns per executed instruction, so one tick is MARV_BOARD_CPU_HZ^-1 s = 1e9 /
  *    MARV_BOARD_CPU_HZ instructions (40 on MPS2 at 25 MHz, 62.5 on the nRF51 at 16 MHz):
  *    a deterministic instruction count with that resolution.
- * The 10 Hz control loop of the application waits (WFI) for the next 100 ms deadline of
- * marv_port_millis(); the SysTick interrupt wakes it every millisecond.
+ * The application's loop sleeps (WFI) between interrupts; the SysTick interrupt wakes it every
+ * millisecond, so it sees its next deadline within 1 ms.
  *
  * Board constants come from CMake (firmware/port/cortex-m/CMakeLists.txt):
  *   MARV_BOARD_CPU_HZ   SysTick/processor clock in Hz
@@ -42,8 +42,13 @@ uint64_t marv_port_micros(void);
 /** marv_port_clock() and, in *us (may be NULL), the microseconds of the same reading. */
 uint64_t marv_port_clock_us(uint64_t *us);
 
-/** Sleep until the next interrupt (WFI). */
+/** Sleep until the next interrupt (WFI). Also wakes with interrupts masked (PRIMASK), when one
+ *  is pending: mask, check for work, idle, unmask, and no interrupt is missed. */
 void marv_port_idle(void);
+
+/** Mask / unmask interrupts (PRIMASK). */
+void marv_port_irq_disable(void);
+void marv_port_irq_enable(void);
 
 /** Busy loop of exactly `n` iterations of a 2-instruction loop (subs + bne), n >= 1; used to
  *  calibrate instructions per clock tick under qemu -icount. */

@@ -123,3 +123,13 @@ int marv_can_link_open(void)
 {
     return g_can.ready;
 }
+
+uint32_t marv_can_tx_pending(void)
+{
+    return 0u; /* a loopback: every frame is on the "bus" at once */
+}
+
+uint32_t marv_can_rx_pending(void)
+{
+    return g_can.head - g_can.tail;
+}

@@ -204,3 +204,13 @@ int marv_can_link_open(void)
 {
     return g_hal.ready && g_hal.dev.state != MARV_SLCAN_CLOSED;
 }
+
+uint32_t marv_can_tx_pending(void)
+{
+    return (uint32_t)marv_uart_tx_pending();
+}
+
+uint32_t marv_can_rx_pending(void)
+{
+    return (uint32_t)(marv_uart_rx_available() + (g_hal.pending_n - g_hal.pending_off));
+}

@@ -10,7 +10,7 @@
  * and send what it hands out, then sleep (WFI) until an interrupt: a UART byte or the 1-kHz
  * SysTick, which checks the node's next deadline.
  *
- * Figures (semihosting, one line every 10 s and at the end): control steps, the processor
+ * Figures (semihosting, a report every 5 s and at the end): control steps, the processor
  * clock ticks of each step (the sensor frames that completed its pair: SLCAN decoding and
  * marv_node_on_frame; the step in marv_node_poll; its frames out: packing, SLCAN formatting,
  * the UART queue) and of each whole control period (everything the processor did but sleep);
@@ -33,7 +33,7 @@
  * executed instruction (the loopback image's budget figures); in a real-time run it is
  * emulated time, whatever the host took. */
 #define TICKS_TO_NS(t) ((uint64_t)(t) * 1000000000u / (uint64_t)MARV_BOARD_CPU_HZ)
-#define STATS_EVERY_US 10000000u
+#define STATS_EVERY_US 5000000u
 
 /* A histogram of step costs for the percentiles: 128 bins of HIST_W ticks. */
 #if defined(__ARM_ARCH_6M__)
@@ -59,6 +59,7 @@ typedef struct {
     uint32_t last_steps;
     uint32_t rx_frames, rx_ignored, tx_frames, tx_busy, tx_closed, tx_dropped;
     uintptr_t stack_ref;
+    uint8_t ended;
 } fw_state;
 
 static fw_state g_fw;
@@ -164,7 +165,10 @@ static void report(const char *kind)
     marv_line_u32(&l, st->skipped_periods);
     marv_line_str(&l, " sync_timeouts=");
     marv_line_u32(&l, st->sync_timeouts);
-    marv_line_str(&l, " rx_frames=");
+    marv_line_flush(&l);
+    marv_line_str(&l, "marv_fw: ");
+    marv_line_str(&l, kind);
+    marv_line_str(&l, ": rx_frames=");
     marv_line_u32(&l, g_fw.rx_frames);
     marv_line_str(&l, " tx_frames=");
     marv_line_u32(&l, g_fw.tx_frames);
@@ -174,7 +178,20 @@ static void report(const char *kind)
     marv_line_u32(&l, g_fw.tx_closed);
     marv_line_str(&l, " rx_overruns=");
     marv_line_u32(&l, cs.overruns);
+    marv_line_str(&l, " hitch_bad_crc=");
+    marv_line_u32(&l, hi->bad_crc);
     marv_line_flush(&l);
+    if (marv_fw_partner_active()) {
+        uint32_t injected = 0u, refused = 0u;
+        marv_fw_partner_stats(&injected, &refused);
+        marv_line_str(&l, "marv_fw: ");
+        marv_line_str(&l, kind);
+        marv_line_str(&l, ": partner_injected=");
+        marv_line_u32(&l, injected);
+        marv_line_str(&l, " partner_refused=");
+        marv_line_u32(&l, refused);
+        marv_line_flush(&l);
+    }
     marv_line_str(&l, "marv_fw: ");
     marv_line_str(&l, kind);
     marv_line_str(&l, ": cpu_hz=");
@@ -204,7 +221,6 @@ static void report(const char *kind)
 static int configure(marv_node_config *cfg)
 {
     int rc = marv_node_default_config(cfg);
-    uint64_t steps;
     if (rc == MARV_OK) {
         rc = marv_mission_controller_config(&marv_fw_mission, &cfg->ctrl);
     }
@@ -212,14 +228,15 @@ static int configure(marv_node_config *cfg)
         rc = marv_mission_start_pose(&marv_fw_mission, &cfg->ctrl, &cfg->start_tractor,
                                      cfg->start_gamma);
     }
-    if (rc != MARV_OK) {
-        return rc;
+    if (rc == MARV_OK) {
+        rc = marv_node_fit_sync(cfg); /* the sync window for the mission's period */
     }
-    /* the mission's duration and one more second, as the Linux program */
-    steps = (uint64_t)((marv_fw_mission.duration_s + MARV_R(1.0)) * MARV_R(1000.0)) /
-            cfg->ctrl.period_ms;
-    cfg->max_steps = steps > 0xFFFFFFFFu ? 0xFFFFFFFFu : (uint32_t)(steps + 1u);
-    return MARV_OK;
+    if (rc == MARV_OK) {
+        /* the mission's duration and one more second, as the Linux program */
+        rc = marv_node_steps_for(marv_fw_mission.duration_s + MARV_R(1.0), cfg->ctrl.period_ms,
+                                 &cfg->max_steps);
+    }
+    return rc;
 }
 
 /* Hands every waiting frame to the node (the receive cost of the newest sensor frames is kept
@@ -352,21 +369,39 @@ int main(void)
             g_fw.period_busy = 0u;
             g_fw.last_steps = st->steps;
         }
-        if (marv_node_finished(&g_fw.node)) {
+        if (marv_node_finished(&g_fw.node) && !g_fw.ended) {
             const marv_controller_outputs *o = marv_node_last_outputs(&g_fw.node);
+            const uint32_t t_end = marv_port_millis();
+            g_fw.ended = 1u;
+            /* the end frames out of the transmit queue before anything else (at most 200 ms) */
+            while (marv_can_tx_pending() > 0u && marv_port_millis() - t_end < 200u) {
+                marv_port_idle();
+            }
             report("end");
-            /* the loopback build checks itself: the mission ran without a controller fault */
+#if !defined(MARV_NO_SEMIHOSTING)
+            /* under qemu the image ends here (exit status through semihosting); the loopback
+             * build checks itself: the mission ran without a controller fault */
             if (marv_fw_partner_active() && (o == NULL || o->faults != 0u)) {
                 return MARV_FW_EXIT_FAULT;
             }
             return MARV_FW_EXIT_OK;
+#else
+            /* on a board the node stays on the bus: STOPPED heartbeats, the drive stopped */
+            (void)o;
+#endif
         }
         if (t_done_us >= next_report) {
             report("stats");
             next_report += STATS_EVERY_US;
         }
-        if (next > t_done_us && !marv_fw_partner_pending()) {
-            marv_port_idle(); /* a UART byte, or the next SysTick (1 ms) */
+        /* sleep until an interrupt: a received byte or frame, or the next SysTick (1 ms). With
+         * interrupts masked around the check, one that arrives after it still ends the WFI
+         * (a masked pending interrupt wakes the core; its handler runs after cpsie). */
+        marv_port_irq_disable();
+        if (next > marv_port_micros() && marv_can_rx_pending() == 0u &&
+            !marv_fw_partner_pending()) {
+            marv_port_idle();
         }
+        marv_port_irq_enable();
     }
 }

@@ -197,3 +197,9 @@ void marv_fw_partner_on_tx(const marv_can_frame *f)
 int marv_fw_partner_pending(void) { return 0; }
 
 int marv_fw_partner_active(void) { return 1; }
+
+void marv_fw_partner_stats(uint32_t *injected, uint32_t *refused)
+{
+    *injected = g_p.injected;
+    *refused = g_p.refused;
+}

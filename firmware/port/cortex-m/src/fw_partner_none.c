@@ -14,3 +14,9 @@ void marv_fw_partner_on_tx(const marv_can_frame *f) { (void)f; }
 int marv_fw_partner_pending(void) { return 0; }
 
 int marv_fw_partner_active(void) { return 0; }
+
+void marv_fw_partner_stats(uint32_t *injected, uint32_t *refused)
+{
+    *injected = 0u;
+    *refused = 0u;
+}

@@ -69,13 +69,16 @@ static void read_time(uint64_t *ms64, uint32_t *elapsed)
         hi = g_millis_hi;
         ms = g_millis;
         cvr = SYST_CVR;
-    } while (ms != g_millis || hi != g_millis_hi); /* the interrupt ran in between */
-    pend = SCB_ICSR & SCB_ICSR_PENDSTSET;
+        pend = SCB_ICSR & SCB_ICSR_PENDSTSET;
+    } while (ms != g_millis || hi != g_millis_hi); /* the interrupt ran in between: again */
     m = ((uint64_t)hi << 32) | ms;
     /* The counter runs down from TICKS_PER_MS - 1 to 0 and reloads; the interrupt that counts
-     * the millisecond may not have been taken yet (it is pending, or qemu's timer model shows
-     * the reloaded count before it raises the exception). Either way that reading belongs to
-     * the next millisecond. */
+     * the millisecond may not have been taken yet. When it is pending (read before the
+     * re-check, so an interrupt taken after it repeats the reading) and the count is near the
+     * top, the reading belongs to the next millisecond. qemu's timer model can show the
+     * reloaded count before it raises the exception: that is seen when an earlier reading of
+     * the same millisecond had a lower count; otherwise (the first reading after a long gap)
+     * the reading can be up to 1 ms early, and the clamp below keeps the clock monotonic. */
     if (g_wrapped && g_wrapped_ms == ms) {
         m += 1u;
     } else if ((pend != 0u && cvr > TICKS_PER_MS / 2u) ||
@@ -124,6 +127,16 @@ uint64_t marv_port_micros(void)
     uint32_t el;
     read_time(&ms, &el);
     return ms * 1000u + el / (TICKS_PER_MS / 1000u);
+}
+
+void marv_port_irq_disable(void)
+{
+    __asm__ volatile("cpsid i" ::: "memory");
+}
+
+void marv_port_irq_enable(void)
+{
+    __asm__ volatile("cpsie i" ::: "memory");
 }
 
 void marv_port_idle(void)

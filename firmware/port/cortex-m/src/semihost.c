@@ -8,6 +8,16 @@
 #define SYS_EXIT_EXTENDED 0x20
 #define ADP_STOPPED_APPLICATION_EXIT 0x20026u
 
+#if defined(MARV_NO_SEMIHOSTING)
+/* A board without a debugger: BKPT would fault, so there is no output and "exit" parks the
+ * processor (interrupts off, WFI for ever; a watchdog, if the board has one, resets it). */
+static int sh_call(int op, const void *arg)
+{
+    (void)op;
+    (void)arg;
+    return 0;
+}
+#else
 static int sh_call(int op, const void *arg)
 {
     int ret;
@@ -20,6 +30,7 @@ static int sh_call(int op, const void *arg)
                      : "r0", "r1", "memory");
     return ret;
 }
+#endif
 
 void marv_sh_write(const char *s)
 {
@@ -36,9 +47,16 @@ void marv_sh_exit(int code)
     sh_call(SYS_EXIT_EXTENDED, block);
     block[0] = code == 0 ? ADP_STOPPED_APPLICATION_EXIT : 0x20023u; /* RunTimeErrorUnknown */
     sh_call(SYS_EXIT, (const void *)(uintptr_t)block[0]);
+#if defined(MARV_NO_SEMIHOSTING)
+    __asm__ volatile("cpsid i" ::: "memory");
+    for (;;) {
+        __asm__ volatile("wfi");
+    }
+#else
     for (;;) {
         __asm__ volatile("bkpt 0x00");
     }
+#endif
 }
 
 void marv_line_clear(marv_line *l)
