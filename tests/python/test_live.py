@@ -378,3 +378,43 @@ def test_simulator_gives_up_without_a_controller(tmp_path: Path) -> None:
     assert r.returncode == 1, r.stderr
     assert "no valid WHEEL_CMD from the controller within 10 s" in r.stderr
     assert 9.5 <= waited <= 20.0, waited
+
+
+@pytest.mark.parametrize("text, key", [
+    ('{"name": "m", "path": {"type": "circle", "r_m": 3}, "speed_mps": -0.3, "duration_s": 5}',
+     "initial"),                                                     # a required key missing
+    ('{"name": "m", "path": {"type": "circle", "r_m": -3}, "speed_mps": -0.3, "duration_s": 5,'
+     ' "initial": {"x_m": 3, "y_m": 0, "heading_deg": 90}}', "path.r_m"),
+    ('{"name": "m", "path": {"type": "circle", "r_m": 3}, "speed_mps": "fast", "duration_s": 5,'
+     ' "initial": {"x_m": 3, "y_m": 0, "heading_deg": 90}}', "speed_mps"),
+    ('{"name": "m", "path": {"type": "circle", "r_m": 3}, "speed_mps": -0.3, "duration_s": 5,'
+     ' "initial": {"x_m": 3, "y_m": 0, "heading_deg": 90}, "drive": "sideways"}', "drive"),
+    ('{"name": "m", "colour": "red"}', "colour"),                    # an unknown key
+    ('{"name": "m", "path": {"type": "circ', "1:"),                  # truncated JSON
+    ("\x00\x01\x02binary\xff", "scenario error"),                    # not text at all
+])
+def test_controller_rejects_bad_missions(tmp_path: Path, text: str, key: str) -> None:
+    """The robot's program names the bad key and exits 2 before it touches a bus."""
+    f = tmp_path / "bad.json"
+    f.write_bytes(text.encode("latin-1"))
+    r = subprocess.run([str(CTL), "--serial", "/dev/null", "--scenario", str(f)],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2, r.stderr
+    assert key in r.stderr and "scenario error" in r.stderr, r.stderr
+
+
+def test_controller_takes_a_mission_file_and_checks_its_options(tmp_path: Path) -> None:
+    """A mission file without any simulator key is enough for the robot's program (it gets as
+    far as the serial line); a bad --method or a sync window that does not fit the period
+    exits 2."""
+    mission = ROOT / "scenarios" / "mission_polyline_reverse.json"
+    r = subprocess.run([str(CTL), "--serial", str(tmp_path / "no-such-tty"), "--scenario",
+                        str(mission)], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 1 and "no serial device" in r.stderr, r.stderr
+    r = subprocess.run([str(CTL), "--serial", "/dev/null", "--scenario", str(mission),
+                        "--method", "bogus"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and "unknown method 'bogus'" in r.stderr, r.stderr
+    r = subprocess.run([str(CTL), "--serial", "/dev/null", "--scenario", str(mission),
+                        "--sync-ms", "50", "--sync-lead-ms", "50"],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and "shorter than the control period" in r.stderr, r.stderr
