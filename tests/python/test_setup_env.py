@@ -13,7 +13,9 @@ ISSUE_PACKAGES = ("build-essential cmake ninja-build pkg-config check can-utils 
 
 
 def test_package_list_has_everything_the_issues_need():
-    for p in ISSUE_PACKAGES + ["libglib2.0-dev", "python3-venv", "xvfb"]:
+    # default-jre: lcm-spy's window needs AWT's X11 libraries (not in -headless), checked on a
+    # fresh Debian 12 by ../shared/tools/fresh-machine.sh
+    for p in ISSUE_PACKAGES + ["libglib2.0-dev", "python3-venv", "xvfb", "default-jre"]:
         assert p in setup_env.DEBIAN_PACKAGES
     assert len(set(setup_env.DEBIAN_PACKAGES)) == len(setup_env.DEBIAN_PACKAGES)
 
