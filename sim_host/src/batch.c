@@ -249,9 +249,10 @@ int marv_sim_result_summary(const marv_sim_result *r, char *buf, size_t n)
     }
     return snprintf(buf, n,
                     "%s [%s]: no jackknife, %.1f s; max|gamma| %s deg; rms cross-track %.3f m "
-                    "(final %.3f m); progress %.2f m",
+                    "(final %.3f m); progress %.2f m%s",
                     r->name, r->method, r->sim_time_s, g, r->rms_cross_track_m,
-                    r->final_cross_track_m, r->progress_m);
+                    r->final_cross_track_m, r->progress_m,
+                    r->completed ? "" : "; NOT completed (progress below 70 % of speed x duration)");
 }
 
 static const char *mode_name(int m)
@@ -316,10 +317,10 @@ int marv_sim_result_json(const marv_sim_result *r, char *buf, size_t n)
         "\"max_cross_track_m\": %.6f, \"final_mode\": \"%s\", \"faults\": %u, "
         "\"fault_time_s\": %s, \"control_steps\": %u, \"saturated_steps\": %u, "
         "\"gain_active_steps\": %u, \"min_K1\": %.5f, \"min_ku\": %.5f, \"min_kw\": %.5f, "
-        "\"mean_abs_u0_mps\": %.5f}",
+        "\"mean_abs_u0_mps\": %.5f, \"completed\": %s}",
         name, r->method, r->jackknife ? "true" : "false", jt, g, r->rms_cross_track_m,
         r->final_cross_track_m, r->progress_m, r->sim_time_s, r->max_cross_track_m,
         mode_name(r->final_mode), (unsigned)r->faults, ft,
         (unsigned)r->control_steps, (unsigned)r->saturated_steps, (unsigned)r->gain_active_steps,
-        r->min_K1, r->min_ku, r->min_kw, r->mean_abs_u0_mps);
+        r->min_K1, r->min_ku, r->min_kw, r->mean_abs_u0_mps, r->completed ? "true" : "false");
 }

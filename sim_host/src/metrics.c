@@ -18,6 +18,7 @@ int marv_sim_metrics_init(marv_sim_metrics *m, const marv_sim_scenario *sc, cons
     m->res = res;
     m->path = *path;
     m->duration_s = sc->mission.duration_s;
+    m->speed_mps = sc->mission.speed_mps;
     snprintf(res->name, sizeof(res->name), "%s", sc->mission.name);
     res->method = mi != NULL ? mi->name : "unknown";
     res->n_trailers = pl->p.n_trailers;
@@ -102,4 +103,23 @@ void marv_sim_metrics_finish(marv_sim_metrics *m, const marv_sim_plant *pl)
         res->min_K1 = res->min_ku = res->min_kw = 0.0;
     }
     res->mean_abs_u0_mps = elapsed > 0.0 ? m->sum_abs_u_dt / elapsed : 0.0;
+    res->completed = marv_sim_result_completed(res->jackknife, res->final_mode, res->progress_m,
+                                               m->speed_mps, m->duration_s);
+}
+
+int marv_sim_result_completed(int jackknife, int final_mode, double progress_m, double speed_mps,
+                              double duration_s)
+{
+    double along;
+    if (jackknife || final_mode == MARV_MODE_FAULT) {
+        return 0;
+    }
+    if (!isfinite(speed_mps) || !isfinite(duration_s) || !isfinite(progress_m) ||
+        speed_mps == 0.0 || duration_s <= 0.0) {
+        return 0;
+    }
+    /* the progress in the direction the speed's sign gives: negative when the run went the
+     * wrong way along the path */
+    along = speed_mps > 0.0 ? progress_m : -progress_m;
+    return along >= MARV_SIM_COMPLETED_FRACTION * fabs(speed_mps) * duration_s;
 }

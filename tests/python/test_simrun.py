@@ -54,6 +54,31 @@ def test_summarise_counts_and_statistics() -> None:
     assert s["paper"]["max_abs_gamma_deg_p95"] == pytest.approx(20 + 0.95 * 50)
     table = simrun.format_table(s)
     assert "fixed" in table and "50%" in table and "100%" in table
+    # results without the "completed" field (an older marv_sim): not counted, shown as n/a
+    assert s["fixed"]["completed"] is None and s["fixed"]["completed_rate"] is None
+    assert "n/a" in table
+
+
+def test_summarise_completed_is_the_results_field() -> None:
+    """"completed" counts the result's own field (which also needs the progress), apart from
+    the jackknife-free and stopped counts; the completed rms is over the completed runs."""
+    def res(jk: bool, mode: str, completed: bool, rms: float) -> dict:
+        return {"method": "paper", "jackknife": jk, "final_mode": mode, "completed": completed,
+                "max_abs_gamma_deg": [10.0, 20.0], "rms_cross_track_m": rms}
+
+    rs = [res(True, "following", False, 1.0),      # jackknife
+          res(False, "fault", False, 0.5),         # stopped by the supervisor
+          res(False, "following", False, 0.4),     # neither, but too short: not completed
+          res(False, "following", True, 0.01),
+          res(False, "done", True, 0.03)]
+    s = simrun.summarise(rs)["paper"]
+    assert s["cases"] == 5
+    assert s["jackknife"] == 1 and s["jackknife_free"] == 4 and s["stopped"] == 1
+    assert s["completed"] == 2 and s["completed_rate"] == pytest.approx(0.4)
+    assert s["rms_cross_track_m_median_completed"] == pytest.approx(0.02)
+    assert s["rms_cross_track_m_median"] == pytest.approx((0.4 + 0.03) / 2)   # of 4 jackknife-free
+    table = simrun.format_table({"paper": s})
+    assert " 2 ( 40%)" in table and " 4 ( 80%)" in table
 
 
 def test_shards_partition_the_cases() -> None:

@@ -59,6 +59,7 @@ START_TEST(test_circle_converges)
                   "progress %g (lap %g)", r.progress_m, lap);
     ck_assert_double_eq_tol(r.sim_time_s, 80.0, 1e-9);
     ck_assert_uint_eq(r.control_steps, 800);
+    ck_assert_int_eq(r.completed, 1);
     /* the tractor reverses: its mean speed is about the path speed (the chain is rigid) */
     ck_assert_msg(r.mean_abs_u0_mps > 0.25 && r.mean_abs_u0_mps < 0.5, "u %g", r.mean_abs_u0_mps);
 }
@@ -79,6 +80,96 @@ START_TEST(test_straight_line_stays_straight)
     ck_assert(r.max_cross_track_m < 1e-3);
     /* travelled ~0.35 * 30 = 10.5 m minus the start-up of the velocity loop */
     ck_assert_msg(r.progress_m < -9.5 && r.progress_m > -10.6, "progress %g", r.progress_m);
+}
+END_TEST
+
+/* The completion rule on hand-made outcomes: no jackknife, not stopped by the supervisor, and
+ * >= 70 % of |speed| x duration travelled in the direction of the speed's sign. */
+START_TEST(test_completed_rule)
+{
+    /* 0.35 m/s x 30 s = 10.5 m; 70 % of it = 7.35 m */
+    ck_assert_int_eq(marv_sim_result_completed(0, MARV_MODE_FOLLOWING, -10.5, -0.35, 30.0), 1);
+    ck_assert_int_eq(marv_sim_result_completed(0, MARV_MODE_FOLLOWING, -7.36, -0.35, 30.0), 1);
+    ck_assert_int_eq(marv_sim_result_completed(0, MARV_MODE_FOLLOWING, -7.34, -0.35, 30.0), 0);
+    ck_assert_int_eq(marv_sim_result_completed(0, MARV_MODE_DONE, 7.36, 0.35, 30.0), 1);
+    /* the wrong way along the path: as far, but with the other sign */
+    ck_assert_int_eq(marv_sim_result_completed(0, MARV_MODE_FOLLOWING, 10.5, -0.35, 30.0), 0);
+    ck_assert_int_eq(marv_sim_result_completed(0, MARV_MODE_FOLLOWING, -10.5, 0.35, 30.0), 0);
+    /* far enough, but jackknifed or stopped by the supervisor */
+    ck_assert_int_eq(marv_sim_result_completed(1, MARV_MODE_FOLLOWING, -10.5, -0.35, 30.0), 0);
+    ck_assert_int_eq(marv_sim_result_completed(0, MARV_MODE_FAULT, -10.5, -0.35, 30.0), 0);
+    /* no speed or no duration: nothing to complete */
+    ck_assert_int_eq(marv_sim_result_completed(0, MARV_MODE_FOLLOWING, 0.0, 0.0, 30.0), 0);
+    ck_assert_int_eq(marv_sim_result_completed(0, MARV_MODE_FOLLOWING, -1.0, -0.35, 0.0), 0);
+    ck_assert_int_eq(marv_sim_result_completed(0, MARV_MODE_FOLLOWING, NAN, -0.35, 30.0), 0);
+}
+END_TEST
+
+static const char *LINE_30S =
+    "{\"name\":\"line\",\"path\":{\"type\":\"line\",\"x0_m\":0,\"y0_m\":0,\"heading_deg\":0},"
+    "\"speed_mps\":-0.35,\"duration_s\":30,\"initial\":{\"x_m\":0,\"y_m\":0,\"heading_deg\":0,"
+    "\"gamma1_deg\":0,\"gamma2_deg\":0},\"method\":\"paper\"}";
+
+/* A straight line at 0.35 m/s for 30 s: the chain, aligned, travels ~0.35 x 30 = 10.5 m (less
+ * the velocity loop's start-up), far more than 70 % of it (7.35 m): completed. */
+START_TEST(test_completed_straight_line)
+{
+    marv_sim_scenario sc = parse_one(LINE_30S);
+    marv_sim_result r = run(&sc);
+    ck_assert_int_eq(r.jackknife, 0);
+    ck_assert_int_ne(r.final_mode, MARV_MODE_FAULT);
+    ck_assert_msg(r.progress_m < -9.5, "progress %g", r.progress_m);
+    ck_assert_int_eq(r.completed, 1);
+}
+END_TEST
+
+/* The supervisor stops the run: the chain starts with gamma1 = 30 deg, the supervisor's guard
+ * is at 20 deg and the plant's at 90 deg, so the guard trips at once (no jackknife of the
+ * plant): not completed. */
+START_TEST(test_not_completed_when_stopped)
+{
+    marv_sim_scenario sc = parse_one(LINE_30S);
+    marv_sim_result r;
+    sc.mission.initial.gamma_deg[1] = 30.0;
+    sc.mission.limits.jackknife_deg = 20.0;
+    r = run(&sc);
+    ck_assert_int_eq(r.jackknife, 0);
+    ck_assert_int_eq(r.final_mode, MARV_MODE_FAULT);
+    ck_assert_msg(fabs(r.progress_m) < 0.5, "progress %g", r.progress_m);
+    ck_assert_int_eq(r.completed, 0);
+}
+END_TEST
+
+/* Too short: a 5-m polyline backed from its first waypoint to its last ("drive":"reverse",
+ * speed +0.35). In 30 s the chain could travel 10.5 m, and 70 % of it (7.35 m) is more than the
+ * whole path: not completed although it ends on the last waypoint without a fault. In 18 s
+ * 70 % is 4.41 m, less than the 5 m it travels: completed. Going the other way (no "drive",
+ * speed -0.35: towards decreasing parameter, and the first waypoint is that end already) it
+ * stays put: progress 0, not completed. */
+START_TEST(test_not_completed_when_too_short)
+{
+    marv_sim_scenario sc = parse_one(
+        "{\"name\":\"short\",\"path\":{\"type\":\"polyline\",\"points\":[[0,0],[5,0]]},"
+        "\"speed_mps\":0.35,\"drive\":\"reverse\",\"duration_s\":30,"
+        "\"initial\":{\"x_m\":0,\"y_m\":0,\"heading_deg\":180},\"method\":\"paper\"}");
+    marv_sim_result r = run(&sc);
+    ck_assert_int_eq(r.jackknife, 0);
+    ck_assert_int_ne(r.final_mode, MARV_MODE_FAULT);
+    ck_assert_msg(fabs(r.progress_m - 5.0) < 0.05, "progress %g", r.progress_m);
+    ck_assert_int_eq(r.completed, 0);
+
+    sc.mission.duration_s = 18.0;
+    r = run(&sc);
+    ck_assert_int_eq(r.jackknife, 0);
+    ck_assert_msg(r.progress_m > 4.41, "progress %g", r.progress_m);
+    ck_assert_int_eq(r.completed, 1);
+
+    sc.mission.duration_s = 30.0;
+    sc.mission.drive = MARV_DRIVE_AUTO;
+    sc.mission.speed_mps = -0.35;
+    r = run(&sc);
+    ck_assert_msg(fabs(r.progress_m) < 0.01, "progress %g", r.progress_m);
+    ck_assert_int_eq(r.completed, 0);
 }
 END_TEST
 
@@ -123,6 +214,7 @@ START_TEST(test_jackknife_stops_run)
     ck_assert_int_eq(r.jackknife, 1);
     ck_assert(r.jackknife_time_s > 0.0 && r.jackknife_time_s < 80.0);
     ck_assert_double_eq_tol(r.sim_time_s, r.jackknife_time_s, 1e-12);
+    ck_assert_int_eq(r.completed, 0);
     ck_assert(r.max_abs_gamma_deg[0] >= 45.0 || r.max_abs_gamma_deg[1] >= 45.0);
     ck_assert(r.max_abs_gamma_deg[0] < 46.0 && r.max_abs_gamma_deg[1] < 46.0);
 }
@@ -158,6 +250,12 @@ START_TEST(test_result_json_contract)
     for (i = 0; i < sizeof(keys) / sizeof(keys[0]); ++i) {
         ck_assert_msg(strstr(buf, keys[i]) != NULL, "missing %s in %s", keys[i], buf);
     }
+    /* completed: appended after every earlier field, the last of the object */
+    ck_assert_msg(strstr(buf, "\"mean_abs_u0_mps\": ") < strstr(buf, "\"completed\": true}"), "%s",
+                  buf);
+    r.completed = 0;
+    ck_assert_int_gt(marv_sim_result_json(&r, buf, sizeof(buf)), 0);
+    ck_assert_msg(strstr(buf, "\"completed\": false}") != NULL, "%s", buf);
 }
 END_TEST
 
@@ -269,6 +367,10 @@ static Suite *batch_suite(void)
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, test_circle_converges);
     tcase_add_test(tc, test_straight_line_stays_straight);
+    tcase_add_test(tc, test_completed_rule);
+    tcase_add_test(tc, test_completed_straight_line);
+    tcase_add_test(tc, test_not_completed_when_stopped);
+    tcase_add_test(tc, test_not_completed_when_too_short);
     tcase_add_test(tc, test_deterministic);
     tcase_add_test(tc, test_encoders_agree_with_ideal);
     tcase_add_test(tc, test_jackknife_stops_run);

@@ -131,12 +131,32 @@ COMMANDS: tuple[Command, ...] = (
             add_arguments=lambda p: _simrun_args(p, "add_sim_arguments")),
     Command("sweep", "every case under every method, in parallel",
             "Run every case of CASES.json under every method of --methods in parallel processes\n"
-            "(default: all cores), print a table per method (jackknife-free rate, median and\n"
-            "95th-percentile max |gamma|, median rms cross-track) and write\n"
+            "(default: all cores), print a table per method (jackknife-free, stopped and\n"
+            "completed rates, median and 95th-percentile max |gamma|, median rms cross-track)\n"
+            "and write\n"
             "{\"cases\": [...], \"summary\": {...}} to --json. --shard K/N runs one slice;\n"
             "--merge combines shard outputs; --dask ADDRESS runs on a Dask cluster.",
             handler="marvtools.simrun:sweep_main", needs_env=True,
             add_arguments=lambda p: _simrun_args(p, "add_sweep_arguments")),
+    Command("cases", "seeded sets of start configurations (near, any)",
+            "Print {\"cases\": [...]} on stdout: N seeded starts on the paper's lemniscate\n"
+            "(a = 2 m), the chain straight, the control point <= 1 m off the path, and the heading\n"
+            "within 60 deg of the reversing direction (--set near) or uniform over 360 deg\n"
+            "(--set any). The cases reverse at --speed V (speed_mps = -V). The same arguments\n"
+            "give byte-identical output. Example:\n"
+            "  tools/marv cases --set near --n 200 --seed 7 > near.json\n"
+            "  tools/marv sweep near.json --methods fixed,paper",
+            handler="marvtools.cases:main",
+            add_arguments=lambda p: _module_args(p, "marvtools.cases")),
+    Command("results", "completed rates per set, speed, trailers and method",
+            "For every (set, speed, trailers): generate the cases (as `tools/marv cases`, the\n"
+            "same --seed in every cell), run them under every method in parallel (as `sweep`),\n"
+            "and write DIR/results.json (per cell and method: cases, completed, completed rate,\n"
+            "jackknife, stopped, median rms cross-track of the completed cases), DIR/results.md\n"
+            "(a row per set x speed x trailers, a column per method), the case files\n"
+            "DIR/cases/*.json and the sweep outputs DIR/runs/*.json (default DIR: out/results).",
+            handler="marvtools.results:main", needs_env=True,
+            add_arguments=lambda p: _module_args(p, "marvtools.results")),
     Command("paper", "reproduce the paper's three scenarios",
             "Run scenarios/paper_{a,b,c}.json with gain adjustment (paper) and without (fixed);\n"
             "write DIR/paper.json, DIR/paper.md, the logs and figures (default DIR: out/paper).",

@@ -20,7 +20,13 @@ from typing import Any, Iterable, Sequence
 from marvtools import ROOT, build_dir
 
 RESULT_KEYS = ("name", "method", "jackknife", "jackknife_time_s", "max_abs_gamma_deg",
-               "rms_cross_track_m", "final_cross_track_m", "progress_m", "sim_time_s")
+               "rms_cross_track_m", "final_cross_track_m", "progress_m", "sim_time_s",
+               "completed")
+
+# A run is completed when it did not jackknife, was not stopped by the supervisor, and travelled
+# at least this share of |speed| x duration along the path in the direction of the speed's sign
+# (computed by marv_sim: the result's "completed"; sim_host/include/marv_sim/batch.h).
+COMPLETED_FRACTION = 0.7
 
 
 class SimError(Exception):
@@ -96,9 +102,11 @@ def summary_line(r: dict[str, Any]) -> str:
                 f"(faults 0x{r['faults']:x}) at {r['fault_time_s']:.1f} s of {r['sim_time_s']:.1f} s; "
                 f"max|gamma| {g} deg; progress {r['progress_m']:.2f} m; "
                 f"cross-track final {r['final_cross_track_m']:.3f} m")
+    short = ("" if r.get("completed", True) else
+             "; NOT completed (progress below 70 % of speed x duration)")
     return (f"{r['name']} [{r['method']}]: no jackknife, {r['sim_time_s']:.1f} s; max|gamma| {g} deg; "
             f"rms cross-track {r['rms_cross_track_m']:.3f} m (final {r['final_cross_track_m']:.3f} m); "
-            f"progress {r['progress_m']:.2f} m")
+            f"progress {r['progress_m']:.2f} m{short}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -151,7 +159,16 @@ def _percentile(xs: Sequence[float], q: float) -> float:
 
 
 def summarise(results: Iterable[dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Per method: cases, jackknife-free rate, median and p95 of max|gamma|, median rms."""
+    """Per method: cases, outcome counts and rates, median and p95 of max|gamma|, median rms.
+
+    - jackknife_free: runs without a jackknife of the plant;
+    - stopped: runs without a jackknife that the supervisor stopped (final mode "fault");
+    - completed: the result's own "completed" (no jackknife, not stopped, and >= 70 % of
+      |speed| x duration travelled the right way along the path). Results written before that
+      field existed have none: then completed, completed_rate and the completed rms are None;
+    - rms_cross_track_m_median: over the runs without a jackknife;
+      rms_cross_track_m_median_completed: over the completed runs.
+    """
     by: dict[str, list[dict[str, Any]]] = {}
     for r in results:
         by.setdefault(r["method"], []).append(r)
@@ -160,30 +177,41 @@ def summarise(results: Iterable[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         gmax = [max(r["max_abs_gamma_deg"]) for r in rs]
         rms = [r["rms_cross_track_m"] for r in rs if not r["jackknife"]]
         ok = sum(1 for r in rs if not r["jackknife"])
-        done = sum(1 for r in rs if not r["jackknife"] and r.get("final_mode") != "fault")
+        stopped = sum(1 for r in rs if not r["jackknife"] and r.get("final_mode") == "fault")
+        known = all("completed" in r for r in rs)
+        done = sum(1 for r in rs if r.get("completed") is True) if known else None
+        rms_done = [r["rms_cross_track_m"] for r in rs if r.get("completed") is True]
         out[m] = {
             "cases": len(rs),
             "jackknife_free": ok,
             "jackknife_free_rate": ok / len(rs),
-            "completed": done,          # no jackknife and not stopped by the supervisor
-            "completed_rate": done / len(rs),
+            "jackknife": len(rs) - ok,
+            "stopped": stopped,
+            "completed": done,
+            "completed_rate": done / len(rs) if done is not None else None,
             "max_abs_gamma_deg_median": _percentile(gmax, 50),
             "max_abs_gamma_deg_p95": _percentile(gmax, 95),
             "rms_cross_track_m_median": _percentile(rms, 50) if rms else None,
+            "rms_cross_track_m_median_completed": (_percentile(rms_done, 50)
+                                                   if known and rms_done else None),
         }
     return out
 
 
 def format_table(summary: dict[str, dict[str, Any]]) -> str:
-    head = (f"{'method':<16}{'cases':>7}{'jackknife-free':>16}{'completed':>14}{'max|g| med':>12}"
-            f"{'max|g| p95':>12}{'rms med (m)':>13}")
+    head = (f"{'method':<16}{'cases':>7}{'jackknife-free':>16}{'stopped':>9}{'completed':>14}"
+            f"{'max|g| med':>12}{'max|g| p95':>12}{'rms med (m)':>13}")
     lines = [head, "-" * len(head)]
     for m, s in summary.items():
         rms = s["rms_cross_track_m_median"]
+        done = (f"{s['completed']:>7} ({100 * s['completed_rate']:3.0f}%)"
+                if s["completed"] is not None else f"{'n/a':>14}")
         lines.append(f"{m:<16}{s['cases']:>7}{s['jackknife_free']:>9} ({100 * s['jackknife_free_rate']:3.0f}%)"
-                     f"{s['completed']:>7} ({100 * s['completed_rate']:3.0f}%)"
+                     f"{s['stopped']:>9}{done}"
                      f"{s['max_abs_gamma_deg_median']:>12.1f}{s['max_abs_gamma_deg_p95']:>12.1f}"
                      f"{(f'{rms:.4f}' if rms is not None else 'n/a'):>13}")
+    lines.append("completed: no jackknife, not stopped by the supervisor, and >= 70 % of "
+                 "|speed| x duration travelled along the path")
     return "\n".join(lines)
 
 
@@ -356,6 +384,25 @@ def lemniscate(a: float, t: float) -> tuple[float, float, float, float]:
     return x, y, dx / n, dy / n
 
 
+def lemniscate_start(rng: Any, a: float, max_offset: float,
+                     max_heading_dev_deg: float) -> dict[str, float]:
+    """One seeded start near the paper's lemniscate (the draws random_cases and the case sets
+    share, in this order): a path parameter t uniform over [-pi, pi), a normal offset uniform
+    over [-max_offset, max_offset] (positive to the left of the tangent), and a heading
+    deviation uniform over [-max_heading_dev_deg, max_heading_dev_deg] from the tangent +T
+    (the reversing direction for a negative speed, see random_cases). Returns t, offset_m,
+    dev_deg and the start itself: x_m, y_m (the control point) and heading_deg in [-180, 180).
+    """
+    t = rng.uniform(-math.pi, math.pi)
+    x, y, tx, ty = lemniscate(a, t)
+    off = rng.uniform(-max_offset, max_offset)
+    dev = rng.uniform(-max_heading_dev_deg, max_heading_dev_deg)
+    heading = math.degrees(math.atan2(ty, tx)) + dev
+    heading = (heading + 180.0) % 360.0 - 180.0
+    return {"t": t, "offset_m": off, "dev_deg": dev, "x_m": x - off * ty, "y_m": y + off * tx,
+            "heading_deg": heading}
+
+
 def random_cases(n: int, seed: int, *, a: float = 2.0, speed: float = -0.35,
                  duration: float = 60.0, max_offset: float = 1.0,
                  max_heading_dev_deg: float = 60.0) -> dict[str, Any]:
@@ -366,25 +413,22 @@ def random_cases(n: int, seed: int, *, a: float = 2.0, speed: float = -0.35,
     reversing direction: with speed < 0 the point travels along speed * T, and a reversing
     chain faces the opposite way, so its heading is the direction of -sign(speed) * T, i.e. of
     +T for the paper's negative speed (and of +T too for forward driving with speed > 0).
+    The case sets of `tools/marv cases` (marvtools.cases) draw their starts the same way.
     """
     import random
 
     rng = random.Random(seed)
     cases = []
     for k in range(n):
-        t = rng.uniform(-math.pi, math.pi)
-        x, y, tx, ty = lemniscate(a, t)
-        off = rng.uniform(-max_offset, max_offset)
-        heading = math.degrees(math.atan2(ty, tx)) + rng.uniform(-max_heading_dev_deg,
-                                                                  max_heading_dev_deg)
-        heading = (heading + 180.0) % 360.0 - 180.0
+        st = lemniscate_start(rng, a, max_offset, max_heading_dev_deg)
         cases.append({
             "name": f"rand_{seed}_{k:04d}",
             "path": {"type": "lemniscate", "a_m": a},
             "speed_mps": speed,
             "duration_s": duration,
-            "initial": {"x_m": round(x - off * ty, 6), "y_m": round(y + off * tx, 6),
-                        "heading_deg": round(heading, 4), "gamma1_deg": 0.0, "gamma2_deg": 0.0},
+            "initial": {"x_m": round(st["x_m"], 6), "y_m": round(st["y_m"], 6),
+                        "heading_deg": round(st["heading_deg"], 4), "gamma1_deg": 0.0,
+                        "gamma2_deg": 0.0},
             "method": "paper",
             "seed": seed * 100000 + k,
         })

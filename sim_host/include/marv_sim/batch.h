@@ -17,7 +17,12 @@
  *    (sampled at every control step, by a path tracker separate from the controller's);
  *    rms over the second half of the run (t >= sim_time_s / 2), and its final value;
  *  - progress_m: signed arc length travelled by the closest point;
- *  - sim_time_s: simulated time reached.
+ *  - sim_time_s: simulated time reached;
+ *  - completed: no jackknife, not stopped by the supervisor (final mode not FAULT), and
+ *    progress_m * sign(speed_mps) >= MARV_SIM_COMPLETED_FRACTION * |speed_mps| * duration_s
+ *    (duration_s: the mission's, or the live run's --duration)
+ *    (progress in the direction the speed's sign gives along the path; see
+ *    marv_sim_result_completed()).
  */
 #ifndef MARV_SIM_BATCH_H
 #define MARV_SIM_BATCH_H
@@ -37,6 +42,9 @@ extern "C" {
 
 #define MARV_SIM_BATCH_E_CONFIG (-1201) /**< the scenario does not map to a valid controller */
 #define MARV_SIM_BATCH_E_PLANT (-1202)  /**< plant or sensor initialisation/step failed */
+
+/** The share of |speed_mps| * duration_s a run must travel along the path to be completed. */
+#define MARV_SIM_COMPLETED_FRACTION 0.7
 
 /** Result of one run (all the contract fields plus diagnostics). */
 typedef struct {
@@ -60,6 +68,7 @@ typedef struct {
     uint32_t gain_active_steps;               /**< steps where the gain adjustment acted */
     double min_K1, min_ku, min_kw;            /**< smallest gains used */
     double mean_abs_u0_mps;                   /**< mean |u0| (a measure of the speed kept) */
+    int completed;                            /**< marv_sim_result_completed() of the run */
 } marv_sim_result;
 
 /** Accumulates the result metrics of a run (batch and live mode share it). */
@@ -68,6 +77,7 @@ typedef struct {
     marv_path path;
     marv_path_tracker trk;        /**< tracks the TRUE control point, apart from the controller */
     double duration_s, t0;
+    double speed_mps;             /**< the mission's signed speed (after any override) */
     double sum_sq;                /**< squared cross-track errors of the second half */
     long n_sq;
     double sum_abs_u_dt;
@@ -84,7 +94,15 @@ void marv_sim_metrics_plant(marv_sim_metrics *m, const marv_sim_plant *pl, doubl
 /** The controller's state after a control step (mode, faults, gains). */
 void marv_sim_metrics_controller(marv_sim_metrics *m, double t, int mode, uint32_t faults,
                                  int saturated, int gains_active, double K1, double ku, double kw);
-/** Ends the run: jackknife, times, rms. */
+/**
+ * The completion rule of a run: 1 when there was no jackknife, the final mode is not
+ * MARV_MODE_FAULT (not stopped by the supervisor) and the signed progress along the path, in
+ * the direction of the sign of `speed_mps`, is at least MARV_SIM_COMPLETED_FRACTION of
+ * |speed_mps| * duration_s; else 0 (also for a zero or non-finite speed or duration).
+ */
+int marv_sim_result_completed(int jackknife, int final_mode, double progress_m, double speed_mps,
+                              double duration_s);
+/** Ends the run: jackknife, times, rms, completed. */
 void marv_sim_metrics_finish(marv_sim_metrics *m, const marv_sim_plant *pl);
 
 /** One control step as seen by an observer (for logging). */
