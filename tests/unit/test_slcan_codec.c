@@ -29,6 +29,7 @@ START_TEST(test_format_hand_written_lines)
     char buf[MARV_SLCAN_OUT_MAX];
     const uint8_t d8[8] = {0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x08};
     const uint8_t dead[2] = {0xDE, 0xAD};
+    const uint8_t dead3[3] = {0xDE, 0xAD, 0x00};
     const uint8_t ff[1] = {0xFF};
     marv_can_frame f = mkframe(0x110u, 8u, d8);
 
@@ -51,7 +52,7 @@ START_TEST(test_format_hand_written_lines)
     marv_slcan_format(&f, 0u, buf, sizeof buf);
     ck_assert_str_eq(buf, "T000008000\r");
     /* remote requests carry the DLC, no data */
-    f = mkframe(0x7FFu, 3u, dead);
+    f = mkframe(0x7FFu, 3u, dead3);
     ck_assert_uint_eq(marv_slcan_format(&f, MARV_SLCAN_F_RTR, buf, sizeof buf), 6u);
     ck_assert_str_eq(buf, "r7FF3\r");
     f = mkframe(0x100u, 8u, NULL);
