@@ -23,6 +23,8 @@ int marv_controller_default_config(marv_controller_config *cfg)
     }
     marv_path_tracker_default_config(&cfg->tracker);
     cfg->speed_mps = MARV_R(-0.35);
+    cfg->law = MARV_LAW_PAPER;
+    (void)marv_best_default_params(&cfg->best);
     cfg->drive = MARV_DRIVE_AUTO;
     rc = marv_dyn_default_params(&cfg->dyn);
     if (rc != MARV_OK) {
@@ -82,6 +84,15 @@ static int validate_config(const marv_controller_config *cfg)
     }
     if (cfg->gain_input != MARV_GAIN_INPUT_KINEMATIC && cfg->gain_input != MARV_GAIN_INPUT_COMMAND) {
         return MARV_CTRL_E_GAIN_INPUT;
+    }
+    if (cfg->law != MARV_LAW_PAPER && cfg->law != MARV_LAW_BEST) {
+        return MARV_CTRL_E_LAW;
+    }
+    if (cfg->law == MARV_LAW_BEST) {
+        rc = marv_best_validate(&cfg->best);
+        if (rc != MARV_OK) {
+            return rc;
+        }
     }
     rc = marv_dyn_validate(&cfg->dyn);
     if (rc != MARV_OK) {
@@ -175,6 +186,12 @@ int marv_controller_init(marv_controller *c, const marv_controller_config *cfg, 
     rc = marv_kin_validate(&c->kin);
     if (rc != MARV_OK) {
         return rc;
+    }
+    if (cfg->law == MARV_LAW_BEST) {
+        rc = marv_best_init(&c->best, &cfg->best);
+        if (rc != MARV_OK) {
+            return rc;
+        }
     }
     c->ready = 1;
     return MARV_OK;
@@ -369,11 +386,40 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
          * other end, e.g. starting on the first waypoint with a positive speed, keep going) */
         ki.xd_dot = ki.yd_dot = MARV_R(0.0);
     }
-    rc = marv_kin_law(&c->kin, &ki, &ko);
-    if (rc == MARV_OK) {
-        /* eqs (8)-(11): hand the last trailer's reference down the chain to the tractor */
-        rc = marv_kin_to_tractor(&c->cfg.chain, st->gamma, ko.u_N_ref, ko.w_N_ref, &u0k, &w0k,
-                                 NULL);
+    if (c->cfg.law == MARV_LAW_BEST && c->kin.alpha > MARV_R(0.0)) {
+        /* the method `best` (reversing): path following with the margin schedule, or the
+         * forward recovery; it gives the tractor's kinematic references itself */
+        marv_best_input bi;
+        marv_best_output bo;
+        bi.chain = &c->cfg.chain;
+        bi.gamma = st->gamma;
+        bi.psi0 = st->psi[0];
+        bi.psiN = poses.elem[n].psi;
+        bi.tx = pr.pt.tx;
+        bi.ty = pr.pt.ty;
+        bi.kappa = pr.pt.kappa;
+        bi.cross_track = pr.cross_track;
+        bi.speed = speed;
+        bi.u_max = c->cfg.sup.u_max_mps;
+        bi.w_max = c->cfg.sup.w_max_rps;
+        bi.jackknife_limit = c->cfg.sup.jackknife_limit_rad;
+        bi.dt = (marv_real)c->cfg.period_ms * MARV_R(0.001);
+        bi.hold = (ki.xd_dot == MARV_R(0.0) && ki.yd_dot == MARV_R(0.0));
+        rc = marv_best_step(&c->best, &bi, &bo);
+        u0k = bo.u0;
+        w0k = bo.w0;
+        ko.u_N_ref = bo.uN;
+        ko.w_N_ref = bo.wN;
+        out->best_mode = (int)bo.mode;
+        out->best_margin = bo.margin;
+        out->best_speed_scale = bo.speed_scale;
+    } else {
+        rc = marv_kin_law(&c->kin, &ki, &ko);
+        if (rc == MARV_OK) {
+            /* eqs (8)-(11): hand the last trailer's reference down the chain to the tractor */
+            rc = marv_kin_to_tractor(&c->cfg.chain, st->gamma, ko.u_N_ref, ko.w_N_ref, &u0k,
+                                     &w0k, NULL);
+        }
     }
     if (rc == MARV_OK) {
         if (c->cfg.use_dynamic) {

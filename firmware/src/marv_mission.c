@@ -213,6 +213,10 @@ int marv_mission_controller_config(const marv_mission_params *m, marv_controller
         return MARV_CTRL_E_GAIN_INPUT;
     }
     cfg->gain_input = m->gains.input;
+    if (m->gains.law != MARV_LAW_PAPER && m->gains.law != MARV_LAW_BEST) {
+        return MARV_CTRL_E_LAW;
+    }
+    cfg->law = m->gains.law;
 
     /* supervisor: the jackknife guard, saturation and command limits */
     cfg->sup.jackknife_limit_rad = m->limits.jackknife_rad;

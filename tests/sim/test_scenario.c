@@ -270,7 +270,7 @@ START_TEST(test_method_table)
                  "scenario error: gains.gain_unit: method \"paper_rad\" requires \"rad\"");
     reject_exact(with(",\"method\":\"magic\""), MARV_SIM_SCENARIO_E_INVALID,
                  "scenario error: method: must be one of \"fixed\", \"paper\", \"paper_rad\", "
-                 "\"paper_compound\" (got \"magic\")");
+                 "\"paper_compound\", \"best\" (got \"magic\")");
 }
 END_TEST
 

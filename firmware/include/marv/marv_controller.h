@@ -40,6 +40,7 @@
 
 #include <stdint.h>
 
+#include "marv_best.h"
 #include "marv_chain.h"
 #include "marv_dynamic.h"
 #include "marv_estimator.h"
@@ -72,6 +73,15 @@ typedef enum {
     MARV_DRIVE_FORWARD = 2
 } marv_drive;
 
+/** The outer-loop law. */
+typedef enum {
+    MARV_LAW_PAPER = 0, /**< the paper's point law, eqs. (15)-(20) (methods fixed, paper, ...) */
+    MARV_LAW_BEST = 1   /**< the method `best` (marv_best.h): path following in reverse with a
+                             margin schedule and forward recovery */
+} marv_law;
+
+#define MARV_CTRL_E_LAW (-610) /**< law not a marv_law */
+
 /** Which omega0ref feeds the gain adjustment, eqs (26)-(28) (the paper does not say). */
 typedef enum {
     /** omega0ref^k, the kinematic reference handed to the tractor by eqs (8)-(11) (default):
@@ -92,6 +102,8 @@ typedef struct {
     int use_dynamic;                  /**< 1: dynamic compensator on (paper); 0: off */
     marv_gains_params gains;          /**< nominal K1, K2, ku, kw and the adjustment method */
     marv_gain_input gain_input;       /**< which omega0ref feeds eqs (26)-(28) */
+    marv_law law;                     /**< the outer-loop law (default PAPER) */
+    marv_best_params best;            /**< its parameters when law is BEST */
     marv_supervisor_params sup;       /**< sup.period_ms must equal period_ms */
     marv_estimator_params est;
     uint32_t period_ms;               /**< control period (paper: 100 ms) */
@@ -122,6 +134,9 @@ typedef struct {
     marv_real uN_ref, wN_ref;         /**< kinematic law at the last trailer, eqs 19-20 */
     marv_gain_set gains;              /**< gains used in this step */
     int gains_active;                 /**< 1 when the adjustment condition held */
+    int best_mode;                    /**< law BEST: marv_best_mode (0 reverse, 1 forward) */
+    marv_real best_margin;            /**< law BEST: margin to jackknife, rad */
+    marv_real best_speed_scale;       /**< law BEST: v / |speed| */
     marv_real xc, yc;                 /**< control point */
     marv_real xd, yd;                 /**< closest path point (desired point) */
     marv_real path_t;                 /**< its path parameter */
@@ -139,6 +154,7 @@ typedef struct {
     marv_supervisor sup;
     marv_kin_params kin;
     marv_real last_w0_cmd;            /**< the previous step's omega0ref for eqs (26)-(28) */
+    marv_best best;                   /**< law BEST's state */
     int have_wheel, have_hitch;
     uint32_t wheel_time_ms, hitch_time_ms;
     uint32_t last_ticks[2];           /**< newest wheel counters (left, right) */

@@ -106,6 +106,7 @@ typedef struct marv_mission_gains {
     marv_gains_sign_mode sign;
     marv_gains_update_mode update;
     marv_gain_input input;                  /**< which omega0ref feeds eqs. 26-28 */
+    marv_law law;                           /**< PAPER (fixed, paper, ...) or BEST ("best") */
 } marv_mission_gains;
 
 /** Command limits, saturation and the supervisor's jackknife guard. */

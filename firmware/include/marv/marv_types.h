@@ -11,7 +11,7 @@
  *    Each module owns a range of codes so that a code names the module and the parameter:
  *      chain -100..-199, path -200..-299, kinematic/dynamic/gains -300..-399,
  *      estimator -400..-499, supervisor -500..-599, controller -600..-699, protocol -700..-799,
- *      slcan (Lawicel ASCII codec, marv_slcan.h) -860..-879, node -900..-949,
+ *      slcan (Lawicel ASCII codec, marv_slcan.h) -860..-879, best -880..-899, node -900..-949,
  *      mission -950..-999.
  *    (-800..-859 belong to the Cortex-M port's HALs: CAN -800..-819, UART -820..-839.)
  */

@@ -252,6 +252,9 @@ static void write_source(FILE *f, const marv_mission_params *p, const char *symb
     put_enum(f, update_c(p->gains.update), (int)p->gains.update);
     fputs(",\n            .input = ", f);
     put_enum(f, input_c(p->gains.input), (int)p->gains.input);
+    fputs(",\n            .law = ", f);
+    put_enum(f, p->gains.law == MARV_LAW_BEST ? "MARV_LAW_BEST" : "MARV_LAW_PAPER",
+             (int)p->gains.law);
     fprintf(f, ",\n        },\n    .limits =\n        {\n            .u_enabled = %ld,\n"
                "            .u_max_mps = ",
             (long)p->limits.u_enabled);

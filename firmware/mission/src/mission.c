@@ -18,16 +18,20 @@ const double marv_mission_theta_eq13[6] = {0.23882, 0.23938, 0.0038418, 0.9435, 
 /* Method table: one row per accepted "method" value. Extend here (and in the enum).          */
 
 static const marv_mission_method_info method_table[] = {
-    {"fixed", MARV_MISSION_METHOD_FIXED, 0, MARV_GAINS_UNIT_DEG, MARV_GAINS_SIGN_ABS,
+    {"fixed", MARV_MISSION_METHOD_FIXED, 0, MARV_LAW_PAPER, MARV_GAINS_UNIT_DEG, MARV_GAINS_SIGN_ABS,
      MARV_GAINS_UPDATE_NOMINAL, 0u, "no gain adjustment (constant K1, ku, kw)"},
-    {"paper", MARV_MISSION_METHOD_PAPER, 1, MARV_GAINS_UNIT_DEG, MARV_GAINS_SIGN_ABS,
+    {"paper", MARV_MISSION_METHOD_PAPER, 1, MARV_LAW_PAPER, MARV_GAINS_UNIT_DEG, MARV_GAINS_SIGN_ABS,
      MARV_GAINS_UPDATE_NOMINAL, 0u,
      "eqs. 26-28: K = K_nominal / (1 + lambda |w0_ref|), w0_ref in deg/s"},
-    {"paper_rad", MARV_MISSION_METHOD_PAPER_RAD, 1, MARV_GAINS_UNIT_RAD, MARV_GAINS_SIGN_ABS,
+    {"paper_rad", MARV_MISSION_METHOD_PAPER_RAD, 1, MARV_LAW_PAPER, MARV_GAINS_UNIT_RAD, MARV_GAINS_SIGN_ABS,
      MARV_GAINS_UPDATE_NOMINAL, MARV_MISSION_PIN_UNIT, "eqs. 26-28 with w0_ref in rad/s"},
-    {"paper_compound", MARV_MISSION_METHOD_PAPER_COMPOUND, 1, MARV_GAINS_UNIT_DEG,
+    {"paper_compound", MARV_MISSION_METHOD_PAPER_COMPOUND, 1, MARV_LAW_PAPER, MARV_GAINS_UNIT_DEG,
      MARV_GAINS_SIGN_ABS, MARV_GAINS_UPDATE_COMPOUND, MARV_MISSION_PIN_UPDATE,
      "eqs. 26-28 read literally: K = K_previous / (1 + lambda |w0_ref|) every update"},
+    {"best", MARV_MISSION_METHOD_BEST, 0, MARV_LAW_BEST, MARV_GAINS_UNIT_DEG, MARV_GAINS_SIGN_ABS,
+     MARV_GAINS_UPDATE_NOMINAL, 0u,
+     "ours: path following in reverse with a schedule on the margin to jackknife (curvature, "
+     "speed) and a forward recovery; the recommended method"},
 };
 
 #define METHOD_COUNT COUNT_OF(method_table)
@@ -1133,6 +1137,7 @@ int marv_mission_to_params(const marv_mission *m, marv_mission_params *p)
     p->gains.sign = m->gains.gain_sign;
     p->gains.update = m->gains.gain_update;
     p->gains.input = m->gains.gain_input;
+    p->gains.law = mi != NULL ? mi->law : MARV_LAW_PAPER;
 
     p->limits.u_enabled = m->limits.u_enabled ? 1 : 0;
     p->limits.u_max_mps = m->limits.u_enabled ? r(m->limits.u_mps) : MARV_R(0.0);

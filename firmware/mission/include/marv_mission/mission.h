@@ -92,6 +92,8 @@ typedef enum {
     MARV_MISSION_METHOD_PAPER_RAD,      /**< "paper_rad": as paper with w0_ref in rad/s */
     MARV_MISSION_METHOD_PAPER_COMPOUND, /**< "paper_compound": eqs. 26-28 applied to the
                                              previous adjusted gain (literal K1 = K1/(1+...)) */
+    MARV_MISSION_METHOD_BEST,           /**< "best": our method (marv_best.h), the
+                                             recommended one */
     MARV_MISSION_METHOD_COUNT
 } marv_mission_method;
 
@@ -102,7 +104,8 @@ typedef enum {
 typedef struct {
     const char *name;                 /**< as written in files */
     marv_mission_method id;
-    int adjusts_gains;                /**< 0 for "fixed" */
+    int adjusts_gains;                /**< 0 for "fixed" and "best" (eqs. 26-28 not used) */
+    marv_law law;                     /**< the outer-loop law: PAPER, or BEST for "best" */
     marv_gains_unit_mode unit;        /**< defaults for gains.gain_* */
     marv_gains_sign_mode sign;
     marv_gains_update_mode update;

@@ -1,0 +1,123 @@
+/**
+ * @file marv_best.h
+ * @brief The method `best`: backs the chain along the path from any start without jackknife,
+ *        up to the drive's top speed. Our method, beyond the paper (docs/best.md).
+ *
+ * Per control step it gives the tractor's kinematic references (u0_ref^k, w0_ref^k), which
+ * the controller then hands to the dynamic compensator and the saturation as for the paper's
+ * law. Two modes:
+ *
+ * REVERSE (the mission): a path-following law for the last trailer, moving backwards, instead
+ * of the paper's point law. With theta the direction the reversing chain moves (psi_N + pi),
+ * theta_p the path's direction of travel at the closest point, e the control point's offset
+ * to the left of it, and kappa_p the path's curvature along the travel:
+ *     theta_d = theta_p - sat(atan(k_y e), approach_max)          (approach the path)
+ *     kappa   = kappa_p + k_theta wrap(theta_d - theta),  |kappa| <= kappa_lim(margin)
+ *     u_N = -v,  w_N = v kappa                                   (the last trailer)
+ * handed to the tractor by the velocity transmission (eqs. 8-11). With the last trailer's
+ * motion prescribed, the hitch angles ahead of it obey stable dynamics when reversing
+ * (d gamma_i / dt ~ (u_i / Lh_{i-1}) gamma_i, u_i < 0), so a bounded curvature gives bounded
+ * hitch angles: the paper's point law asks for w_N ~ 1/b times the point's error, far beyond
+ * any curvature the chain can hold (that is why ~20 % of its near starts jackknife within
+ * 1-2 s).
+ *
+ * The margin to jackknife: m = limit - max_i max(|gamma_i|, |gamma_i(t + horizon)|), the
+ * hitch angles predicted over `horizon_s` with the chain model (the backward transmission,
+ * Euler in 4 steps) under the commanded (u_N, w_N). The schedule on it:
+ *  - curvature: kappa_lim = kappa_max * clamp(m / margin_full, kappa_min_frac, 1);
+ *  - speed: v = |speed| * clamp((m - margin_stop) / (margin_full - margin_stop),
+ *    min_speed_frac, 1), and lower still when the tractor's references would exceed the
+ *    drive's limits (all velocities scale with v at a given curvature), so the drive never
+ *    has to clip (clipping changes the curvature);
+ *  - when m < margin_stop: the recovery.
+ *
+ * FORWARD (the recovery, as a driver does it): when the margin is gone, or the chain faces
+ * away from the path (|wrap(theta_d - theta)| > fwd_heading_on), the tractor drives forward,
+ * the stable direction for trailers, steered directly (not by the kinematic law with
+ * alpha = 0: forward, the trailers follow the tractor whatever it does, so only the tractor
+ * needs steering, and a direct law is one line with a known bounded curvature):
+ *     u0 = v_f,  w0 = clamp(k_fw wrap(h - psi_0), +-kappa_fwd v_f),  h = theta_d + pi,
+ * i.e. the tractor turns to the heading the chain must have to reverse along the path, and
+ * the chain straightens behind it. It resumes reversing once the last trailer is within
+ * fwd_done_heading of h and every hitch within fwd_done_gamma of straight (after at least
+ * fwd_min_s), or after fwd_max_s.
+ *
+ * Deterministic and bounded: no loop depends on the data (N trailers, 4 prediction steps);
+ * no heap; all state in marv_best. Error codes -880..-899.
+ */
+#ifndef MARV_BEST_H
+#define MARV_BEST_H
+
+#include <stdint.h>
+
+#include "marv_chain.h"
+#include "marv_types.h"
+
+#define MARV_BEST_E_PARAM (-881) /**< a parameter non-finite, or outside its range */
+
+typedef struct {
+    marv_real kappa_max;       /**< curvature limit of the reversing last trailer, 1/m (1.25) */
+    marv_real kappa_min_frac;  /**< the schedule's floor of kappa_lim / kappa_max (0.3) */
+    marv_real k_y;             /**< approach gain, 1/m (1.5) */
+    marv_real approach_max;    /**< largest approach angle, rad (60 deg) */
+    marv_real k_theta;         /**< heading gain, 1/(m rad) (2.0) */
+    marv_real horizon_s;       /**< prediction horizon of the margin, s (0.6) */
+    marv_real margin_full;     /**< margin above which speed and curvature are not cut, rad
+                                    (30 deg) */
+    marv_real margin_stop;     /**< margin below which the recovery starts, rad (8 deg) */
+    marv_real min_speed_frac;  /**< the speed schedule's floor (0.3) */
+    marv_real fwd_speed;       /**< forward speed of the recovery, m/s (0.4; capped by the
+                                    drive's limit) */
+    marv_real fwd_heading_on;  /**< heading error that starts the recovery, rad (135 deg) */
+    marv_real fwd_done_heading;/**< ... and that ends it, rad (25 deg) */
+    marv_real fwd_done_gamma;  /**< every hitch within this of straight to end it, rad (15 deg) */
+    marv_real fwd_k;           /**< tractor heading gain forward, 1/s (1.5) */
+    marv_real kappa_fwd;       /**< tractor curvature limit forward, 1/m (1.25) */
+    marv_real fwd_min_s;       /**< shortest recovery, s (1.0) */
+    marv_real fwd_max_s;       /**< longest recovery, s (20) */
+} marv_best_params;
+
+typedef enum { MARV_BEST_REVERSE = 0, MARV_BEST_FORWARD = 1 } marv_best_mode;
+
+typedef struct {
+    marv_best_params p;
+    marv_best_mode mode;
+    marv_real t_mode;   /**< time in the current mode, s */
+    uint32_t recoveries;/**< forward recoveries started */
+    int ready;
+} marv_best;
+
+/** What one step needs (all from the controller's estimate and path tracker). */
+typedef struct {
+    const marv_chain_params *chain;
+    const marv_real *gamma;  /**< [1..N] */
+    marv_real psi0, psiN;    /**< tractor and last-trailer headings, rad */
+    marv_real tx, ty;        /**< unit tangent of the closest path point (increasing t) */
+    marv_real kappa;         /**< its curvature (+ = left as t increases), 1/m */
+    marv_real cross_track;   /**< control point left of the tangent (+), m */
+    marv_real speed;         /**< requested, signed: the direction along the path */
+    marv_real u_max, w_max;  /**< the drive's limits (> 0) */
+    marv_real jackknife_limit; /**< the supervisor's |gamma| limit, rad */
+    marv_real dt;            /**< control period, s */
+    int hold;                /**< 1: hold the end point of the path (no feed-forward speed) */
+} marv_best_input;
+
+typedef struct {
+    marv_real u0, w0;        /**< tractor kinematic references */
+    marv_real uN, wN;        /**< the last trailer's (REVERSE), 0 FORWARD */
+    marv_real margin;        /**< rad */
+    marv_real speed_scale;   /**< v / |speed| */
+    marv_real kappa;         /**< commanded curvature of the last trailer (REVERSE) */
+    marv_best_mode mode;
+} marv_best_output;
+
+/** Defaults (above). */
+int marv_best_default_params(marv_best_params *p);
+/** @return MARV_OK, MARV_E_NULL, MARV_BEST_E_PARAM. */
+int marv_best_validate(const marv_best_params *p);
+/** Start in REVERSE. @return MARV_OK, MARV_E_NULL, MARV_BEST_E_PARAM. */
+int marv_best_init(marv_best *b, const marv_best_params *p);
+/** One step. @return MARV_OK, MARV_E_NULL, MARV_E_NONFINITE, or a chain module code. */
+int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *out);
+
+#endif /* MARV_BEST_H */

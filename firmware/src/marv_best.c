@@ -1,0 +1,219 @@
+/* The method `best`: path following in reverse with a margin schedule, forward recovery.
+ * See marv/marv_best.h. */
+#include "marv/marv_best.h"
+
+#include <string.h>
+
+#include "marv/marv_kinematic.h"
+#include "marv/marv_math.h"
+
+#define PREDICT_STEPS 4
+
+int marv_best_default_params(marv_best_params *p)
+{
+    if (p == NULL) {
+        return MARV_E_NULL;
+    }
+    p->kappa_max = MARV_R(1.25);
+    p->kappa_min_frac = MARV_R(0.3);
+    p->k_y = MARV_R(1.5);
+    p->approach_max = MARV_R(60.0) * MARV_DEG2RAD;
+    p->k_theta = MARV_R(2.0);
+    p->horizon_s = MARV_R(0.6);
+    p->margin_full = MARV_R(30.0) * MARV_DEG2RAD;
+    p->margin_stop = MARV_R(8.0) * MARV_DEG2RAD;
+    p->min_speed_frac = MARV_R(0.3);
+    p->fwd_speed = MARV_R(0.4);
+    p->fwd_heading_on = MARV_R(135.0) * MARV_DEG2RAD;
+    p->fwd_done_heading = MARV_R(25.0) * MARV_DEG2RAD;
+    p->fwd_done_gamma = MARV_R(15.0) * MARV_DEG2RAD;
+    p->fwd_k = MARV_R(1.5);
+    p->kappa_fwd = MARV_R(1.25);
+    p->fwd_min_s = MARV_R(1.0);
+    p->fwd_max_s = MARV_R(20.0);
+    return MARV_OK;
+}
+
+static int pos(marv_real x) { return marv_isfinite(x) && x > MARV_R(0.0); }
+
+int marv_best_validate(const marv_best_params *p)
+{
+    if (p == NULL) {
+        return MARV_E_NULL;
+    }
+    if (!pos(p->kappa_max) || !pos(p->kappa_min_frac) || p->kappa_min_frac > MARV_R(1.0) ||
+        !pos(p->k_y) || !pos(p->approach_max) || p->approach_max > MARV_HALF_PI ||
+        !pos(p->k_theta) || !pos(p->horizon_s) || !pos(p->margin_full) ||
+        !pos(p->margin_stop) || !(p->margin_stop < p->margin_full) ||
+        !pos(p->min_speed_frac) || p->min_speed_frac > MARV_R(1.0) || !pos(p->fwd_speed) ||
+        !pos(p->fwd_heading_on) || !pos(p->fwd_done_heading) ||
+        !(p->fwd_done_heading < p->fwd_heading_on) || !pos(p->fwd_done_gamma) ||
+        !pos(p->fwd_k) || !pos(p->kappa_fwd) || !pos(p->fwd_min_s) ||
+        !(p->fwd_min_s < p->fwd_max_s)) {
+        return MARV_BEST_E_PARAM;
+    }
+    return MARV_OK;
+}
+
+int marv_best_init(marv_best *b, const marv_best_params *p)
+{
+    int rc;
+    if (b == NULL || p == NULL) {
+        return MARV_E_NULL;
+    }
+    memset(b, 0, sizeof(*b));
+    rc = marv_best_validate(p);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    b->p = *p;
+    b->mode = MARV_BEST_REVERSE;
+    b->ready = 1;
+    return MARV_OK;
+}
+
+/* The hitch angles after `horizon` under the last trailer's (uN, wN), and the largest |gamma|
+ * now and then. */
+static int predict_max_gamma(const marv_chain_params *chain, const marv_real *gamma,
+                             marv_real uN, marv_real wN, marv_real horizon, marv_real *gmax)
+{
+    marv_real g[MARV_MAX_TRAILERS + 1];
+    marv_chain_vel v;
+    const marv_real h = horizon / (marv_real)PREDICT_STEPS;
+    int i, k, rc;
+    const int n = chain->n_trailers;
+    marv_real m = MARV_R(0.0);
+    g[0] = MARV_R(0.0);
+    for (i = 1; i <= n; ++i) {
+        g[i] = gamma[i];
+        m = marv_max(m, marv_fabs(g[i]));
+    }
+    for (k = 0; k < PREDICT_STEPS; ++k) {
+        rc = marv_chain_vel_backward(chain, g, uN, wN, &v);
+        if (rc != MARV_OK) {
+            return rc;
+        }
+        for (i = 1; i <= n; ++i) {
+            g[i] = g[i] + (v.w[i - 1] - v.w[i]) * h;
+        }
+    }
+    for (i = 1; i <= n; ++i) {
+        m = marv_max(m, marv_fabs(g[i]));
+    }
+    *gmax = m;
+    return MARV_OK;
+}
+
+static marv_real ramp(marv_real x, marv_real lo, marv_real hi, marv_real floor_v)
+{
+    /* 0 at lo, 1 at hi, clamped to [floor_v, 1] */
+    return marv_clamp(marv_div(x - lo, hi - lo, MARV_R(1.0)), floor_v, MARV_R(1.0));
+}
+
+int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *out)
+{
+    const marv_best_params *p;
+    marv_real sgn, theta_p, e, theta_d, theta, e_theta, kappa_p, gmax, margin, klim, s, v;
+    marv_real kappa, uN, wN, u0, w0, scale, max_gamma_now = MARV_R(0.0);
+    int rc, i;
+    if (b == NULL || in == NULL || out == NULL || in->chain == NULL || in->gamma == NULL) {
+        return MARV_E_NULL;
+    }
+    memset(out, 0, sizeof(*out));
+    if (!b->ready) {
+        return MARV_E_NULL;
+    }
+    p = &b->p;
+    if (!marv_isfinite(in->psi0) || !marv_isfinite(in->psiN) || !marv_isfinite(in->tx) ||
+        !marv_isfinite(in->ty) || !marv_isfinite(in->kappa) ||
+        !marv_isfinite(in->cross_track) || !marv_isfinite(in->speed) || !pos(in->dt)) {
+        return MARV_E_NONFINITE;
+    }
+    for (i = 1; i <= in->chain->n_trailers; ++i) {
+        max_gamma_now = marv_max(max_gamma_now, marv_fabs(in->gamma[i]));
+    }
+
+    /* the path as the chain must follow it: direction of travel, offset to its left */
+    sgn = in->speed < MARV_R(0.0) ? MARV_R(-1.0) : MARV_R(1.0);
+    theta_p = marv_atan2(sgn * in->ty, sgn * in->tx);
+    e = sgn * in->cross_track;
+    kappa_p = in->hold ? MARV_R(0.0) : sgn * in->kappa;
+    theta_d = marv_wrap_angle(theta_p - marv_clamp(marv_atan2(p->k_y * e, MARV_R(1.0)),
+                                                   -p->approach_max, p->approach_max));
+    theta = marv_wrap_angle(in->psiN + MARV_PI); /* the reversing chain moves this way */
+    e_theta = marv_wrap_angle(theta_d - theta);
+
+    /* REVERSE: the curvature law, its margin, the schedule */
+    kappa = marv_clamp(kappa_p + p->k_theta * e_theta, -p->kappa_max, p->kappa_max);
+    v = marv_fabs(in->speed);
+    uN = -v;
+    wN = v * kappa;
+    rc = predict_max_gamma(in->chain, in->gamma, uN, wN, p->horizon_s, &gmax);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    margin = in->jackknife_limit - gmax;
+    klim = p->kappa_max * ramp(margin, MARV_R(0.0), p->margin_full, p->kappa_min_frac);
+    kappa = marv_clamp(kappa, -klim, klim);
+    s = ramp(margin, p->margin_stop, p->margin_full, p->min_speed_frac);
+
+    /* the mode */
+    b->t_mode += in->dt;
+    if (b->mode == MARV_BEST_REVERSE) {
+        if (margin < p->margin_stop || marv_fabs(e_theta) > p->fwd_heading_on) {
+            b->mode = MARV_BEST_FORWARD;
+            b->t_mode = MARV_R(0.0);
+            b->recoveries++;
+        }
+    } else {
+        const marv_real h = marv_wrap_angle(theta_d + MARV_PI);
+        const int aligned = marv_fabs(marv_wrap_angle(in->psiN - h)) < p->fwd_done_heading &&
+                            max_gamma_now < p->fwd_done_gamma;
+        if ((aligned && b->t_mode >= p->fwd_min_s) || b->t_mode >= p->fwd_max_s) {
+            b->mode = MARV_BEST_REVERSE;
+            b->t_mode = MARV_R(0.0);
+        }
+    }
+    out->mode = b->mode;
+    out->margin = margin;
+
+    if (b->mode == MARV_BEST_FORWARD) {
+        /* the tractor forward, turning to the heading the chain needs to reverse along the
+         * path; the chain straightens behind it */
+        const marv_real h = marv_wrap_angle(theta_d + MARV_PI);
+        const marv_real vf = marv_min(p->fwd_speed, in->u_max);
+        u0 = vf;
+        w0 = marv_clamp(p->fwd_k * marv_wrap_angle(h - in->psi0), -p->kappa_fwd * vf,
+                        p->kappa_fwd * vf);
+        if (marv_fabs(w0) > in->w_max) {
+            w0 = marv_clamp(w0, -in->w_max, in->w_max);
+        }
+        out->u0 = u0;
+        out->w0 = w0;
+        out->speed_scale = marv_div(vf, v, MARV_R(0.0));
+        return MARV_OK;
+    }
+
+    v = v * s;
+    uN = -v;
+    wN = v * kappa;
+    rc = marv_kin_to_tractor(in->chain, in->gamma, uN, wN, &u0, &w0, NULL);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    /* the drive's limits: every velocity scales with v at a given curvature */
+    scale = MARV_R(1.0);
+    if (marv_fabs(u0) > in->u_max) {
+        scale = marv_min(scale, marv_div(in->u_max, marv_fabs(u0), MARV_R(1.0)));
+    }
+    if (marv_fabs(w0) > in->w_max) {
+        scale = marv_min(scale, marv_div(in->w_max, marv_fabs(w0), MARV_R(1.0)));
+    }
+    out->u0 = u0 * scale;
+    out->w0 = w0 * scale;
+    out->uN = uN * scale;
+    out->wN = wN * scale;
+    out->kappa = kappa;
+    out->speed_scale = s * scale;
+    return MARV_OK;
+}
