@@ -8,29 +8,35 @@
 #include "marv/marv_math.h"
 
 #define PREDICT_STEPS 4
+#define DRIVE_HEADROOM MARV_R(0.85)
+#define SCALE_RISE MARV_R(0.05)
 
 int marv_best_default_params(marv_best_params *p)
 {
     if (p == NULL) {
         return MARV_E_NULL;
     }
-    p->kappa_max = MARV_R(1.25);
+    p->kappa_max = MARV_R(2.0);
     p->kappa_min_frac = MARV_R(0.3);
-    p->k_y = MARV_R(1.5);
+    p->k_y = MARV_R(4.0);
     p->approach_max = MARV_R(60.0) * MARV_DEG2RAD;
-    p->k_theta = MARV_R(2.0);
-    p->horizon_s = MARV_R(0.6);
-    p->margin_full = MARV_R(30.0) * MARV_DEG2RAD;
-    p->margin_stop = MARV_R(8.0) * MARV_DEG2RAD;
+    p->k_theta = MARV_R(5.0);
+    p->horizon_s = MARV_R(0.8);
+    p->margin_full = MARV_R(20.0) * MARV_DEG2RAD;
+    p->margin_stop = MARV_R(6.0) * MARV_DEG2RAD;
     p->min_speed_frac = MARV_R(0.3);
     p->fwd_speed = MARV_R(0.4);
     p->fwd_heading_on = MARV_R(135.0) * MARV_DEG2RAD;
-    p->fwd_done_heading = MARV_R(25.0) * MARV_DEG2RAD;
-    p->fwd_done_gamma = MARV_R(15.0) * MARV_DEG2RAD;
+    p->fwd_done_heading = MARV_R(45.0) * MARV_DEG2RAD;
+    p->fwd_done_gamma = MARV_R(35.0) * MARV_DEG2RAD;
     p->fwd_k = MARV_R(1.5);
     p->kappa_fwd = MARV_R(1.25);
     p->fwd_min_s = MARV_R(1.0);
     p->fwd_max_s = MARV_R(20.0);
+    p->blend_e_near = MARV_R(0.05);
+    p->blend_e_far = MARV_R(0.20);
+    p->blend_h_near = MARV_R(10.0) * MARV_DEG2RAD;
+    p->blend_h_far = MARV_R(30.0) * MARV_DEG2RAD;
     return MARV_OK;
 }
 
@@ -49,7 +55,9 @@ int marv_best_validate(const marv_best_params *p)
         !pos(p->fwd_heading_on) || !pos(p->fwd_done_heading) ||
         !(p->fwd_done_heading < p->fwd_heading_on) || !pos(p->fwd_done_gamma) ||
         !pos(p->fwd_k) || !pos(p->kappa_fwd) || !pos(p->fwd_min_s) ||
-        !(p->fwd_min_s < p->fwd_max_s)) {
+        !(p->fwd_min_s < p->fwd_max_s) || !pos(p->blend_e_near) ||
+        !(p->blend_e_near < p->blend_e_far) || !pos(p->blend_h_near) ||
+        !(p->blend_h_near < p->blend_h_far)) {
         return MARV_BEST_E_PARAM;
     }
     return MARV_OK;
@@ -141,11 +149,37 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     theta_d = marv_wrap_angle(theta_p - marv_clamp(marv_atan2(p->k_y * e, MARV_R(1.0)),
                                                    -p->approach_max, p->approach_max));
     theta = marv_wrap_angle(in->psiN + MARV_PI); /* the reversing chain moves this way */
-    e_theta = marv_wrap_angle(theta_d - theta);
+    /* the control point, b ahead of the axle in the motion, moves at atan(b kappa) from theta
+     * when the trailer turns with curvature kappa; with the path's curvature that is where
+     * the point goes in steady state, so the heading error is taken from there (else the
+     * point settles b kappa / k_y off a curve) */
+    {
+        const marv_real bk = marv_clamp(in->chain->b * kappa_p, MARV_R(-0.95), MARV_R(0.95));
+        e_theta = marv_wrap_angle(theta_d - theta - marv_atan2(bk, MARV_R(1.0)));
+        /* the axle turns on the smaller radius sqrt(R^2 - b^2) */
+        kappa_p = marv_div(kappa_p, marv_sqrt(MARV_R(1.0) - bk * bk), kappa_p);
+    }
 
-    /* REVERSE: the curvature law, its margin, the schedule */
+    /* REVERSE: the curvature law, its margin, the schedule. The path's own curvature is
+     * what the chain has to hold in steady state; the margin cuts the correction on top of it
+     * (and, below margin_stop, the recovery takes over) */
     kappa = marv_clamp(kappa_p + p->k_theta * e_theta, -p->kappa_max, p->kappa_max);
     v = marv_fabs(in->speed);
+    /* near the path the paper's point law (exact for the point, the tightest tracking) takes
+     * over, blended in as the errors shrink; its curvature is bounded like the rest */
+    {
+        const marv_real lam =
+            (MARV_R(1.0) - ramp(marv_fabs(e), p->blend_e_near, p->blend_e_far, MARV_R(0.0))) *
+            (MARV_R(1.0) -
+             ramp(marv_fabs(e_theta), p->blend_h_near, p->blend_h_far, MARV_R(0.0)));
+        const marv_real kpt = (in->point_uN < -MARV_R(1e-3))
+                                  ? marv_div(in->point_wN, -in->point_uN, kappa)
+                                  : kappa;
+        if (in->point_valid && lam > MARV_R(0.0)) {
+            kappa = marv_clamp(lam * kpt + (MARV_R(1.0) - lam) * kappa, -p->kappa_max,
+                               p->kappa_max);
+        }
+    }
     uN = -v;
     wN = v * kappa;
     rc = predict_max_gamma(in->chain, in->gamma, uN, wN, p->horizon_s, &gmax);
@@ -153,8 +187,8 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
         return rc;
     }
     margin = in->jackknife_limit - gmax;
-    klim = p->kappa_max * ramp(margin, MARV_R(0.0), p->margin_full, p->kappa_min_frac);
-    kappa = marv_clamp(kappa, -klim, klim);
+    klim = ramp(margin, MARV_R(0.0), p->margin_full, p->kappa_min_frac);
+    kappa = marv_clamp(kappa_p + klim * (kappa - kappa_p), -p->kappa_max, p->kappa_max);
     s = ramp(margin, p->margin_stop, p->margin_full, p->min_speed_frac);
 
     /* the mode */
@@ -164,11 +198,15 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
             b->mode = MARV_BEST_FORWARD;
             b->t_mode = MARV_R(0.0);
             b->recoveries++;
+            b->last_scale = MARV_R(0.0); /* reversing again starts softly */
+
         }
     } else {
-        const marv_real h = marv_wrap_angle(theta_d + MARV_PI);
-        const int aligned = marv_fabs(marv_wrap_angle(in->psiN - h)) < p->fwd_done_heading &&
-                            max_gamma_now < p->fwd_done_gamma;
+        /* back to reversing once the reverse law can take the chain from here: facing the
+         * path within fwd_done_heading (the same error that started the recovery, so there is
+         * a hysteresis of fwd_heading_on - fwd_done_heading), and the margin whole */
+        const int aligned = marv_fabs(e_theta) < p->fwd_done_heading &&
+                            margin >= p->margin_full && max_gamma_now < p->fwd_done_gamma;
         if ((aligned && b->t_mode >= p->fwd_min_s) || b->t_mode >= p->fwd_max_s) {
             b->mode = MARV_BEST_REVERSE;
             b->t_mode = MARV_R(0.0);
@@ -201,14 +239,21 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     if (rc != MARV_OK) {
         return rc;
     }
-    /* the drive's limits: every velocity scales with v at a given curvature */
+    /* the drive's limits, with headroom for the dynamic compensator's corrections: every
+     * velocity scales with v at a given curvature */
     scale = MARV_R(1.0);
-    if (marv_fabs(u0) > in->u_max) {
-        scale = marv_min(scale, marv_div(in->u_max, marv_fabs(u0), MARV_R(1.0)));
+    if (marv_fabs(u0) > DRIVE_HEADROOM * in->u_max) {
+        scale = marv_min(scale, marv_div(DRIVE_HEADROOM * in->u_max, marv_fabs(u0), MARV_R(1.0)));
     }
-    if (marv_fabs(w0) > in->w_max) {
-        scale = marv_min(scale, marv_div(in->w_max, marv_fabs(w0), MARV_R(1.0)));
+    if (marv_fabs(w0) > DRIVE_HEADROOM * in->w_max) {
+        scale = marv_min(scale, marv_div(DRIVE_HEADROOM * in->w_max, marv_fabs(w0), MARV_R(1.0)));
     }
+    /* the speed rises at most SCALE_RISE a step (falls at once): a jump of the reference is a
+     * spike of the compensator's derivative term */
+    if (scale * s > b->last_scale + SCALE_RISE) {
+        scale = marv_div(b->last_scale + SCALE_RISE, s, scale);
+    }
+    b->last_scale = scale * s;
     out->u0 = u0 * scale;
     out->w0 = w0 * scale;
     out->uN = uN * scale;

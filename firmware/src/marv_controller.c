@@ -391,6 +391,9 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
          * forward recovery; it gives the tractor's kinematic references itself */
         marv_best_input bi;
         marv_best_output bo;
+        bi.point_valid = marv_kin_law(&c->kin, &ki, &ko) == MARV_OK;
+        bi.point_uN = ko.u_N_ref;
+        bi.point_wN = ko.w_N_ref;
         bi.chain = &c->cfg.chain;
         bi.gamma = st->gamma;
         bi.psi0 = st->psi[0];
@@ -440,6 +443,22 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
 
     /* 6. saturation and wheel speeds */
     out->saturated = marv_supervisor_saturate(&c->sup, &u_cmd, &w_cmd);
+    if (c->cfg.law == MARV_LAW_BEST) {
+        /* best keeps the curvature when the drive's limits bind (a drive that clips u and w
+         * apart turns the chain tighter or wider than asked) */
+        marv_real k = MARV_R(1.0);
+        if (marv_fabs(u_cmd) > c->cfg.sup.u_max_mps) {
+            k = marv_min(k, marv_div(c->cfg.sup.u_max_mps, marv_fabs(u_cmd), MARV_R(1.0)));
+        }
+        if (marv_fabs(w_cmd) > c->cfg.sup.w_max_rps) {
+            k = marv_min(k, marv_div(c->cfg.sup.w_max_rps, marv_fabs(w_cmd), MARV_R(1.0)));
+        }
+        if (k < MARV_R(1.0)) {
+            u_cmd *= k;
+            w_cmd *= k;
+            out->saturated = 1;
+        }
+    }
     rc = marv_chain_diff_to_wheels(&c->cfg.chain, u_cmd, w_cmd, &out->v_left_mps,
                                    &out->v_right_mps);
     if (rc != MARV_OK) {

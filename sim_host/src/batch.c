@@ -84,7 +84,9 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
     uint32_t ticks0[2], hitch0[MARV_MAX_TRAILERS + 1];
     double state_period, next_state, rk4_dt, dt_c;
     long k, n_steps, sub, n_sub;
-    int rc, i, n;
+    int rc, i, n, prev_forward = 0;
+    double sum_scale = 0.0;
+    long n_scale = 0;
     char msg[200];
 
     if (sc == NULL || res == NULL) {
@@ -176,6 +178,18 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
         }
         fill_inputs(&meas, &pl, now_ms, &in);
         (void)marv_controller_step(&ctrl, now_ms, &in, &out);
+        if (cfg.law == MARV_LAW_BEST && out.mode == MARV_MODE_FOLLOWING) {
+            if (out.best_mode == (int)MARV_BEST_FORWARD) {
+                res->forward_steps++;
+                if (!prev_forward) {
+                    res->recoveries++;
+                }
+            } else {
+                sum_scale += (double)out.best_speed_scale;
+                n_scale++;
+            }
+            prev_forward = out.best_mode == (int)MARV_BEST_FORWARD;
+        }
         marv_sim_metrics_controller(&met, pl.t, (int)out.mode, out.faults, out.saturated,
                                     out.gains_active, out.gains.K1, out.gains.ku, out.gains.kw);
         u = out.enable ? (double)out.u0_cmd : 0.0;
@@ -211,6 +225,7 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
         }
     }
     /* the final instant */
+    res->mean_speed_scale = n_scale > 0 ? sum_scale / (double)n_scale : 0.0;
     marv_sim_metrics_finish(&met, &pl);
     if (obs->on_state != NULL) {
         marv_sim_plant_get_output(&pl, &po);
@@ -317,10 +332,12 @@ int marv_sim_result_json(const marv_sim_result *r, char *buf, size_t n)
         "\"max_cross_track_m\": %.6f, \"final_mode\": \"%s\", \"faults\": %u, "
         "\"fault_time_s\": %s, \"control_steps\": %u, \"saturated_steps\": %u, "
         "\"gain_active_steps\": %u, \"min_K1\": %.5f, \"min_ku\": %.5f, \"min_kw\": %.5f, "
-        "\"mean_abs_u0_mps\": %.5f, \"completed\": %s}",
+        "\"mean_abs_u0_mps\": %.5f, \"completed\": %s, \"forward_steps\": %u, "
+        "\"recoveries\": %u, \"mean_speed_scale\": %.4f}",
         name, r->method, r->jackknife ? "true" : "false", jt, g, r->rms_cross_track_m,
         r->final_cross_track_m, r->progress_m, r->sim_time_s, r->max_cross_track_m,
         mode_name(r->final_mode), (unsigned)r->faults, ft,
         (unsigned)r->control_steps, (unsigned)r->saturated_steps, (unsigned)r->gain_active_steps,
-        r->min_K1, r->min_ku, r->min_kw, r->mean_abs_u0_mps, r->completed ? "true" : "false");
+        r->min_K1, r->min_ku, r->min_kw, r->mean_abs_u0_mps, r->completed ? "true" : "false",
+        (unsigned)r->forward_steps, (unsigned)r->recoveries, r->mean_speed_scale);
 }

@@ -37,8 +37,8 @@
  * alpha = 0: forward, the trailers follow the tractor whatever it does, so only the tractor
  * needs steering, and a direct law is one line with a known bounded curvature):
  *     u0 = v_f,  w0 = clamp(k_fw wrap(h - psi_0), +-kappa_fwd v_f),  h = theta_d + pi,
- * i.e. the tractor turns to the heading the chain must have to reverse along the path, and
- * the chain straightens behind it. It resumes reversing once the last trailer is within
+ * i.e. the tractor turns to the heading the chain must have to reverse along the path (h
+ * taken when the recovery starts, and kept), and the chain straightens behind it. It resumes reversing once the last trailer is within
  * fwd_done_heading of h and every hitch within fwd_done_gamma of straight (after at least
  * fwd_min_s), or after fwd_max_s.
  *
@@ -75,6 +75,11 @@ typedef struct {
     marv_real kappa_fwd;       /**< tractor curvature limit forward, 1/m (1.25) */
     marv_real fwd_min_s;       /**< shortest recovery, s (1.0) */
     marv_real fwd_max_s;       /**< longest recovery, s (20) */
+    marv_real blend_e_near, blend_e_far; /**< the point law's share: whole within blend_e_near
+                                              of the path (0.05 m), none beyond blend_e_far
+                                              (0.20 m) */
+    marv_real blend_h_near, blend_h_far; /**< ... and within blend_h_near (10 deg) of the
+                                              heading, none beyond blend_h_far (30 deg) */
 } marv_best_params;
 
 typedef enum { MARV_BEST_REVERSE = 0, MARV_BEST_FORWARD = 1 } marv_best_mode;
@@ -84,6 +89,7 @@ typedef struct {
     marv_best_mode mode;
     marv_real t_mode;   /**< time in the current mode, s */
     uint32_t recoveries;/**< forward recoveries started */
+    marv_real last_scale; /**< the previous step's v / |speed| */
     int ready;
 } marv_best;
 
@@ -100,6 +106,8 @@ typedef struct {
     marv_real jackknife_limit; /**< the supervisor's |gamma| limit, rad */
     marv_real dt;            /**< control period, s */
     int hold;                /**< 1: hold the end point of the path (no feed-forward speed) */
+    int point_valid;         /**< 1: point_uN/wN hold the paper's point law for this step */
+    marv_real point_uN, point_wN; /**< its references for the last trailer (eqs. 19-20) */
 } marv_best_input;
 
 typedef struct {

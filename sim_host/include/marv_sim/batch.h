@@ -68,6 +68,9 @@ typedef struct {
     uint32_t gain_active_steps;               /**< steps where the gain adjustment acted */
     double min_K1, min_ku, min_kw;            /**< smallest gains used */
     double mean_abs_u0_mps;                   /**< mean |u0| (a measure of the speed kept) */
+    uint32_t forward_steps;                   /**< method best: steps in the forward recovery */
+    uint32_t recoveries;                      /**< method best: forward recoveries started */
+    double mean_speed_scale;                  /**< method best: mean v / |speed| reversing */
     int completed;                            /**< marv_sim_result_completed() of the run */
 } marv_sim_result;
 
