@@ -250,12 +250,15 @@ START_TEST(test_result_json_contract)
     for (i = 0; i < sizeof(keys) / sizeof(keys[0]); ++i) {
         ck_assert_msg(strstr(buf, keys[i]) != NULL, "missing %s in %s", keys[i], buf);
     }
-    /* completed: appended after every earlier field, the last of the object */
-    ck_assert_msg(strstr(buf, "\"mean_abs_u0_mps\": ") < strstr(buf, "\"completed\": true}"), "%s",
+    /* completed: appended after every earlier field (then the diagnostics of method best) */
+    ck_assert_msg(strstr(buf, "\"mean_abs_u0_mps\": ") < strstr(buf, "\"completed\": true,"), "%s",
                   buf);
+    ck_assert_msg(strstr(buf, "\"completed\": true,") < strstr(buf, "\"forward_steps\": 0, "
+                                                                  "\"recoveries\": 0, "),
+                  "%s", buf);
     r.completed = 0;
     ck_assert_int_gt(marv_sim_result_json(&r, buf, sizeof(buf)), 0);
-    ck_assert_msg(strstr(buf, "\"completed\": false}") != NULL, "%s", buf);
+    ck_assert_msg(strstr(buf, "\"completed\": false,") != NULL, "%s", buf);
 }
 END_TEST
 
