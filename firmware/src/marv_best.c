@@ -33,6 +33,8 @@ int marv_best_default_params(marv_best_params *p)
     p->kappa_fwd = MARV_R(1.25);
     p->fwd_min_s = MARV_R(1.0);
     p->fwd_max_s = MARV_R(20.0);
+    p->v_ref = MARV_R(0.35);
+    p->min_reversing_share = MARV_R(0.25);
     p->blend_e_near = MARV_R(0.05);
     p->blend_e_far = MARV_R(0.20);
     p->blend_h_near = MARV_R(10.0) * MARV_DEG2RAD;
@@ -57,7 +59,8 @@ int marv_best_validate(const marv_best_params *p)
         !pos(p->fwd_k) || !pos(p->kappa_fwd) || !pos(p->fwd_min_s) ||
         !(p->fwd_min_s < p->fwd_max_s) || !pos(p->blend_e_near) ||
         !(p->blend_e_near < p->blend_e_far) || !pos(p->blend_h_near) ||
-        !(p->blend_h_near < p->blend_h_far)) {
+        !(p->blend_h_near < p->blend_h_far) || !pos(p->v_ref) ||
+        !pos(p->min_reversing_share) || p->min_reversing_share > MARV_R(1.0)) {
         return MARV_BEST_E_PARAM;
     }
     return MARV_OK;
@@ -112,6 +115,25 @@ static int predict_max_gamma(const marv_chain_params *chain, const marv_real *ga
     return MARV_OK;
 }
 
+/* How far every element ahead of the last trailer is from not reversing any more: the least
+ * -u_i / |u_N| (i < N) under the last trailer's (uN, wN). An element that moves forwards
+ * while the chain reverses has unstable hitch dynamics behind it. */
+static int reversing_share(const marv_chain_params *chain, const marv_real *gamma, marv_real uN,
+                           marv_real wN, marv_real *share)
+{
+    marv_chain_vel v;
+    int i, rc = marv_chain_vel_backward(chain, gamma, uN, wN, &v);
+    marv_real m = MARV_R(1.0);
+    if (rc != MARV_OK) {
+        return rc;
+    }
+    for (i = 0; i < chain->n_trailers; ++i) {
+        m = marv_min(m, marv_div(-v.u[i], marv_fabs(uN), MARV_R(1.0)));
+    }
+    *share = m;
+    return MARV_OK;
+}
+
 static marv_real ramp(marv_real x, marv_real lo, marv_real hi, marv_real floor_v)
 {
     /* 0 at lo, 1 at hi, clamped to [floor_v, 1] */
@@ -122,7 +144,7 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
 {
     const marv_best_params *p;
     marv_real sgn, theta_p, e, theta_d, theta, e_theta, kappa_p, gmax, margin, klim, s, v;
-    marv_real kappa, uN, wN, u0, w0, scale, max_gamma_now = MARV_R(0.0);
+    marv_real kappa, uN, wN, u0, w0, scale, k_theta, approach, max_gamma_now = MARV_R(0.0);
     int rc, i;
     if (b == NULL || in == NULL || out == NULL || in->chain == NULL || in->gamma == NULL) {
         return MARV_E_NULL;
@@ -146,8 +168,17 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     theta_p = marv_atan2(sgn * in->ty, sgn * in->tx);
     e = sgn * in->cross_track;
     kappa_p = in->hold ? MARV_R(0.0) : sgn * in->kappa;
+    /* the law's bandwidth in time grows with the speed (v times the gains): above v_ref the
+     * heading gain and the approach angle shrink with v_ref / v, so the chain is not asked to
+     * swing faster than at v_ref */
+    {
+        const marv_real fv = marv_clamp(marv_div(p->v_ref, marv_fabs(in->speed), MARV_R(1.0)),
+                                        MARV_R(0.3), MARV_R(1.0));
+        k_theta = p->k_theta * fv;
+        approach = p->approach_max * marv_max(fv, MARV_R(0.5));
+    }
     theta_d = marv_wrap_angle(theta_p - marv_clamp(marv_atan2(p->k_y * e, MARV_R(1.0)),
-                                                   -p->approach_max, p->approach_max));
+                                                   -approach, approach));
     theta = marv_wrap_angle(in->psiN + MARV_PI); /* the reversing chain moves this way */
     /* the control point, b ahead of the axle in the motion, moves at atan(b kappa) from theta
      * when the trailer turns with curvature kappa; with the path's curvature that is where
@@ -163,7 +194,7 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     /* REVERSE: the curvature law, its margin, the schedule. The path's own curvature is
      * what the chain has to hold in steady state; the margin cuts the correction on top of it
      * (and, below margin_stop, the recovery takes over) */
-    kappa = marv_clamp(kappa_p + p->k_theta * e_theta, -p->kappa_max, p->kappa_max);
+    kappa = marv_clamp(kappa_p + k_theta * e_theta, -p->kappa_max, p->kappa_max);
     v = marv_fabs(in->speed);
     /* near the path the paper's point law (exact for the point, the tightest tracking) takes
      * over, blended in as the errors shrink; its curvature is bounded like the rest */
@@ -187,6 +218,16 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
         return rc;
     }
     margin = in->jackknife_limit - gmax;
+    {
+        marv_real share;
+        rc = reversing_share(in->chain, in->gamma, uN, wN, &share);
+        if (rc != MARV_OK) {
+            return rc;
+        }
+        /* below min_reversing_share the margin counts as going, down to none at 0 */
+        margin = marv_min(margin, p->margin_full * marv_div(share, p->min_reversing_share,
+                                                            MARV_R(0.0)));
+    }
     klim = ramp(margin, MARV_R(0.0), p->margin_full, p->kappa_min_frac);
     kappa = marv_clamp(kappa_p + klim * (kappa - kappa_p), -p->kappa_max, p->kappa_max);
     s = ramp(margin, p->margin_stop, p->margin_full, p->min_speed_frac);

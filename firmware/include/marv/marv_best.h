@@ -75,6 +75,11 @@ typedef struct {
     marv_real kappa_fwd;       /**< tractor curvature limit forward, 1/m (1.25) */
     marv_real fwd_min_s;       /**< shortest recovery, s (1.0) */
     marv_real fwd_max_s;       /**< longest recovery, s (20) */
+    marv_real v_ref;           /**< above this speed the heading gain and the approach angle
+                                    shrink with v_ref / v (0.35 m/s, the paper's) */
+    marv_real min_reversing_share; /**< every element ahead must reverse at least this share of
+                                        the last trailer's speed, else the margin shrinks
+                                        (0.25) */
     marv_real blend_e_near, blend_e_far; /**< the point law's share: whole within blend_e_near
                                               of the path (0.05 m), none beyond blend_e_far
                                               (0.20 m) */
