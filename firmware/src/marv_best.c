@@ -34,6 +34,8 @@ int marv_best_default_params(marv_best_params *p)
     p->fwd_min_s = MARV_R(1.0);
     p->fwd_max_s = MARV_R(20.0);
     p->v_ref = MARV_R(0.35);
+    p->gamma_ss_margin = MARV_R(30.0) * MARV_DEG2RAD;
+    p->kappa_rate = MARV_R(4.0);
     p->min_reversing_share = MARV_R(0.25);
     p->blend_e_near = MARV_R(0.05);
     p->blend_e_far = MARV_R(0.20);
@@ -60,10 +62,47 @@ int marv_best_validate(const marv_best_params *p)
         !(p->fwd_min_s < p->fwd_max_s) || !pos(p->blend_e_near) ||
         !(p->blend_e_near < p->blend_e_far) || !pos(p->blend_h_near) ||
         !(p->blend_h_near < p->blend_h_far) || !pos(p->v_ref) ||
-        !pos(p->min_reversing_share) || p->min_reversing_share > MARV_R(1.0)) {
+        !pos(p->min_reversing_share) || p->min_reversing_share > MARV_R(1.0) ||
+        !pos(p->gamma_ss_margin) || !pos(p->kappa_rate)) {
         return MARV_BEST_E_PARAM;
     }
     return MARV_OK;
+}
+
+/* The largest hitch angle of the chain in a steady reversing turn whose last axle runs on
+ * curvature k: from the last trailer forwards, the hitch L_i ahead of axle i is at
+ * r = sqrt(R_i^2 + L_i^2) from the centre, the axle ahead at R_{i-1} = sqrt(r^2 - Lh_{i-1}^2),
+ * gamma_i = atan(L_i / R_i) + atan(Lh_{i-1} / R_{i-1}). */
+static marv_real steady_max_gamma(const marv_chain_params *c, marv_real k)
+{
+    marv_real R = marv_div(MARV_R(1.0), marv_fabs(k), MARV_R(1e6)), m = MARV_R(0.0);
+    int i;
+    for (i = c->n_trailers; i >= 1; --i) {
+        const marv_real r2 = R * R + c->L[i] * c->L[i];
+        const marv_real R1 = marv_sqrt(marv_max(r2 - c->Lh[i - 1] * c->Lh[i - 1], MARV_R(1e-6)));
+        const marv_real g = marv_atan2(c->L[i], R) + marv_atan2(c->Lh[i - 1], R1);
+        m = marv_max(m, g);
+        R = R1;
+    }
+    return m;
+}
+
+marv_real marv_best_curvature_for(const marv_chain_params *chain, marv_real gamma_ss)
+{
+    marv_real lo = MARV_R(0.0), hi = MARV_R(10.0);
+    int k;
+    if (chain == NULL || marv_chain_validate(chain) != MARV_OK || !(gamma_ss > MARV_R(0.0))) {
+        return MARV_R(0.0);
+    }
+    for (k = 0; k < 30; ++k) { /* bisection: steady_max_gamma grows with the curvature */
+        const marv_real mid = MARV_R(0.5) * (lo + hi);
+        if (steady_max_gamma(chain, mid) > gamma_ss) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    return lo;
 }
 
 int marv_best_init(marv_best *b, const marv_best_params *p)
@@ -144,7 +183,8 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
 {
     const marv_best_params *p;
     marv_real sgn, theta_p, e, theta_d, theta, e_theta, kappa_p, gmax, margin, klim, s, v;
-    marv_real kappa, uN, wN, u0, w0, scale, k_theta, approach, max_gamma_now = MARV_R(0.0);
+    marv_real kappa, uN, wN, u0, w0, scale, k_theta, approach, kmax;
+    marv_real max_gamma_now = MARV_R(0.0);
     int rc, i;
     if (b == NULL || in == NULL || out == NULL || in->chain == NULL || in->gamma == NULL) {
         return MARV_E_NULL;
@@ -193,8 +233,18 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
 
     /* REVERSE: the curvature law, its margin, the schedule. The path's own curvature is
      * what the chain has to hold in steady state; the margin cuts the correction on top of it
-     * (and, below margin_stop, the recovery takes over) */
-    kappa = marv_clamp(kappa_p + k_theta * e_theta, -p->kappa_max, p->kappa_max);
+     * (and, below margin_stop, the recovery takes over). The curvature is bounded by what the
+     * chain holds with every hitch within gamma_ss_margin of the limit in a steady turn, and
+     * it changes at most kappa_rate per metre travelled (a fast change of the last trailer's
+     * curvature swings the hitches ahead of it past their new equilibrium) */
+    if (b->kappa_cap <= MARV_R(0.0) || b->cap_limit != in->jackknife_limit) {
+        b->kappa_cap = marv_min(p->kappa_max,
+                                marv_best_curvature_for(in->chain, in->jackknife_limit -
+                                                                       p->gamma_ss_margin));
+        b->cap_limit = in->jackknife_limit;
+    }
+    kmax = b->kappa_cap;
+    kappa = marv_clamp(kappa_p + k_theta * e_theta, -kmax, kmax);
     v = marv_fabs(in->speed);
     /* near the path the paper's point law (exact for the point, the tightest tracking) takes
      * over, blended in as the errors shrink; its curvature is bounded like the rest */
@@ -207,9 +257,12 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
                                   ? marv_div(in->point_wN, -in->point_uN, kappa)
                                   : kappa;
         if (in->point_valid && lam > MARV_R(0.0)) {
-            kappa = marv_clamp(lam * kpt + (MARV_R(1.0) - lam) * kappa, -p->kappa_max,
-                               p->kappa_max);
+            kappa = marv_clamp(lam * kpt + (MARV_R(1.0) - lam) * kappa, -kmax, kmax);
         }
+    }
+    {
+        const marv_real dk = p->kappa_rate * v * in->dt;
+        kappa = marv_clamp(kappa, b->last_kappa - dk, b->last_kappa + dk);
     }
     uN = -v;
     wN = v * kappa;
@@ -229,7 +282,7 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
                                                             MARV_R(0.0)));
     }
     klim = ramp(margin, MARV_R(0.0), p->margin_full, p->kappa_min_frac);
-    kappa = marv_clamp(kappa_p + klim * (kappa - kappa_p), -p->kappa_max, p->kappa_max);
+    kappa = marv_clamp(kappa_p + klim * (kappa - kappa_p), -kmax, kmax);
     s = ramp(margin, p->margin_stop, p->margin_full, p->min_speed_frac);
 
     /* the mode */
@@ -240,6 +293,7 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
             b->t_mode = MARV_R(0.0);
             b->recoveries++;
             b->last_scale = MARV_R(0.0); /* reversing again starts softly */
+            b->last_kappa = MARV_R(0.0);
 
         }
     } else {
@@ -255,6 +309,8 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     }
     out->mode = b->mode;
     out->margin = margin;
+    out->heading_error = e_theta;
+    out->offset = e;
 
     if (b->mode == MARV_BEST_FORWARD) {
         /* the tractor forward, turning to the heading the chain needs to reverse along the
@@ -301,5 +357,6 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     out->wN = wN * scale;
     out->kappa = kappa;
     out->speed_scale = s * scale;
+    b->last_kappa = kappa;
     return MARV_OK;
 }

@@ -416,6 +416,7 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
         out->best_mode = (int)bo.mode;
         out->best_margin = bo.margin;
         out->best_speed_scale = bo.speed_scale;
+        out->best_heading_error = bo.heading_error;
     } else {
         rc = marv_kin_law(&c->kin, &ki, &ko);
         if (rc == MARV_OK) {

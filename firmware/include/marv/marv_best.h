@@ -80,6 +80,10 @@ typedef struct {
     marv_real min_reversing_share; /**< every element ahead must reverse at least this share of
                                         the last trailer's speed, else the margin shrinks
                                         (0.25) */
+    marv_real gamma_ss_margin; /**< the curvature is capped where a steady reversing turn puts
+                                    the largest hitch this far from the limit (30 deg: about
+                                    1.7 1/m for the paper's chain) */
+    marv_real kappa_rate;      /**< the curvature changes at most this per metre, 1/m^2 (4) */
     marv_real blend_e_near, blend_e_far; /**< the point law's share: whole within blend_e_near
                                               of the path (0.05 m), none beyond blend_e_far
                                               (0.20 m) */
@@ -95,6 +99,9 @@ typedef struct {
     marv_real t_mode;   /**< time in the current mode, s */
     uint32_t recoveries;/**< forward recoveries started */
     marv_real last_scale; /**< the previous step's v / |speed| */
+    marv_real last_kappa; /**< the previous step's curvature (REVERSE) */
+    marv_real kappa_cap;  /**< the curvature cap of this chain (marv_best_curvature_for) */
+    marv_real cap_limit;  /**< the jackknife limit it was computed for */
     int ready;
 } marv_best;
 
@@ -121,8 +128,14 @@ typedef struct {
     marv_real margin;        /**< rad */
     marv_real speed_scale;   /**< v / |speed| */
     marv_real kappa;         /**< commanded curvature of the last trailer (REVERSE) */
+    marv_real heading_error; /**< wrap(theta_d - theta), rad */
+    marv_real offset;        /**< the control point left of the travel direction, m */
     marv_best_mode mode;
 } marv_best_output;
+
+/** The curvature of the last axle's path at which a steady reversing turn puts the chain's
+ *  largest hitch angle at gamma_ss (rad); 0 for an invalid chain. */
+marv_real marv_best_curvature_for(const marv_chain_params *chain, marv_real gamma_ss);
 
 /** Defaults (above). */
 int marv_best_default_params(marv_best_params *p);

@@ -137,6 +137,7 @@ typedef struct {
     int best_mode;                    /**< law BEST: marv_best_mode (0 reverse, 1 forward) */
     marv_real best_margin;            /**< law BEST: margin to jackknife, rad */
     marv_real best_speed_scale;       /**< law BEST: v / |speed| */
+    marv_real best_heading_error;     /**< law BEST: the path-following heading error, rad */
     marv_real xc, yc;                 /**< control point */
     marv_real xd, yd;                 /**< closest path point (desired point) */
     marv_real path_t;                 /**< its path parameter */
