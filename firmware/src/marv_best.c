@@ -8,7 +8,7 @@
 #include "marv/marv_math.h"
 
 #define PREDICT_STEPS 4
-#define DRIVE_HEADROOM MARV_R(0.85)
+#define DRIVE_HEADROOM MARV_R(0.95)
 #define SCALE_RISE MARV_R(0.05)
 
 int marv_best_default_params(marv_best_params *p)
