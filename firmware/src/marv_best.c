@@ -226,9 +226,12 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
      * point settles b kappa / k_y off a curve) */
     {
         const marv_real bk = marv_clamp(in->chain->b * kappa_p, MARV_R(-0.95), MARV_R(0.95));
-        e_theta = marv_wrap_angle(theta_d - theta - marv_atan2(bk, MARV_R(1.0)));
+        const marv_real ck = marv_sqrt(MARV_R(1.0) - bk * bk); /* >= 0.31 by the clamp */
+        /* the point on radius R, the axle on sqrt(R^2 - b^2): the point's velocity is
+         * asin(b / R) = atan2(b k, sqrt(1 - (b k)^2)) from the axle's heading */
+        e_theta = marv_wrap_angle(theta_d - theta - marv_atan2(bk, ck));
         /* the axle turns on the smaller radius sqrt(R^2 - b^2) */
-        kappa_p = marv_div(kappa_p, marv_sqrt(MARV_R(1.0) - bk * bk), kappa_p);
+        kappa_p = marv_div(kappa_p, ck, kappa_p);
     }
 
     /* REVERSE: the curvature law, its margin, the schedule. The path's own curvature is
@@ -278,8 +281,10 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
             return rc;
         }
         /* below min_reversing_share the margin counts as going, down to none at 0 */
-        margin = marv_min(margin, p->margin_full * marv_div(share, p->min_reversing_share,
-                                                            MARV_R(0.0)));
+        if (share < p->min_reversing_share) {
+            margin = marv_min(margin, p->margin_full * marv_div(share, p->min_reversing_share,
+                                                                MARV_R(0.0)));
+        }
     }
     klim = ramp(margin, MARV_R(0.0), p->margin_full, p->kappa_min_frac);
     kappa = marv_clamp(kappa_p + klim * (kappa - kappa_p), -kmax, kmax);
