@@ -90,6 +90,11 @@ static void ideal_inputs(const plant *s, marv_controller_inputs *in)
     }
 }
 
+static double wrap(double a)
+{
+    return atan2(sin(a), cos(a));
+}
+
 /* Runs `seconds` of closed loop at 10 Hz with a 1 ms plant; returns max |gamma| seen. */
 static double run(marv_controller *c, plant *s, double seconds, marv_controller_outputs *last)
 {
@@ -492,6 +497,94 @@ START_TEST(test_invalid_config)
 }
 END_TEST
 
+/* law BEST on the same line from 0.3 m off: it converges (tighter than the paper's law; the
+ * 0.01 m bound is the paper law's test above), reversing the whole time (no recovery needed),
+ * and the margin it reports is the limit minus the hitch angles it sees. */
+START_TEST(test_best_law_converges_on_a_line)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    plant s;
+    double xc, yc, psiN, gmax;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    cfg.law = MARV_LAW_BEST;
+    start_on_line(&c, &cfg, &s, 0.3);
+    gmax = run(&c, &s, 40.0, &out);
+    plant_control_point(&s, &xc, &yc, &psiN);
+    ck_assert_int_eq(out.mode, MARV_MODE_FOLLOWING);
+    ck_assert(gmax < M_PI / 2.0);
+    ck_assert_msg(fabs(yc) < 0.005, "final cross-track %g", yc);
+    ck_assert_msg(xc > 0.35 * 40.0 * 0.8, "progress %g", xc);
+    ck_assert_int_eq(out.best_mode, 0);
+    ck_assert_uint_eq(c.best.recoveries, 0u);
+    ck_assert(out.u0_cmd < 0.0f);
+    ck_assert_double_eq_tol((double)out.best_speed_scale, 1.0, 1e-3);
+    ck_assert_double_eq_tol((double)out.best_margin,
+                            M_PI / 2.0 - fmax(fabs(s.g[1]), fabs(s.g[2])), 2.0 * M_PI / 180.0);
+}
+END_TEST
+
+/* law BEST with the chain facing the wrong way (it would reverse away from the line): the
+ * tractor first drives forward (a recovery), then the chain reverses onto the line; no hitch
+ * reaches the limit on the way. The paper's law has no such mode. */
+START_TEST(test_best_law_recovers_forward_when_facing_away)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    marv_pose tr;
+    float g[N_TR + 1] = {0.0f, 0.0f, 0.0f};
+    plant s;
+    double xc, yc, psiN, gmax = 0.0;
+    int k, forward_seen = 0, driven_forward = 0;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    cfg.law = MARV_LAW_BEST;
+    /* the line of start_on_line (desired travel +x, chain must face -x) but the chain faces +x
+     * with its control point on the line, 1.6 m behind the tractor */
+    memset(&s, 0, sizeof(s));
+    s.psi0 = 0.0;
+    s.x0 = LH[0] + LEN[1] + LH[1] + LEN[2] + B;
+    ck_assert_int_eq(marv_path_init_line(&cfg.path, 0.0f, 0.0f, -1.0f, 0.0f), MARV_OK);
+    tr.x = (float)s.x0;
+    tr.y = 0.0f;
+    tr.psi = 0.0f;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, g, NULL, NULL), MARV_OK);
+    ck_assert_int_eq(marv_controller_start(&c), MARV_OK);
+    for (k = 0; k < 90; ++k) {
+        gmax = fmax(gmax, run(&c, &s, 1.0, &out));
+        if (out.best_mode == 1) {
+            forward_seen = 1;
+            driven_forward |= out.u0_cmd > 0.0f;
+        }
+    }
+    plant_control_point(&s, &xc, &yc, &psiN);
+    ck_assert(forward_seen && driven_forward);
+    ck_assert_uint_ge(c.best.recoveries, 1u);
+    ck_assert_msg(gmax < M_PI / 2.0, "max hitch %g deg", gmax * 180.0 / M_PI);
+    ck_assert_int_eq(out.best_mode, 0);
+    ck_assert(out.u0_cmd < 0.0f);
+    ck_assert_msg(fabs(yc) < 0.02, "final cross-track %g", yc);
+    ck_assert_msg(fabs(wrap(psiN - M_PI)) < 0.05, "final heading %g", psiN);
+}
+END_TEST
+
+START_TEST(test_best_law_rejected_when_unknown)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_pose tr = {0.0f, 0.0f, 0.0f};
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    ck_assert_int_eq(cfg.law, MARV_LAW_PAPER);
+    cfg.law = (marv_law)2;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_CTRL_E_LAW);
+    marv_controller_default_config(&cfg);
+    cfg.law = MARV_LAW_BEST;
+    cfg.best.k_theta = -1.0f;
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, NULL, NULL), MARV_BEST_E_PARAM);
+}
+END_TEST
+
 START_TEST(test_step_before_init)
 {
     marv_controller c;
@@ -602,6 +695,9 @@ static Suite *controller_suite(void)
     tcase_add_test(tc, test_deterministic);
     tcase_add_test(tc, test_invalid_config);
     tcase_add_test(tc, test_step_before_init);
+    tcase_add_test(tc, test_best_law_converges_on_a_line);
+    tcase_add_test(tc, test_best_law_recovers_forward_when_facing_away);
+    tcase_add_test(tc, test_best_law_rejected_when_unknown);
     tcase_add_test(tc, test_a_stalled_receiver_needs_sample_times_from_the_counter);
     suite_add_tcase(su, tc);
     return su;
