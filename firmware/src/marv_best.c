@@ -41,10 +41,14 @@ int marv_best_default_params(marv_best_params *p)
     p->blend_e_far = MARV_R(0.20);
     p->blend_h_near = MARV_R(10.0) * MARV_DEG2RAD;
     p->blend_h_far = MARV_R(30.0) * MARV_DEG2RAD;
+    p->disabled = 0u;
     return MARV_OK;
 }
 
 static int pos(marv_real x) { return marv_isfinite(x) && x > MARV_R(0.0); }
+
+/* 1 when the ablation switched this part of the method off (marv_best_params.disabled) */
+static int off(const marv_best_params *p, uint32_t part) { return (p->disabled & part) != 0u; }
 
 int marv_best_validate(const marv_best_params *p)
 {
@@ -63,7 +67,8 @@ int marv_best_validate(const marv_best_params *p)
         !(p->blend_e_near < p->blend_e_far) || !pos(p->blend_h_near) ||
         !(p->blend_h_near < p->blend_h_far) || !pos(p->v_ref) ||
         !pos(p->min_reversing_share) || p->min_reversing_share > MARV_R(1.0) ||
-        !pos(p->gamma_ss_margin) || !pos(p->kappa_rate)) {
+        !pos(p->gamma_ss_margin) || !pos(p->kappa_rate) ||
+        (p->disabled & ~(uint32_t)MARV_BEST_OFF_ALL) != 0u) {
         return MARV_BEST_E_PARAM;
     }
     return MARV_OK;
@@ -212,8 +217,11 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
      * heading gain and the approach angle shrink with v_ref / v, so the chain is not asked to
      * swing faster than at v_ref */
     {
-        const marv_real fv = marv_clamp(marv_div(p->v_ref, marv_fabs(in->speed), MARV_R(1.0)),
-                                        MARV_R(0.3), MARV_R(1.0));
+        const marv_real fv =
+            off(p, MARV_BEST_OFF_GAIN_SCALE)
+                ? MARV_R(1.0)
+                : marv_clamp(marv_div(p->v_ref, marv_fabs(in->speed), MARV_R(1.0)), MARV_R(0.3),
+                             MARV_R(1.0));
         k_theta = p->k_theta * fv;
         approach = p->approach_max * marv_max(fv, MARV_R(0.5));
     }
@@ -224,7 +232,9 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
      * when the trailer turns with curvature kappa; with the path's curvature that is where
      * the point goes in steady state, so the heading error is taken from there (else the
      * point settles b kappa / k_y off a curve) */
-    {
+    if (off(p, MARV_BEST_OFF_POINT_DIR)) {
+        e_theta = marv_wrap_angle(theta_d - theta);
+    } else {
         const marv_real bk = marv_clamp(in->chain->b * kappa_p, MARV_R(-0.95), MARV_R(0.95));
         const marv_real ck = marv_sqrt(MARV_R(1.0) - bk * bk); /* >= 0.31 by the clamp */
         /* the point on radius R, the axle on sqrt(R^2 - b^2): the point's velocity is
@@ -246,7 +256,7 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
                                                                        p->gamma_ss_margin));
         b->cap_limit = in->jackknife_limit;
     }
-    kmax = b->kappa_cap;
+    kmax = off(p, MARV_BEST_OFF_CAP) ? p->kappa_max : b->kappa_cap;
     kappa = marv_clamp(kappa_p + k_theta * e_theta, -kmax, kmax);
     v = marv_fabs(in->speed);
     /* near the path the paper's point law (exact for the point, the tightest tracking) takes
@@ -259,22 +269,26 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
         const marv_real kpt = (in->point_uN < -MARV_R(1e-3))
                                   ? marv_div(in->point_wN, -in->point_uN, kappa)
                                   : kappa;
-        if (in->point_valid && lam > MARV_R(0.0)) {
+        if (in->point_valid && lam > MARV_R(0.0) && !off(p, MARV_BEST_OFF_BLEND)) {
             kappa = marv_clamp(lam * kpt + (MARV_R(1.0) - lam) * kappa, -kmax, kmax);
         }
     }
-    {
+    if (!off(p, MARV_BEST_OFF_RATE)) {
         const marv_real dk = p->kappa_rate * v * in->dt;
         kappa = marv_clamp(kappa, b->last_kappa - dk, b->last_kappa + dk);
     }
     uN = -v;
     wN = v * kappa;
-    rc = predict_max_gamma(in->chain, in->gamma, uN, wN, p->horizon_s, &gmax);
-    if (rc != MARV_OK) {
-        return rc;
+    if (off(p, MARV_BEST_OFF_PREDICT)) {
+        gmax = max_gamma_now;
+    } else {
+        rc = predict_max_gamma(in->chain, in->gamma, uN, wN, p->horizon_s, &gmax);
+        if (rc != MARV_OK) {
+            return rc;
+        }
     }
     margin = in->jackknife_limit - gmax;
-    {
+    if (!off(p, MARV_BEST_OFF_SHARE)) {
         marv_real share;
         rc = reversing_share(in->chain, in->gamma, uN, wN, &share);
         if (rc != MARV_OK) {
@@ -286,14 +300,19 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
                                                                 MARV_R(0.0)));
         }
     }
-    klim = ramp(margin, MARV_R(0.0), p->margin_full, p->kappa_min_frac);
+    klim = off(p, MARV_BEST_OFF_SCHEDULE)
+               ? MARV_R(1.0)
+               : ramp(margin, MARV_R(0.0), p->margin_full, p->kappa_min_frac);
     kappa = marv_clamp(kappa_p + klim * (kappa - kappa_p), -kmax, kmax);
-    s = ramp(margin, p->margin_stop, p->margin_full, p->min_speed_frac);
+    s = off(p, MARV_BEST_OFF_SPEED) ? MARV_R(1.0)
+                                    : ramp(margin, p->margin_stop, p->margin_full,
+                                           p->min_speed_frac);
 
     /* the mode */
     b->t_mode += in->dt;
     if (b->mode == MARV_BEST_REVERSE) {
-        if (margin < p->margin_stop || marv_fabs(e_theta) > p->fwd_heading_on) {
+        if (!off(p, MARV_BEST_OFF_RECOVERY) &&
+            (margin < p->margin_stop || marv_fabs(e_theta) > p->fwd_heading_on)) {
             b->mode = MARV_BEST_FORWARD;
             b->t_mode = MARV_R(0.0);
             b->recoveries++;
@@ -344,10 +363,12 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     /* the drive's limits, with headroom for the dynamic compensator's corrections: every
      * velocity scales with v at a given curvature */
     scale = MARV_R(1.0);
-    if (marv_fabs(u0) > DRIVE_HEADROOM * in->u_max) {
+    if (off(p, MARV_BEST_OFF_DRIVE)) {
+        /* the controller's final saturation clips (keeping the curvature) */
+    } else if (marv_fabs(u0) > DRIVE_HEADROOM * in->u_max) {
         scale = marv_min(scale, marv_div(DRIVE_HEADROOM * in->u_max, marv_fabs(u0), MARV_R(1.0)));
     }
-    if (marv_fabs(w0) > DRIVE_HEADROOM * in->w_max) {
+    if (!off(p, MARV_BEST_OFF_DRIVE) && marv_fabs(w0) > DRIVE_HEADROOM * in->w_max) {
         scale = marv_min(scale, marv_div(DRIVE_HEADROOM * in->w_max, marv_fabs(w0), MARV_R(1.0)));
     }
     /* the speed rises at most SCALE_RISE a step (falls at once): a jump of the reference is a

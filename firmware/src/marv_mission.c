@@ -217,6 +217,11 @@ int marv_mission_controller_config(const marv_mission_params *m, marv_controller
         return MARV_CTRL_E_LAW;
     }
     cfg->law = m->gains.law;
+    cfg->best.disabled = m->gains.best_disabled;
+    rc = marv_best_validate(&cfg->best);
+    if (rc != MARV_OK) {
+        return rc;
+    }
 
     /* supervisor: the jackknife guard, saturation and command limits */
     cfg->sup.jackknife_limit_rad = m->limits.jackknife_rad;

@@ -170,7 +170,8 @@ def test_sweep_shards_merge_to_the_full_sweep(tmp_path: Path) -> None:
     f = tmp_path / "cases.json"
     f.write_text(json.dumps(cases))
     full = tmp_path / "full.json"
-    r = marv("sweep", str(f), "--methods", "fixed,paper", "--workers", "2", "--json", str(full))
+    # the default methods: fixed, paper and best
+    r = marv("sweep", str(f), "--workers", "2", "--json", str(full))
     assert r.returncode == 0, r.stderr
     assert "jackknife-free" in r.stdout
     shards = []
@@ -183,7 +184,8 @@ def test_sweep_shards_merge_to_the_full_sweep(tmp_path: Path) -> None:
     r = marv("sweep", "--merge", *shards, "--json", str(merged))
     assert r.returncode == 0, r.stderr
     a, b = json.loads(full.read_text()), json.loads(merged.read_text())
-    assert len(a["cases"]) == 24
+    assert len(a["cases"]) == 36
+    assert {c["method"] for c in a["cases"]} == {"fixed", "paper", "best"}
     key = lambda r: (r["index"], r["method"])  # noqa: E731
     assert sorted(a["cases"], key=key) == sorted(b["cases"], key=key)
     assert a["summary"] == b["summary"]

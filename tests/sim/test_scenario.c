@@ -270,7 +270,24 @@ START_TEST(test_method_table)
                  "scenario error: gains.gain_unit: method \"paper_rad\" requires \"rad\"");
     reject_exact(with(",\"method\":\"magic\""), MARV_SIM_SCENARIO_E_INVALID,
                  "scenario error: method: must be one of \"fixed\", \"paper\", \"paper_rad\", "
-                 "\"paper_compound\", \"best\" (got \"magic\")");
+                 "\"paper_compound\", \"best\", or best_no_<part> of the ablation "
+                 "(docs/best.md) (got \"magic\")");
+    /* an ablation row is a method like the others */
+    {
+        marv_sim_scenario_set abl;
+        marv_mission_params mp;
+        char e[256];
+        ck_assert_int_eq(parse(with(",\"method\":\"best_no_recovery\""), &abl, e, sizeof(e)), 0);
+        ck_assert_int_eq(abl.cases[0].mission.method, MARV_MISSION_METHOD_BEST_NO_RECOVERY);
+        ck_assert_int_eq(marv_mission_to_params(&abl.cases[0].mission, &mp), MARV_OK);
+        ck_assert_int_eq(mp.gains.law, MARV_LAW_BEST);
+        ck_assert_uint_eq(mp.gains.best_disabled, MARV_BEST_OFF_RECOVERY);
+        marv_sim_scenario_set_free(&abl);
+        ck_assert_int_eq(parse(with(",\"method\":\"best\""), &abl, e, sizeof(e)), 0);
+        ck_assert_int_eq(marv_mission_to_params(&abl.cases[0].mission, &mp), MARV_OK);
+        ck_assert_uint_eq(mp.gains.best_disabled, 0u);
+        marv_sim_scenario_set_free(&abl);
+    }
 }
 END_TEST
 

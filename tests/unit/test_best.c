@@ -322,6 +322,45 @@ START_TEST(test_params_and_inputs_checked)
 }
 END_TEST
 
+/* The ablation's switches (marv_best_params.disabled): without the recovery a chain at 85 deg
+ * keeps reversing at the schedule's floor speed; without the speed schedule too it reverses at
+ * the full speed; an unknown bit is refused. */
+START_TEST(test_parts_switch_off)
+{
+    const marv_chain_params c = chain2();
+    marv_best_input in = straight_input(&c);
+    marv_best_output o;
+    marv_best_params p;
+    g_gamma[2] = (float)(85.0 * DEG);
+    in.psi0 = in.psiN + g_gamma[2];
+    ck_assert_int_eq(marv_best_default_params(&p), MARV_OK);
+    ck_assert_uint_eq(p.disabled, 0u);
+    p.disabled = MARV_BEST_OFF_RECOVERY;
+    ck_assert_int_eq(marv_best_init(&g_b, &p), MARV_OK);
+    o = settle(&in, 30);
+    ck_assert_int_eq(o.mode, MARV_BEST_REVERSE);
+    ck_assert_uint_eq(g_b.recoveries, 0u);
+    ck_assert_double_lt((double)o.margin, (double)p.margin_stop);
+    ck_assert_double_eq_tol((double)o.speed_scale, (double)p.min_speed_frac, 1e-6);
+    p.disabled = MARV_BEST_OFF_RECOVERY | MARV_BEST_OFF_SPEED;
+    ck_assert_int_eq(marv_best_init(&g_b, &p), MARV_OK);
+    o = settle(&in, 30);
+    ck_assert_int_eq(o.mode, MARV_BEST_REVERSE);
+    ck_assert_double_gt((double)o.speed_scale, 0.5); /* only the drive's limits slow it */
+    p.disabled |= MARV_BEST_OFF_DRIVE;
+    ck_assert_int_eq(marv_best_init(&g_b, &p), MARV_OK);
+    o = settle(&in, 30);
+    ck_assert_double_eq_tol((double)o.uN, -0.35, 1e-6);
+    /* without the prediction the margin is the limit minus the angle now */
+    p.disabled = MARV_BEST_OFF_RECOVERY | MARV_BEST_OFF_PREDICT | MARV_BEST_OFF_SHARE;
+    ck_assert_int_eq(marv_best_init(&g_b, &p), MARV_OK);
+    o = settle(&in, 1);
+    ck_assert_double_eq_tol((double)o.margin, 5.0 * DEG, 1e-5);
+    p.disabled = MARV_BEST_OFF_ALL + 1u;
+    ck_assert_int_eq(marv_best_validate(&p), MARV_BEST_E_PARAM);
+}
+END_TEST
+
 /* The same inputs give the same outputs (no hidden state beyond the struct). */
 START_TEST(test_deterministic)
 {
@@ -355,6 +394,7 @@ static Suite *suite(void)
     tcase_add_test(tc, test_drive_limits_scale_the_speed);
     tcase_add_test(tc, test_params_and_inputs_checked);
     tcase_add_test(tc, test_deterministic);
+    tcase_add_test(tc, test_parts_switch_off);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -28,7 +28,7 @@ from typing import Any, Sequence
 
 from marvtools import ROOT, cases, simrun
 
-DEFAULT_METHODS = ("fixed", "paper")
+DEFAULT_METHODS = ("fixed", "paper", "best")
 DEFAULT_SPEEDS = (0.35, 0.5, 0.75)
 DEFAULT_TRAILERS = (2, 3)
 DEFAULT_SETS = ("near", "any")
@@ -56,7 +56,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"seed of the case sets, the same for every cell (default {DEFAULT_SEED})")
     p.add_argument("--methods", type=cases.list_type(method_type, "methods"),
                    default=list(DEFAULT_METHODS), metavar="M1,M2",
-                   help="methods to compare (default: fixed,paper)")
+                   help="methods to compare (default: fixed,paper,best)")
     p.add_argument("--speeds", type=cases.list_type(cases.speed_type, "speeds"),
                    default=list(DEFAULT_SPEEDS), metavar="V1,V2",
                    help="reversing speeds in m/s, each in (0, 2] (default: 0.35,0.5,0.75)")

@@ -116,7 +116,7 @@ def summary_line(r: dict[str, Any]) -> str:
 def add_sim_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", metavar="SCENARIO.json", help="one scenario or {\"cases\": [...]}")
     p.add_argument("--method", metavar="M", help="override the gain-adjustment method "
-                   "(fixed, paper, paper_rad, paper_compound)")
+                   "(fixed, paper, paper_rad, paper_compound, best)")
     p.add_argument("--case", metavar="NAME", help="run only this case of a multi-case file")
     p.add_argument("--speed", type=float, metavar="MPS", help="override speed_mps")
     p.add_argument("--json", metavar="OUT", help="write the result JSON here")
@@ -237,8 +237,9 @@ def shard_indices(count: int, shard: tuple[int, int] | None) -> list[int]:
 def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("cases", metavar="CASES.json", nargs="?",
                    help="a scenario file with {\"cases\": [...]} (or one scenario)")
-    p.add_argument("--methods", default="fixed,paper", metavar="M1,M2",
-                   help="comma-separated methods to run every case under (default: fixed,paper)")
+    p.add_argument("--methods", default="fixed,paper,best", metavar="M1,M2",
+                   help="comma-separated methods to run every case under "
+                   "(default: fixed,paper,best)")
     p.add_argument("--speed", type=float, metavar="MPS", help="override every case's speed_mps")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="parallel processes (default: all cores)")

@@ -10,25 +10,33 @@
  * REVERSE (the mission): a path-following law for the last trailer, moving backwards, instead
  * of the paper's point law. With theta the direction the reversing chain moves (psi_N + pi),
  * theta_p the path's direction of travel at the closest point, e the control point's offset
- * to the left of it, and kappa_p the path's curvature along the travel:
- *     theta_d = theta_p - sat(atan(k_y e), approach_max)          (approach the path)
- *     kappa   = kappa_p + k_theta wrap(theta_d - theta),  |kappa| <= kappa_lim(margin)
+ * to the left of it, kappa_p the path's curvature along the travel, and f = clamp(v_ref / v,
+ * 0.3, 1) (the law's bandwidth in time stays that of v_ref at higher speeds):
+ *     theta_d = theta_p - sat(atan(k_y e), approach_max max(f, 0.5))   (approach the path)
+ *     e_th    = wrap(theta_d - theta - asin(b kappa_p))  (the point b ahead of the axle moves
+ *               asin(b / R) off the axle's heading on a curve of radius R)
+ *     kappa   = kappa_a + klim(m) f k_theta e_th,  kappa_a = kappa_p / sqrt(1 - (b kappa_p)^2)
  *     u_N = -v,  w_N = v kappa                                   (the last trailer)
- * handed to the tractor by the velocity transmission (eqs. 8-11). With the last trailer's
- * motion prescribed, the hitch angles ahead of it obey stable dynamics when reversing
- * (d gamma_i / dt ~ (u_i / Lh_{i-1}) gamma_i, u_i < 0), so a bounded curvature gives bounded
- * hitch angles: the paper's point law asks for w_N ~ 1/b times the point's error, far beyond
- * any curvature the chain can hold (that is why ~20 % of its near starts jackknife within
- * 1-2 s).
+ * handed to the tractor by the velocity transmission (eqs. 8-11). |kappa| is capped where a
+ * steady reversing turn puts the largest hitch gamma_ss_margin from the limit
+ * (marv_best_curvature_for), and changes at most kappa_rate per metre travelled. Within
+ * blend_e/blend_h of the path the paper's point law (eqs. 19-20, exact for the point) is
+ * blended in. With the last trailer's motion prescribed, the hitch angles ahead of it obey
+ * stable dynamics when reversing (d gamma_i / dt ~ (u_i / Lh_{i-1}) gamma_i, u_i < 0), so a
+ * bounded curvature gives bounded hitch angles: the paper's point law asks for w_N ~ 1/b times
+ * the point's error, far beyond any curvature the chain can hold.
  *
  * The margin to jackknife: m = limit - max_i max(|gamma_i|, |gamma_i(t + horizon)|), the
  * hitch angles predicted over `horizon_s` with the chain model (the backward transmission,
- * Euler in 4 steps) under the commanded (u_N, w_N). The schedule on it:
- *  - curvature: kappa_lim = kappa_max * clamp(m / margin_full, kappa_min_frac, 1);
+ * Euler in 4 steps) under the commanded (u_N, w_N); and when an element ahead of the last
+ * trailer reverses at less than min_reversing_share of its speed (its hitch is no longer
+ * stable), m shrinks to margin_full times that share / min_reversing_share. The schedule:
+ *  - curvature: the correction on top of the path's curvature is cut by
+ *    klim = clamp(m / margin_full, kappa_min_frac, 1);
  *  - speed: v = |speed| * clamp((m - margin_stop) / (margin_full - margin_stop),
- *    min_speed_frac, 1), and lower still when the tractor's references would exceed the
- *    drive's limits (all velocities scale with v at a given curvature), so the drive never
- *    has to clip (clipping changes the curvature);
+ *    min_speed_frac, 1), lower still when the tractor's references would exceed 95 % of the
+ *    drive's limits (all velocities scale with v at a given curvature, so the drive never has
+ *    to clip: clipping changes the curvature), and rising at most 0.05 a step;
  *  - when m < margin_stop: the recovery.
  *
  * FORWARD (the recovery, as a driver does it): when the margin is gone, or the chain faces
@@ -37,10 +45,11 @@
  * alpha = 0: forward, the trailers follow the tractor whatever it does, so only the tractor
  * needs steering, and a direct law is one line with a known bounded curvature):
  *     u0 = v_f,  w0 = clamp(k_fw wrap(h - psi_0), +-kappa_fwd v_f),  h = theta_d + pi,
- * i.e. the tractor turns to the heading the chain must have to reverse along the path (h
- * taken when the recovery starts, and kept), and the chain straightens behind it. It resumes reversing once the last trailer is within
- * fwd_done_heading of h and every hitch within fwd_done_gamma of straight (after at least
- * fwd_min_s), or after fwd_max_s.
+ * i.e. the tractor turns to the heading the chain must have to reverse along the path (h from
+ * the approach direction theta_d of this step), and the chain straightens behind it. It
+ * resumes reversing once the reverse law can take over: the heading error within
+ * fwd_done_heading, the margin at least margin_full and every hitch within fwd_done_gamma of
+ * straight (after at least fwd_min_s), or after fwd_max_s.
  *
  * Deterministic and bounded: no loop depends on the data (N trailers, 4 prediction steps);
  * no heap; all state in marv_best. Error codes -880..-899.
@@ -55,22 +64,42 @@
 
 #define MARV_BEST_E_PARAM (-881) /**< a parameter non-finite, or outside its range */
 
+/** @name Parts of the method, for the ablation (marv_best_params.disabled; 0: the method)
+ *  @{ */
+#define MARV_BEST_OFF_SCHEDULE 0x001u   /**< the margin does not cut the curvature correction */
+#define MARV_BEST_OFF_SPEED 0x002u      /**< the margin does not slow the chain down */
+#define MARV_BEST_OFF_PREDICT 0x004u    /**< the margin from the hitch angles now only */
+#define MARV_BEST_OFF_SHARE 0x008u      /**< no reversing-share term in the margin */
+#define MARV_BEST_OFF_RECOVERY 0x010u   /**< never forward: reverse whatever the margin */
+#define MARV_BEST_OFF_CAP 0x020u        /**< kappa_max only, no steady-turn curvature cap */
+#define MARV_BEST_OFF_RATE 0x040u       /**< no curvature rate limit */
+#define MARV_BEST_OFF_BLEND 0x080u      /**< no point law near the path */
+#define MARV_BEST_OFF_GAIN_SCALE 0x100u /**< gains not scaled with v_ref / v */
+#define MARV_BEST_OFF_DRIVE 0x200u      /**< no slowing for the drive's limits (the final
+                                             saturation clips, keeping the curvature) */
+#define MARV_BEST_OFF_POINT_DIR 0x400u  /**< heading error of the axle, not of the point's
+                                             motion on a curve (and the path's curvature
+                                             for the axle's) */
+#define MARV_BEST_OFF_ALL 0x7FFu
+/** @} */
+
 typedef struct {
-    marv_real kappa_max;       /**< curvature limit of the reversing last trailer, 1/m (1.25) */
+    marv_real kappa_max;       /**< curvature limit of the reversing last trailer, 1/m (2.0;
+                                    the steady-turn cap below is lower) */
     marv_real kappa_min_frac;  /**< the schedule's floor of kappa_lim / kappa_max (0.3) */
-    marv_real k_y;             /**< approach gain, 1/m (1.5) */
+    marv_real k_y;             /**< approach gain, 1/m (4) */
     marv_real approach_max;    /**< largest approach angle, rad (60 deg) */
-    marv_real k_theta;         /**< heading gain, 1/(m rad) (2.0) */
-    marv_real horizon_s;       /**< prediction horizon of the margin, s (0.6) */
+    marv_real k_theta;         /**< heading gain, 1/(m rad) (5) */
+    marv_real horizon_s;       /**< prediction horizon of the margin, s (0.8) */
     marv_real margin_full;     /**< margin above which speed and curvature are not cut, rad
-                                    (30 deg) */
-    marv_real margin_stop;     /**< margin below which the recovery starts, rad (8 deg) */
+                                    (20 deg) */
+    marv_real margin_stop;     /**< margin below which the recovery starts, rad (6 deg) */
     marv_real min_speed_frac;  /**< the speed schedule's floor (0.3) */
     marv_real fwd_speed;       /**< forward speed of the recovery, m/s (0.4; capped by the
                                     drive's limit) */
     marv_real fwd_heading_on;  /**< heading error that starts the recovery, rad (135 deg) */
-    marv_real fwd_done_heading;/**< ... and that ends it, rad (25 deg) */
-    marv_real fwd_done_gamma;  /**< every hitch within this of straight to end it, rad (15 deg) */
+    marv_real fwd_done_heading;/**< ... and that ends it, rad (45 deg) */
+    marv_real fwd_done_gamma;  /**< every hitch within this of straight to end it, rad (35 deg) */
     marv_real fwd_k;           /**< tractor heading gain forward, 1/s (1.5) */
     marv_real kappa_fwd;       /**< tractor curvature limit forward, 1/m (1.25) */
     marv_real fwd_min_s;       /**< shortest recovery, s (1.0) */
@@ -89,6 +118,7 @@ typedef struct {
                                               (0.20 m) */
     marv_real blend_h_near, blend_h_far; /**< ... and within blend_h_near (10 deg) of the
                                               heading, none beyond blend_h_far (30 deg) */
+    uint32_t disabled;         /**< MARV_BEST_OFF_* parts switched off (the ablation; 0) */
 } marv_best_params;
 
 typedef enum { MARV_BEST_REVERSE = 0, MARV_BEST_FORWARD = 1 } marv_best_mode;

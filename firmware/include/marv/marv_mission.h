@@ -107,6 +107,8 @@ typedef struct marv_mission_gains {
     marv_gains_update_mode update;
     marv_gain_input input;                  /**< which omega0ref feeds eqs. 26-28 */
     marv_law law;                           /**< PAPER (fixed, paper, ...) or BEST ("best") */
+    uint32_t best_disabled;                 /**< law BEST: parts switched off, MARV_BEST_OFF_*
+                                                 (0: the method; the ablation's rows) */
 } marv_mission_gains;
 
 /** Command limits, saturation and the supervisor's jackknife guard. */

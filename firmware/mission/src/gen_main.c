@@ -255,6 +255,7 @@ static void write_source(FILE *f, const marv_mission_params *p, const char *symb
     fputs(",\n            .law = ", f);
     put_enum(f, p->gains.law == MARV_LAW_BEST ? "MARV_LAW_BEST" : "MARV_LAW_PAPER",
              (int)p->gains.law);
+    fprintf(f, ",\n            .best_disabled = 0x%03lxu", (unsigned long)p->gains.best_disabled);
     fprintf(f, ",\n        },\n    .limits =\n        {\n            .u_enabled = %ld,\n"
                "            .u_max_mps = ",
             (long)p->limits.u_enabled);

@@ -17,21 +17,38 @@ const double marv_mission_theta_eq13[6] = {0.23882, 0.23938, 0.0038418, 0.9435, 
 /* ------------------------------------------------------------------------------------------ */
 /* Method table: one row per accepted "method" value. Extend here (and in the enum).          */
 
+/* a row of the ablation: best with one part (MARV_BEST_OFF_*) switched off */
+#define BEST_WITHOUT(part, PART, text)                                                        \
+    {"best_no_" part, MARV_MISSION_METHOD_BEST_NO_##PART, 0, MARV_LAW_BEST, MARV_GAINS_UNIT_DEG, \
+     MARV_GAINS_SIGN_ABS, MARV_GAINS_UPDATE_NOMINAL, 0u, MARV_BEST_OFF_##PART,                  \
+     "ablation of best: " text}
+
 static const marv_mission_method_info method_table[] = {
     {"fixed", MARV_MISSION_METHOD_FIXED, 0, MARV_LAW_PAPER, MARV_GAINS_UNIT_DEG, MARV_GAINS_SIGN_ABS,
-     MARV_GAINS_UPDATE_NOMINAL, 0u, "no gain adjustment (constant K1, ku, kw)"},
+     MARV_GAINS_UPDATE_NOMINAL, 0u, 0u, "no gain adjustment (constant K1, ku, kw)"},
     {"paper", MARV_MISSION_METHOD_PAPER, 1, MARV_LAW_PAPER, MARV_GAINS_UNIT_DEG, MARV_GAINS_SIGN_ABS,
-     MARV_GAINS_UPDATE_NOMINAL, 0u,
+     MARV_GAINS_UPDATE_NOMINAL, 0u, 0u,
      "eqs. 26-28: K = K_nominal / (1 + lambda |w0_ref|), w0_ref in deg/s"},
     {"paper_rad", MARV_MISSION_METHOD_PAPER_RAD, 1, MARV_LAW_PAPER, MARV_GAINS_UNIT_RAD, MARV_GAINS_SIGN_ABS,
-     MARV_GAINS_UPDATE_NOMINAL, MARV_MISSION_PIN_UNIT, "eqs. 26-28 with w0_ref in rad/s"},
+     MARV_GAINS_UPDATE_NOMINAL, MARV_MISSION_PIN_UNIT, 0u, "eqs. 26-28 with w0_ref in rad/s"},
     {"paper_compound", MARV_MISSION_METHOD_PAPER_COMPOUND, 1, MARV_LAW_PAPER, MARV_GAINS_UNIT_DEG,
-     MARV_GAINS_SIGN_ABS, MARV_GAINS_UPDATE_COMPOUND, MARV_MISSION_PIN_UPDATE,
+     MARV_GAINS_SIGN_ABS, MARV_GAINS_UPDATE_COMPOUND, MARV_MISSION_PIN_UPDATE, 0u,
      "eqs. 26-28 read literally: K = K_previous / (1 + lambda |w0_ref|) every update"},
     {"best", MARV_MISSION_METHOD_BEST, 0, MARV_LAW_BEST, MARV_GAINS_UNIT_DEG, MARV_GAINS_SIGN_ABS,
-     MARV_GAINS_UPDATE_NOMINAL, 0u,
+     MARV_GAINS_UPDATE_NOMINAL, 0u, 0u,
      "ours: path following in reverse with a schedule on the margin to jackknife (curvature, "
      "speed) and a forward recovery; the recommended method"},
+    BEST_WITHOUT("schedule", SCHEDULE, "the margin does not cut the curvature correction"),
+    BEST_WITHOUT("speed", SPEED, "the margin does not slow the chain"),
+    BEST_WITHOUT("predict", PREDICT, "the margin from the hitch angles now, no prediction"),
+    BEST_WITHOUT("share", SHARE, "no reversing-share term in the margin"),
+    BEST_WITHOUT("recovery", RECOVERY, "no forward recovery"),
+    BEST_WITHOUT("cap", CAP, "no steady-turn curvature cap"),
+    BEST_WITHOUT("rate", RATE, "no curvature rate limit"),
+    BEST_WITHOUT("blend", BLEND, "no point law near the path"),
+    BEST_WITHOUT("gain_scale", GAIN_SCALE, "gains not scaled with v_ref / v"),
+    BEST_WITHOUT("drive", DRIVE, "no slowing for the drive's limits"),
+    BEST_WITHOUT("point_dir", POINT_DIR, "no point-direction term on curves"),
 };
 
 #define METHOD_COUNT COUNT_OF(method_table)
@@ -566,15 +583,19 @@ int marv_mission_parse_case(marv_mission_reader *c, const marv_json_value *v, ma
     if (rc > 0) {
         const marv_mission_method_info *mi = marv_mission_method_find(str->u.string.s);
         if (mi == NULL || strlen(str->u.string.s) != str->u.string.len) {
-            size_t i;
+            size_t i, k = 0;
             char list[200];
             const char *names[16];
-            for (i = 0; i < METHOD_COUNT && i < COUNT_OF(names); ++i) {
-                names[i] = method_table[i].name;
+            for (i = 0; i < METHOD_COUNT && k < COUNT_OF(names); ++i) {
+                if (method_table[i].best_disabled == 0u) { /* the ablation rows: see below */
+                    names[k++] = method_table[i].name;
+                }
             }
-            marv_mission_quoted_list(list, sizeof(list), names, i);
-            return marv_mission_rd_fail(c, "method", "must be one of %s (got \"%.40s\")", list,
-                                        str->u.string.s);
+            marv_mission_quoted_list(list, sizeof(list), names, k);
+            return marv_mission_rd_fail(c, "method",
+                                        "must be one of %s, or best_no_<part> of the ablation "
+                                        "(docs/best.md) (got \"%.40s\")",
+                                        list, str->u.string.s);
         }
         m->method = mi->id;
         gains_for_method(&m->gains, m->method);
@@ -1138,6 +1159,7 @@ int marv_mission_to_params(const marv_mission *m, marv_mission_params *p)
     p->gains.update = m->gains.gain_update;
     p->gains.input = m->gains.gain_input;
     p->gains.law = mi != NULL ? mi->law : MARV_LAW_PAPER;
+    p->gains.best_disabled = mi != NULL ? mi->best_disabled : 0u;
 
     p->limits.u_enabled = m->limits.u_enabled ? 1 : 0;
     p->limits.u_max_mps = m->limits.u_enabled ? r(m->limits.u_mps) : MARV_R(0.0);

@@ -94,6 +94,18 @@ typedef enum {
                                              previous adjusted gain (literal K1 = K1/(1+...)) */
     MARV_MISSION_METHOD_BEST,           /**< "best": our method (marv_best.h), the
                                              recommended one */
+    /* the ablation of best: best with one part switched off (docs/best.md), not for use */
+    MARV_MISSION_METHOD_BEST_NO_SCHEDULE,   /**< "best_no_schedule" */
+    MARV_MISSION_METHOD_BEST_NO_SPEED,      /**< "best_no_speed" */
+    MARV_MISSION_METHOD_BEST_NO_PREDICT,    /**< "best_no_predict" */
+    MARV_MISSION_METHOD_BEST_NO_SHARE,      /**< "best_no_share" */
+    MARV_MISSION_METHOD_BEST_NO_RECOVERY,   /**< "best_no_recovery" */
+    MARV_MISSION_METHOD_BEST_NO_CAP,        /**< "best_no_cap" */
+    MARV_MISSION_METHOD_BEST_NO_RATE,       /**< "best_no_rate" */
+    MARV_MISSION_METHOD_BEST_NO_BLEND,      /**< "best_no_blend" */
+    MARV_MISSION_METHOD_BEST_NO_GAIN_SCALE, /**< "best_no_gain_scale" */
+    MARV_MISSION_METHOD_BEST_NO_DRIVE,      /**< "best_no_drive" */
+    MARV_MISSION_METHOD_BEST_NO_POINT_DIR,  /**< "best_no_point_dir" */
     MARV_MISSION_METHOD_COUNT
 } marv_mission_method;
 
@@ -110,6 +122,7 @@ typedef struct {
     marv_gains_sign_mode sign;
     marv_gains_update_mode update;
     unsigned pinned;                  /**< MARV_MISSION_PIN_* the file may not contradict */
+    uint32_t best_disabled;           /**< law BEST: MARV_BEST_OFF_* (the ablation rows) */
     const char *description;
 } marv_mission_method_info;
 
