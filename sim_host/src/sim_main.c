@@ -21,6 +21,7 @@ static const char usage[] =
     "       marv_sim live SCENARIO.json --bus IFACE|slcan:DEV|pty [--lcm URL] [--duration S]\n"
     "                     [--case NAME|--index I] [--method M] [--json OUT] [--stats]\n"
     "                     [--rt-priority N]\n"
+    "       marv_sim methods   (the method table: name TAB description per line)\n"
     "\n"
     "Runs every case of SCENARIO.json (one scenario or {\"cases\": [...]}) with the controller\n"
     "core in lockstep with the plant (RK4, 10 Hz control), prints one summary line per case.\n"
@@ -95,6 +96,19 @@ static int parse_args(int argc, char **argv, options *o)
     if (argc < 2 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0) {
         fputs(usage, argc < 2 ? stderr : stdout);
         return argc < 2 ? 2 : 1;
+    }
+    if (strcmp(argv[1], "methods") == 0) {
+        /* the method table, one "name<TAB>description" line per method */
+        size_t n, k;
+        const marv_mission_method_info *t = marv_mission_method_table(&n);
+        if (argc != 2) {
+            fprintf(stderr, "marv_sim: methods takes no arguments\n");
+            return 2;
+        }
+        for (k = 0; k < n; ++k) {
+            printf("%s\t%s\n", t[k].name, t[k].description);
+        }
+        return 1;
     }
     if (strcmp(argv[1], "live") == 0) {
         o->live = 1;

@@ -216,19 +216,21 @@ def test_results_on_a_tiny_configuration(tmp_path: Path) -> None:
              "--workers", "2", "--out", str(out), timeout=300)
     assert r.returncode == 0, r.stderr
     doc = json.loads((out / "results.json").read_text())
-    assert doc["config"] == {"n": 10, "seed": 3, "methods": ["fixed", "paper"], "speeds": [0.35],
+    # the default methods: fixed, paper and best
+    assert doc["config"] == {"n": 10, "seed": 3, "methods": ["fixed", "paper", "best"],
+                             "speeds": [0.35],
                              "trailers": [2], "sets": ["near", "any"], "duration_s": 60.0}
     assert [(c["set"], c["speed_mps"], c["trailers"]) for c in doc["cells"]] == \
         [("near", 0.35, 2), ("any", 0.35, 2)]
     md = (out / "results.md").read_text()
-    assert "| set | speed (m/s) | trailers | fixed | paper |" in md
+    assert "| set | speed (m/s) | trailers | fixed | paper | best |" in md
     for c in doc["cells"]:
         # the cell's cases are the generator's, and its counts are those of its runs
         assert json.loads((out / c["cases_file"]).read_text()) == \
             cases.case_set(c["set"], 10, 3, trailers=2, speed=0.35)
         runs = json.loads((out / c["runs_file"]).read_text())["cases"]
-        assert len(runs) == 20
-        for m in ("fixed", "paper"):
+        assert len(runs) == 30
+        for m in ("fixed", "paper", "best"):
             mine = [x for x in runs if x["method"] == m]
             s = c["methods"][m]
             assert s["cases"] == 10
@@ -242,7 +244,8 @@ def test_results_on_a_tiny_configuration(tmp_path: Path) -> None:
                 assert s["rms_cross_track_m_median_completed"] == pytest.approx(
                     simrun._percentile(done, 50))
         row = (f"| {c['set']} | 0.35 | 2 | {100 * c['methods']['fixed']['completed_rate']:.1f} % "
-               f"| {100 * c['methods']['paper']['completed_rate']:.1f} % |")
+               f"| {100 * c['methods']['paper']['completed_rate']:.1f} % "
+               f"| {100 * c['methods']['best']['completed_rate']:.1f} % |")
         assert row in md, md
     assert "completed" in r.stdout and "results.md" in r.stdout
 

@@ -248,6 +248,24 @@ START_TEST(test_method_table)
         ck_assert_ptr_eq(marv_mission_method_info_get(t[i].id), &t[i]);
     }
     ck_assert_ptr_null(marv_mission_method_find("Paper"));
+    /* the ablation rows: law BEST with exactly one part off each, every part once */
+    {
+        uint32_t seen = 0u;
+        for (i = 0; i < n; ++i) {
+            const uint32_t d = t[i].best_disabled;
+            if (strncmp(t[i].name, "best_no_", 8) == 0) {
+                ck_assert_int_eq(t[i].law, MARV_LAW_BEST);
+                ck_assert_uint_ne(d, 0u);
+                ck_assert_uint_eq(d & (d - 1u), 0u); /* one bit */
+                ck_assert_uint_eq(seen & d, 0u);
+                seen |= d;
+            } else {
+                ck_assert_uint_eq(d, 0u);
+            }
+        }
+        ck_assert_uint_eq(seen, MARV_BEST_OFF_ALL);
+        ck_assert_int_eq(marv_mission_method_find("best")->law, MARV_LAW_BEST);
+    }
     ck_assert_int_eq(marv_mission_method_find("fixed")->adjusts_gains, 0);
     ck_assert_int_eq(marv_mission_method_find("paper")->adjusts_gains, 1);
     /* variants set their reading of eqs. 26-28 */

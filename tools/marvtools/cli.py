@@ -157,6 +157,15 @@ COMMANDS: tuple[Command, ...] = (
             "DIR/cases/*.json and the sweep outputs DIR/runs/*.json (default DIR: out/results).",
             handler="marvtools.results:main", needs_env=True,
             add_arguments=lambda p: _module_args(p, "marvtools.results")),
+    Command("ablation", "which part of the method best buys what",
+            "For every cell SET:SPEED:TRAILERS of --cells: generate the cases (as `cases`), run\n"
+            "them under best and under every best_no_<part> of the method table (best with one\n"
+            "part switched off), and write DIR/ablation.json, DIR/ablation.md (completed rate of\n"
+            "best, the change in points without each part, jackknifes, rms cross-track) and the\n"
+            "bar charts DIR/ablation_completed.png and DIR/ablation_rms.png (default DIR:\n"
+            "out/ablation).",
+            handler="marvtools.ablation:main", needs_env=True,
+            add_arguments=lambda p: _module_args(p, "marvtools.ablation")),
     Command("paper", "reproduce the paper's three scenarios",
             "Run scenarios/paper_{a,b,c}.json with gain adjustment (paper) and without (fixed);\n"
             "write DIR/paper.json, DIR/paper.md, the logs and figures (default DIR: out/paper).",

@@ -39,6 +39,8 @@ SET_TEXT = {
     "near": "heading within 60 deg of the reversing direction, <= 1 m off the path",
     "any": "heading uniform over 360 deg, <= 1 m off the path",
 }
+COMPLETED_TEXT = ("no jackknife, not stopped by the supervisor, and progress >= 70 % of "
+                  "|speed| x duration along the path in the reversing direction")
 CELL_KEYS = ("cases", "completed", "completed_rate", "jackknife", "stopped",
              "rms_cross_track_m_median_completed")
 
@@ -86,6 +88,33 @@ def command_line(cfg: dict[str, Any]) -> str:
             f"--sets {','.join(cfg['sets'])} --duration {cfg['duration_s']:g}")
 
 
+def run_cell(out: Path, set_name: str, speed: float, tr: int, *, n: int, seed: int,
+             methods: Sequence[str], duration: float = 60.0, workers: int | None = None,
+             progress: bool = True, log: Any = None, label: str = "results") -> dict[str, Any]:
+    """One cell: writes DIR/cases/<cell>.json and DIR/runs/<cell>.json; returns the cell's
+    entry of results.json."""
+    (out / "cases").mkdir(parents=True, exist_ok=True)
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    name = cell_name(set_name, speed, tr)
+    cf = out / "cases" / f"{name}.json"
+    cf.write_text(cases.dumps(cases.case_set(set_name, n, seed, trailers=tr, speed=speed,
+                                             duration=duration)))
+    t0 = time.monotonic()
+    rs = simrun.run_sweep(str(cf), methods, workers=workers, progress=progress)
+    wall = time.monotonic() - t0
+    summary = simrun.summarise(rs)
+    rf = out / "runs" / f"{name}.json"
+    rf.write_text(json.dumps({"cases": rs, "summary": summary}, indent=1) + "\n")
+    per = {m: {k: summary[m][k] for k in CELL_KEYS} for m in methods}
+    if log is not None:
+        rates = ", ".join(f"{m} {100 * per[m]['completed_rate']:.1f} %" for m in methods)
+        print(f"[{label}] {set_name} {speed:g} m/s {tr} trailers: completed {rates} "
+              f"({len(rs)} runs, {wall:.1f} s)", file=log, flush=True)
+    return {"set": set_name, "speed_mps": speed, "trailers": tr,
+            "cases_file": str(cf.relative_to(out)), "runs_file": str(rf.relative_to(out)),
+            "methods": per}
+
+
 def run_results(out: Path, *, n: int, seed: int, methods: Sequence[str], speeds: Sequence[float],
                 trailers: Sequence[int], sets: Sequence[str], duration: float = 60.0,
                 workers: int | None = None, progress: bool = True,
@@ -93,33 +122,11 @@ def run_results(out: Path, *, n: int, seed: int, methods: Sequence[str], speeds:
     """Runs every cell and writes the files; returns the results.json document."""
     cfg = {"n": n, "seed": seed, "methods": list(methods), "speeds": list(speeds),
            "trailers": list(trailers), "sets": list(sets), "duration_s": duration}
-    (out / "cases").mkdir(parents=True, exist_ok=True)
-    (out / "runs").mkdir(parents=True, exist_ok=True)
-    cells = []
-    for set_name in sets:
-        for speed in speeds:
-            for tr in trailers:
-                name = cell_name(set_name, speed, tr)
-                cf = out / "cases" / f"{name}.json"
-                cf.write_text(cases.dumps(cases.case_set(set_name, n, seed, trailers=tr,
-                                                         speed=speed, duration=duration)))
-                t0 = time.monotonic()
-                rs = simrun.run_sweep(str(cf), methods, workers=workers, progress=progress)
-                wall = time.monotonic() - t0
-                summary = simrun.summarise(rs)
-                rf = out / "runs" / f"{name}.json"
-                rf.write_text(json.dumps({"cases": rs, "summary": summary}, indent=1) + "\n")
-                per = {m: {k: summary[m][k] for k in CELL_KEYS} for m in methods}
-                cells.append({"set": set_name, "speed_mps": speed, "trailers": tr,
-                              "cases_file": str(cf.relative_to(out)),
-                              "runs_file": str(rf.relative_to(out)), "methods": per})
-                if log is not None:
-                    rates = ", ".join(f"{m} {100 * per[m]['completed_rate']:.1f} %" for m in methods)
-                    print(f"[results] {set_name} {speed:g} m/s {tr} trailers: completed {rates} "
-                          f"({len(rs)} runs, {wall:.1f} s)", file=log, flush=True)
+    cells = [run_cell(out, set_name, speed, tr, n=n, seed=seed, methods=methods,
+                      duration=duration, workers=workers, progress=progress, log=log)
+             for set_name in sets for speed in speeds for tr in trailers]
     doc = {"config": cfg,
-           "completed": "no jackknife, not stopped by the supervisor, and progress >= 70 % of "
-                        "|speed| x duration along the path in the reversing direction",
+           "completed": COMPLETED_TEXT,
            "command": command_line(cfg),
            "cells": cells}
     (out / "results.json").write_text(json.dumps(doc, indent=1) + "\n")
