@@ -21,9 +21,14 @@ def test_demo_runs_and_writes_its_log(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0, out
     assert (tmp_path / "selfcheck.lcmlog").stat().st_size > 0
-    assert "[demo] paper scenarios, batch: 12 runs" in out
+    # 6 scenarios x (paper, fixed, best); the perpendicular ones with paper and all six with
+    # best complete
+    assert "[demo] paper scenarios, batch: 18 runs, 9 completed" in out
     assert (tmp_path / "paper" / "paper.md").exists()
-    assert "[demo] paper scenarios, live on the CAN bus: 3 live runs of 3 s on pty" in out
+    assert "[demo] paper scenarios, live on the CAN bus: 6 live runs of 3 s on pty" in out
     assert (tmp_path / "paper" / "logs" / "paper_a_perp_paper_live.lcmlog").exists()
+    assert (tmp_path / "paper" / "logs" / "paper_a_best_live.lcmlog").exists()
+    res = (tmp_path / "paper" / "paper_a_best_live.json")
+    assert res.exists() and '"jackknife": false' in res.read_text()
     assert "[demo] plots, summary table, report:" in out
     assert "[demo] lcm types: LCM types ok" in out

@@ -6,6 +6,7 @@ paper's claim does not reproduce; the chain must fold past 90 deg to turn round)
 Perpendicular start (scenarios/paper_{a,b,c}_perp.json): with the adjustment all three complete
 the 90-s run with max|gamma| below 80 deg and millimetre tracking; without it every case fails
 (jackknife, or the supervisor's predictive jackknife stop) within 2 s: the paper's claim.
+Our method `best` completes all six (issue 12), the literal ones included.
 """
 from __future__ import annotations
 
@@ -48,3 +49,15 @@ def test_perpendicular_configurations_fail_without_it(case: str) -> None:
     assert r["jackknife"] or r["final_mode"] == "fault"
     assert 0.5 < failed_at < 2.0
     assert abs(r["progress_m"]) < 1.0
+
+
+@pytest.mark.parametrize("name", [f"paper_{c}{s}" for s in ("", "_perp") for c in "abc"])
+def test_best_completes_all_six(name: str) -> None:
+    r = run(name, "best")
+    assert r["completed"] is True
+    assert r["jackknife"] is False and r["final_mode"] == "following"
+    assert r["sim_time_s"] == pytest.approx(90.0)
+    # no hitch comes within 15 deg of the jackknife limit (90 deg)
+    assert max(r["max_abs_gamma_deg"]) < 75.0
+    assert r["rms_cross_track_m"] < 0.005
+    assert r["progress_m"] < -0.7 * 0.35 * 90.0

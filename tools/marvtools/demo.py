@@ -126,7 +126,8 @@ def stage_lcm(ctx: Context) -> str:
 
 
 def stage_paper_batch(ctx: Context) -> str:
-    """The paper's three initial configurations, with and without gain adjustment (batch)."""
+    """The paper's three initial configurations in both readings, with and without gain
+    adjustment and with our method best (batch)."""
     from marvtools import paper
     from marvtools.simrun import SimError
 
@@ -142,8 +143,9 @@ def stage_paper_batch(ctx: Context) -> str:
 
 
 def stage_paper_live(ctx: Context) -> str:
-    """The paper's three configurations (the perpendicular start that reproduces the paper)
-    with gain adjustment, live: marv_sim and marv_controller over a real bus, logged."""
+    """The paper's three configurations live: marv_sim and marv_controller over a real bus,
+    logged. The perpendicular start (the one that reproduces the paper) with the gain
+    adjustment, and the literal start, which only our method `best` completes, with best."""
     import subprocess
     import sys
 
@@ -155,24 +157,29 @@ def stage_paper_live(ctx: Context) -> str:
     except liverun.RunError as e:
         raise StageFailed(str(e)) from e
     lines = []
-    for name in paper.SETS["perpendicular"]:
-        run_out = out / "live" / name
+    runs = [(name, "paper") for name in paper.SETS["perpendicular"]] + \
+        [(name, "best") for name in paper.SETS["literal"]]
+    for name, method in runs:
+        run_out = out / "live" / f"{name}_{method}"
         cmd = [sys.executable, "-m", "marvtools", "run", str(ROOT / "scenarios" / f"{name}.json"),
-               "--bus", ctx.bus, "--method", "paper", "--duration", str(ctx.live_duration),
-               "--out", str(run_out), "--log", str(out / "logs" / f"{name}_paper_live.lcmlog")]
+               "--bus", ctx.bus, "--method", method, "--duration", str(ctx.live_duration),
+               "--out", str(run_out),
+               "--log", str(out / "logs" / f"{name}_{method}_live.lcmlog")]
         r = subprocess.run(cmd, capture_output=True, text=True,
                            env=dict(os.environ, MARV_NO_SETUP="1", PYTHONPATH=str(ROOT / "tools")))
         if r.returncode != 0:
-            raise StageFailed(f"{name}: {(r.stderr or r.stdout).strip()[-300:]}")
+            raise StageFailed(f"{name} [{method}]: {(r.stderr or r.stdout).strip()[-300:]}")
         summary = [ln for ln in r.stdout.splitlines() if ln.startswith(name)]
         print(f"  live: {summary[-1] if summary else name}")
         res = json.loads((run_out / "result.json").read_text())
-        res["name"] = f"{name}_live"
-        (out / f"{name}_live.json").write_text(json.dumps(res, indent=1) + "\n")
+        res["name"] = f"{name}_{method}_live"
+        (out / f"{name}_{method}_live.json").write_text(json.dumps(res, indent=1) + "\n")
         lines.append(res)
     done = sum(1 for r in lines if not r["jackknife"] and r.get("final_mode") != "fault")
     where = f"a Linux guest ({spec}) with vcan0" if kind == "guest" else spec
-    return (f"{len(lines)} live runs of {ctx.live_duration:.0f} s on {where}: {done} completed; "
+    return (f"{len(lines)} live runs of {ctx.live_duration:.0f} s on {where} (paper: "
+            f"{', '.join(paper.SETS['perpendicular'])}; best: "
+            f"{', '.join(paper.SETS['literal'])}): {done} completed; "
             f"logs in {ctx.rel(out / 'logs')}/")
 
 

@@ -1,5 +1,6 @@
 """`tools/marv paper`: the paper's three initial configurations (Fig. 3 a, b, c) in two
-readings, each with gain adjustment ("paper") and without ("fixed"), in batch mode.
+readings, each with gain adjustment ("paper"), without it ("fixed") and with our method
+("best", docs/best.md), in batch mode.
 
 Writes DIR/paper.json (the result contract per run), DIR/paper.md (a table), one LCM log per
 run (DIR/logs/), and figures (path and trajectories, hitch angles with the +-90 deg jackknife
@@ -26,13 +27,13 @@ SETS = {
     "perpendicular": ("paper_a_perp", "paper_b_perp", "paper_c_perp"),
 }
 SCENARIOS = SETS["literal"] + SETS["perpendicular"]
-METHODS = ("paper", "fixed")
+METHODS = ("paper", "fixed", "best")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default=None, help="output folder (default: out/paper)")
     p.add_argument("--methods", default=",".join(METHODS), metavar="M1,M2",
-                   help="methods to run (default: paper,fixed)")
+                   help="methods to run (default: paper,fixed,best)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures and the report")
 
 
@@ -72,8 +73,9 @@ def run_paper(out: Path, methods: Sequence[str], figures: bool = True) -> list[d
     (out / "paper.json").write_text(json.dumps({"cases": results}, indent=1) + "\n")
     md = ["# The paper's three initial configurations, batch mode", "",
           "a: control point on the path (2, 0); b: inside (1.5, 0); c: outside (2.5, 0); the "
-          "chain aligned. Each with gain adjustment (`paper`) and without (`fixed`). "
-          "See docs/reproduction.md for the setup and the analysis.", ""]
+          "chain aligned. Each with gain adjustment (`paper`), without it (`fixed`) and with our "
+          "method (`best`, docs/best.md). See docs/reproduction.md for the setup and the "
+          "analysis.", ""]
     for set_name, names in SETS.items():
         rows = [r for r in results if r["name"] in names]
         if rows:
