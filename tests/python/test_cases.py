@@ -157,6 +157,9 @@ def test_cases_command_is_deterministic() -> None:
     (["--set", "near", "--n", "3", "--seed", "1", "--duration", "0"], "--duration"),
     (["--n", "3", "--seed", "1"], "--set"),
     (["--set", "near", "--n", "3", "--seed", "1", "--colour", "red"], "--colour"),
+    (["--set", "near", "--n", "3", "--seed", "1", "--sensors", "lidar"], "--sensors"),
+    (["--set", "near", "--n", "3", "--seed", "1", "--sensors", "encoders", "--hitch-noise",
+      "-1"], "--hitch-noise"),
 ])
 def test_cases_bad_arguments_exit_2(args: list[str], needle: str) -> None:
     r = marv("cases", *args)
@@ -164,6 +167,31 @@ def test_cases_bad_arguments_exit_2(args: list[str], needle: str) -> None:
     # (an unknown option is the top-level parser's: "usage: tools/marv [-h] ...")
     assert "usage: tools/marv" in r.stderr and needle in r.stderr
     assert "Traceback" not in r.stderr and r.stdout == ""
+
+
+def test_hitch_noise_needs_the_encoders() -> None:
+    r = marv("cases", "--set", "near", "--n", "3", "--seed", "1", "--hitch-noise", "1")
+    assert r.returncode == 2 and "--hitch-noise needs --sensors encoders" in r.stderr
+    assert r.stdout == ""
+
+
+@needs_sim
+def test_encoder_cases_feed_the_controller_from_the_encoders(tmp_path: Path) -> None:
+    r = marv("cases", "--set", "near", "--n", "2", "--seed", "5", "--duration", "10",
+             "--sensors", "encoders", "--hitch-noise", "1")
+    assert r.returncode == 0, r.stderr
+    enc = json.loads(r.stdout)
+    ideal = cases.case_set("near", 2, 5, duration=10.0)
+    for a, b in zip(enc["cases"], ideal["cases"]):
+        assert a["sensors"] == "encoders" and a["noise"] == {"hitch_counts_std": 1.0}
+        assert {k: v for k, v in a.items() if k not in ("sensors", "noise")} == b
+    fe, fi = tmp_path / "e.json", tmp_path / "i.json"
+    fe.write_text(r.stdout)
+    fi.write_text(cases.dumps(ideal))
+    re_, ri = simrun.run_case(str(fe), 0, "best"), simrun.run_case(str(fi), 0, "best")
+    # the same start, another estimate: close, but not the same run
+    assert re_["rms_cross_track_m"] != ri["rms_cross_track_m"]
+    assert abs(re_["progress_m"] - ri["progress_m"]) < 0.2
 
 
 def test_three_trailer_cases_are_valid_vehicles() -> None:

@@ -1,6 +1,7 @@
 """`tools/marv cases`: seeded sets of start configurations on the paper's lemniscate.
 
     tools/marv cases --set near|any --n N --seed S [--trailers N] [--speed V] [--duration S]
+                     [--sensors ideal|encoders] [--hitch-noise COUNTS]
 
 prints {"cases": [...]} (a scenario file, docs/simulator.md) on stdout.
 
@@ -41,6 +42,8 @@ MAX_TRAILERS = 4
 MAX_N = 999_999            # case k's seed is seed * 1e6 + k
 MAX_SEED = 2 ** 32 - 1     # so that the case seeds stay below 2^53 (the scenario's limit)
 MAX_DURATION = 1e6
+SENSORS = ("ideal", "encoders")
+MAX_HITCH_NOISE = 1000.0
 # the default geometry (firmware/mission/src/mission.c, marv_mission_vehicle_default): every
 # trailer 0.455 m hitch to axle, 0.28 m from a trailer's axle to the next hitch
 DEFAULT_L_M = 0.455
@@ -63,8 +66,11 @@ def draw_starts(set_name: str, n: int, seed: int) -> list[dict[str, float]]:
 
 
 def case_set(set_name: str, n: int, seed: int, *, trailers: int = DEFAULT_TRAILERS,
-             speed: float = DEFAULT_SPEED, duration: float = DEFAULT_DURATION) -> dict[str, Any]:
-    """{"cases": [...]}: the set's n cases (see the module's docstring)."""
+             speed: float = DEFAULT_SPEED, duration: float = DEFAULT_DURATION,
+             sensors: str = "ideal", hitch_noise: float = 0.0) -> dict[str, Any]:
+    """{"cases": [...]}: the set's n cases (see the module's docstring). sensors "encoders"
+    (with hitch_noise counts std on the hitch encoders) feeds the controller from the
+    simulated encoders instead of the true state."""
     if set_name not in SETS:
         raise ValueError(f"unknown set '{set_name}' (near, any)")
     if not 1 <= n <= MAX_N:
@@ -77,13 +83,19 @@ def case_set(set_name: str, n: int, seed: int, *, trailers: int = DEFAULT_TRAILE
         raise ValueError(f"speed must be in (0, {MAX_SPEED}]")
     if not (math.isfinite(duration) and 0.0 < duration <= MAX_DURATION):
         raise ValueError(f"duration must be in (0, {MAX_DURATION:g}]")
+    if sensors not in SENSORS:
+        raise ValueError(f"sensors must be one of {', '.join(SENSORS)}")
+    if not (math.isfinite(hitch_noise) and 0.0 <= hitch_noise <= MAX_HITCH_NOISE):
+        raise ValueError(f"hitch noise must be in [0, {MAX_HITCH_NOISE:g}] counts")
+    if hitch_noise > 0.0 and sensors != "encoders":
+        raise ValueError("hitch noise needs sensors encoders")
     cases = []
     for k, st in enumerate(draw_starts(set_name, n, seed), start=1):
         initial: dict[str, Any] = {"x_m": round(st["x_m"], 6), "y_m": round(st["y_m"], 6),
                                    "heading_deg": round(st["heading_deg"], 4)}
         for i in range(1, trailers + 1):
             initial[f"gamma{i}_deg"] = 0.0
-        cases.append({
+        case: dict[str, Any] = {
             "name": f"{set_name}_s{seed}_{k:04d}",
             "path": {"type": "lemniscate", "a_m": LEMNISCATE_A_M},
             "speed_mps": -speed,
@@ -92,7 +104,12 @@ def case_set(set_name: str, n: int, seed: int, *, trailers: int = DEFAULT_TRAILE
             "vehicle": vehicle(trailers),
             "method": "paper",
             "seed": seed * 1_000_000 + k,
-        })
+        }
+        if sensors != "ideal":
+            case["sensors"] = sensors
+        if hitch_noise > 0.0:
+            case["noise"] = {"hitch_counts_std": hitch_noise}
+        cases.append(case)
     return {"cases": cases}
 
 
@@ -152,6 +169,35 @@ def trailers_type(text: str) -> int:
     return _integer(text, "trailers", 1, MAX_TRAILERS)
 
 
+def sensors_type(text: str) -> str:
+    if text not in SENSORS:
+        raise argparse.ArgumentTypeError(f"sensors: '{text}' (choose from ideal, encoders)")
+    return text
+
+
+def hitch_noise_type(text: str) -> float:
+    x = _number(text, "hitch-noise")
+    if not 0.0 <= x <= MAX_HITCH_NOISE:
+        raise argparse.ArgumentTypeError(
+            f"hitch-noise: counts std in [0, {MAX_HITCH_NOISE:g}], got {text}")
+    return x
+
+
+def add_sensor_arguments(p: argparse.ArgumentParser) -> None:
+    """--sensors and --hitch-noise (shared with `tools/marv results`)."""
+    p.add_argument("--sensors", type=sensors_type, default="ideal", metavar="ideal|encoders",
+                   help="what the controller reads: the true state (ideal, default) or the "
+                        "simulated wheel and hitch encoders")
+    p.add_argument("--hitch-noise", type=hitch_noise_type, default=0.0, metavar="COUNTS",
+                   help="hitch encoder noise, counts std (with --sensors encoders; default 0)")
+
+
+def sensor_arguments_error(args: argparse.Namespace) -> str | None:
+    if args.hitch_noise > 0.0 and args.sensors != "encoders":
+        return "--hitch-noise needs --sensors encoders"
+    return None
+
+
 def set_type(text: str) -> str:
     if text not in SETS:
         raise argparse.ArgumentTypeError(f"set: unknown set '{text}' (choose from near, any)")
@@ -193,11 +239,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"speed_mps = -V (default {DEFAULT_SPEED})")
     p.add_argument("--duration", type=duration_type, default=DEFAULT_DURATION, metavar="S",
                    help=f"duration_s of every case (default {DEFAULT_DURATION:g})")
+    add_sensor_arguments(p)
 
 
 def main(args: argparse.Namespace) -> int:
+    err = sensor_arguments_error(args)
+    if err:
+        print(f"tools/marv cases: {err}", file=sys.stderr)
+        return 2
     doc = case_set(args.set, args.n, args.seed, trailers=args.trailers, speed=args.speed,
-                   duration=args.duration)
+                   duration=args.duration, sensors=args.sensors, hitch_noise=args.hitch_noise)
     try:
         sys.stdout.write(dumps(doc))
         sys.stdout.flush()

@@ -70,6 +70,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="case sets: near, any (default: near,any)")
     p.add_argument("--duration", type=cases.duration_type, default=cases.DEFAULT_DURATION,
                    metavar="S", help=f"duration of every case (default {cases.DEFAULT_DURATION:g} s)")
+    cases.add_sensor_arguments(p)
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="parallel processes (default: all cores)")
     p.add_argument("--out", metavar="DIR", default=None,
@@ -85,12 +86,16 @@ def command_line(cfg: dict[str, Any]) -> str:
             f"--methods {','.join(cfg['methods'])} "
             f"--speeds {','.join(f'{v:g}' for v in cfg['speeds'])} "
             f"--trailers {','.join(str(t) for t in cfg['trailers'])} "
-            f"--sets {','.join(cfg['sets'])} --duration {cfg['duration_s']:g}")
+            f"--sets {','.join(cfg['sets'])} --duration {cfg['duration_s']:g}"
+            + (f" --sensors {cfg['sensors']}" if "sensors" in cfg else "")
+            + (f" --hitch-noise {cfg['hitch_noise_counts']:g}"
+               if cfg.get("hitch_noise_counts") else ""))
 
 
 def run_cell(out: Path, set_name: str, speed: float, tr: int, *, n: int, seed: int,
              methods: Sequence[str], duration: float = 60.0, workers: int | None = None,
-             progress: bool = True, log: Any = None, label: str = "results") -> dict[str, Any]:
+             progress: bool = True, log: Any = None, label: str = "results",
+             sensors: str = "ideal", hitch_noise: float = 0.0) -> dict[str, Any]:
     """One cell: writes DIR/cases/<cell>.json and DIR/runs/<cell>.json; returns the cell's
     entry of results.json."""
     (out / "cases").mkdir(parents=True, exist_ok=True)
@@ -98,7 +103,8 @@ def run_cell(out: Path, set_name: str, speed: float, tr: int, *, n: int, seed: i
     name = cell_name(set_name, speed, tr)
     cf = out / "cases" / f"{name}.json"
     cf.write_text(cases.dumps(cases.case_set(set_name, n, seed, trailers=tr, speed=speed,
-                                             duration=duration)))
+                                             duration=duration, sensors=sensors,
+                                             hitch_noise=hitch_noise)))
     t0 = time.monotonic()
     rs = simrun.run_sweep(str(cf), methods, workers=workers, progress=progress)
     wall = time.monotonic() - t0
@@ -118,12 +124,17 @@ def run_cell(out: Path, set_name: str, speed: float, tr: int, *, n: int, seed: i
 def run_results(out: Path, *, n: int, seed: int, methods: Sequence[str], speeds: Sequence[float],
                 trailers: Sequence[int], sets: Sequence[str], duration: float = 60.0,
                 workers: int | None = None, progress: bool = True,
-                log: Any = None) -> dict[str, Any]:
+                log: Any = None, sensors: str = "ideal",
+                hitch_noise: float = 0.0) -> dict[str, Any]:
     """Runs every cell and writes the files; returns the results.json document."""
     cfg = {"n": n, "seed": seed, "methods": list(methods), "speeds": list(speeds),
            "trailers": list(trailers), "sets": list(sets), "duration_s": duration}
+    if sensors != "ideal" or hitch_noise > 0.0:
+        cfg["sensors"] = sensors
+        cfg["hitch_noise_counts"] = hitch_noise
     cells = [run_cell(out, set_name, speed, tr, n=n, seed=seed, methods=methods,
-                      duration=duration, workers=workers, progress=progress, log=log)
+                      duration=duration, workers=workers, progress=progress, log=log,
+                      sensors=sensors, hitch_noise=hitch_noise)
              for set_name in sets for speed in speeds for tr in trailers]
     doc = {"config": cfg,
            "completed": COMPLETED_TEXT,
@@ -132,6 +143,14 @@ def run_results(out: Path, *, n: int, seed: int, methods: Sequence[str], speeds:
     (out / "results.json").write_text(json.dumps(doc, indent=1) + "\n")
     (out / "results.md").write_text(markdown(doc))
     return doc
+
+
+def sensors_text(cfg: dict[str, Any]) -> str:
+    if cfg.get("sensors", "ideal") == "ideal":
+        return "ideal sensors"
+    noise = cfg.get("hitch_noise_counts", 0.0)
+    return ("the controller fed from the simulated wheel and hitch encoders"
+            + (f" (hitch noise {noise:g} count std)" if noise else ""))
 
 
 def _pct(x: float | None) -> str:
@@ -146,7 +165,7 @@ def markdown(doc: dict[str, Any]) -> str:
         "",
         f"{cfg['n']} cases per cell (seed {cfg['seed']}: the same starts in every cell), "
         f"{cfg['duration_s']:g} s each, the paper's lemniscate (a = 2 m), a straight chain at the "
-        "start, ideal sensors, default drive limits. Sets: "
+        f"start, {sensors_text(cfg)}, default drive limits. Sets: "
         + "; ".join(f"**{s}**: {SET_TEXT[s]}" for s in cfg["sets"]) + ".",
         "",
         f"*completed*: {doc['completed']}.",
@@ -181,12 +200,17 @@ def main(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         print("tools/marv results: --workers must be >= 1", file=sys.stderr)
         return 2
+    err = cases.sensor_arguments_error(args)
+    if err:
+        print(f"tools/marv results: {err}", file=sys.stderr)
+        return 2
     out = Path(args.out) if args.out else ROOT / "out" / "results"
     t0 = time.monotonic()
     try:
         run_results(out, n=args.n, seed=args.seed, methods=args.methods, speeds=args.speeds,
                     trailers=args.trailers, sets=args.sets, duration=args.duration,
-                    workers=args.workers, log=sys.stdout)
+                    workers=args.workers, log=sys.stdout, sensors=args.sensors,
+                    hitch_noise=args.hitch_noise)
     except simrun.SimError as e:
         print(f"tools/marv results: {e}", file=sys.stderr)
         return e.code
