@@ -53,6 +53,21 @@ foreach(pair ${_marv_cross_cpus})
   # loaded machine makes them slower).
   set_tests_properties(cross.${name}_slcan_echo PROPERTIES
     SKIP_RETURN_CODE 77 TIMEOUT 240 LABELS "cross")
+  # The same with a 32-byte receive ring (about one frame) and 3 ms of busy work after each
+  # frame (a long control step): during the back-to-back burst the ring fills while the main
+  # loop is busy, again and again; reception holds instead of dropping (src/uart_common.c),
+  # and every answer must still come back, in order, with the F status clean.
+  add_test(NAME cross.${name}_slcan_echo_small_ring
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_slcan_echo.sh
+      --cpu ${cpu}
+      --host $<TARGET_FILE:slcan_echo_host>
+      --source ${PROJECT_SOURCE_DIR}
+      --work ${CMAKE_CURRENT_BINARY_DIR}/work-${name}-slcan-ring32
+      --cmake ${CMAKE_COMMAND}
+      --generator ${CMAKE_GENERATOR}
+      --rx-ring 32 --busy-us 3000)
+  set_tests_properties(cross.${name}_slcan_echo_small_ring PROPERTIES
+    SKIP_RETURN_CODE 77 TIMEOUT 240 LABELS "cross")
 endforeach()
 
 # The controller firmware marv_fw (both cores): the image is a real node (node, protocol,

@@ -6,6 +6,8 @@
 #
 #   run_slcan_echo.sh --cpu cortex-m4|cortex-m0plus --host EXE --source DIR --work DIR
 #                     [--cmake CMAKE] [--generator NAME] [--build-type TYPE] [--board BOARD]
+#                     [--rx-ring BYTES] [--busy-us US]  (the image's receive ring, default
+#                     256, and its busy time after each frame, default 0)
 #
 # Steps (inside --work, a scratch directory under the host build tree):
 #   1. cmake -S DIR -B build -DCMAKE_TOOLCHAIN_FILE=DIR/cmake/arm-none-eabi.cmake
@@ -20,7 +22,7 @@
 set -u
 
 cpu="" host="" source="" work="" cmake_bin="cmake" generator="" build_type="RelWithDebInfo"
-board=""
+board="" rx_ring="256" busy_us="0"
 while [ $# -gt 0 ]; do
   case "$1" in
     --cpu) cpu="$2"; shift 2 ;;
@@ -31,6 +33,8 @@ while [ $# -gt 0 ]; do
     --generator) generator="$2"; shift 2 ;;
     --build-type) build_type="$2"; shift 2 ;;
     --board) board="$2"; shift 2 ;;
+    --rx-ring) rx_ring="$2"; shift 2 ;;
+    --busy-us) busy_us="$2"; shift 2 ;;
     *) echo "run_slcan_echo.sh: unknown argument '$1'" >&2; exit 125 ;;
   esac
 done
@@ -61,6 +65,7 @@ board_args=()
 "$cmake_bin" -S "$source" -B "$build" "${gen_args[@]}" \
   -DCMAKE_TOOLCHAIN_FILE="$source/cmake/arm-none-eabi.cmake" \
   -DMARV_ARM_CPU="$cpu" -DCMAKE_BUILD_TYPE="$build_type" "${board_args[@]}" \
+  -DMARV_SLCAN_ECHO_RX_RING="$rx_ring" -DMARV_SLCAN_ECHO_BUSY_US="$busy_us" \
   > "$work/configure.log" 2>&1 \
   || { cat "$work/configure.log"; echo "cross configure failed"; exit 125; }
 "$cmake_bin" --build "$build" --target marv_slcan_echo > "$work/build.log" 2>&1 \

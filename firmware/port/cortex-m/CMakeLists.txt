@@ -111,7 +111,13 @@ add_executable(marv_slcan_echo
   ${_uart}
   src/slcan_echo_main.c)
 target_include_directories(marv_slcan_echo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_compile_definitions(marv_slcan_echo PRIVATE ${_board_defs})
+# The receive ring of the echo (a power of two) and a busy time after each frame: the
+# small-ring test variant sets 32 B and 3 ms, so that during a burst the ring fills while the
+# main loop is busy, again and again, and reception holds (the hold path, src/uart_common.c).
+set(MARV_SLCAN_ECHO_RX_RING 256 CACHE STRING "RX ring of marv_slcan_echo, bytes (power of two)")
+set(MARV_SLCAN_ECHO_BUSY_US 0 CACHE STRING "busy time of marv_slcan_echo after each frame, us")
+target_compile_definitions(marv_slcan_echo PRIVATE ${_board_defs}
+  MARV_UART_RX_RING=${MARV_SLCAN_ECHO_RX_RING}u MARV_SLCAN_ECHO_BUSY_US=${MARV_SLCAN_ECHO_BUSY_US})
 target_link_libraries(marv_slcan_echo PRIVATE marv_core)
 set_target_properties(marv_slcan_echo PROPERTIES
   SUFFIX .elf C_STANDARD ${MARV_C_STANDARD} C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
@@ -193,7 +199,8 @@ foreach(fw marv_fw marv_fw_loopback)
                          src/fw_partner_none.c)
     if(MARV_ARM_CPU STREQUAL "cortex-m0plus")
       # a soft-float step keeps the main loop away from the UART's ring for up to ~20 ms;
-      # the receive interrupt goes on filling it (qemu delivers a backlog in a burst)
+      # the receive interrupt goes on filling it (qemu delivers a backlog in a burst); when
+      # it is full, reception holds (src/uart_common.c), a bigger ring holds less often
       target_compile_definitions(${fw} PRIVATE MARV_UART_RX_RING=1024u)
     endif()
   else()

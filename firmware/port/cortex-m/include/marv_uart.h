@@ -6,9 +6,15 @@
  * one received byte (CMSDK) or a few (nRF51: 6) until software reads it, and the application
  * sleeps in WFI between 10 Hz steps, so both directions run from the UART interrupt:
  *  - receive: the interrupt moves every byte from the data register into a RX ring of
- *    MARV_UART_RX_RING bytes; marv_uart_read() takes bytes out. A byte that finds the ring
- *    full is dropped and counted (rx_ring_overflows); a byte the hardware lost because the
- *    interrupt came too late is counted from its overrun flag (rx_overruns).
+ *    MARV_UART_RX_RING bytes; marv_uart_read() takes bytes out. When the ring is full the
+ *    interrupt leaves the byte in the UART and masks the receive interrupt (counted in
+ *    rx_holds); the next marv_uart_read() that makes room unmasks it and the byte comes in.
+ *    Meanwhile the UART's own buffer (CMSDK: 1 byte, nRF51: 6) fills: on silicon the bytes
+ *    after it are lost and counted from the overrun flag (rx_overruns), as any byte the
+ *    hardware lost because the interrupt came too late; under qemu the back-end is not read
+ *    while that buffer is full, so the bytes wait in the pty and nothing is lost. Software
+ *    never drops a byte it was handed (rx_ring_overflows stays 0; kept for the counters'
+ *    layout and for drivers that cannot hold).
  *  - transmit: marv_uart_write() copies into a TX ring of MARV_UART_TX_RING bytes and returns
  *    at once (never blocks; it queues what fits and says how much); the first byte is written
  *    to the data register at once if the transmitter is idle, the TX interrupt sends the rest.
@@ -58,6 +64,7 @@ typedef struct {
     uint32_t tx_refused;        /**< bytes marv_uart_write() could not queue (TX ring full) */
     uint32_t irqs;              /**< UART interrupt handler entries */
     uint32_t tx_kicks;          /**< transmissions (re)started outside the TX interrupt */
+    uint32_t rx_holds;          /**< times reception paused on a full RX ring */
 } marv_uart_stats;
 
 /**

@@ -40,6 +40,11 @@
 #endif
 
 #define ANSWER_ROOM (2u * MARV_SLCAN_OUT_MAX) /* acknowledgement + echo frame */
+/* Busy time after each frame, microseconds (0: none). The busy variant of the test sets it to
+ * keep the main loop away from the RX ring while bytes arrive, as a long control step does. */
+#ifndef MARV_SLCAN_ECHO_BUSY_US
+#define MARV_SLCAN_ECHO_BUSY_US 0
+#endif
 #define EXIT_UART_INIT 4
 
 static void send_text(const char *s, size_t n)
@@ -79,6 +84,15 @@ static void handle_line(marv_slcan_device *dev, const char *line, size_t len)
     }
     if (ev.kind == MARV_SLCAN_EV_FRAME) {
         bus_answer(dev, &ev.frame, ev.flags);
+#if MARV_SLCAN_ECHO_BUSY_US > 0
+        {
+            uint64_t t0, t;
+            (void)marv_port_clock_us(&t0);
+            do {
+                (void)marv_port_clock_us(&t);
+            } while (t - t0 < (uint64_t)MARV_SLCAN_ECHO_BUSY_US);
+        }
+#endif
     }
 }
 

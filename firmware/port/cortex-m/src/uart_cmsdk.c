@@ -131,9 +131,28 @@ void marv_uart_cmsdk_rx_irq(void)
     marv_uart_g.stats.irqs++;
     UART_INT = INT_RX; /* first: a byte arriving after the last read raises it again */
     while ((UART_STATE & STATE_RXFULL) != 0u) {
+        if (marv_uart_rx_full()) { /* leave it in DATA until there is room */
+            UART_CTRL &= ~CTRL_RXIE;
+            marv_uart_rx_hold();
+            break;
+        }
         (void)marv_uart_rx_put((uint8_t)(UART_DATA & 0xFFu));
     }
     count_overruns();
+}
+
+void marv_uart_hw_rx_resume(void)
+{
+    /* The RX interrupt status is only raised for a byte that arrives while RXIE is set, so:
+     * enable first, then take the byte that waited (a byte arriving after that interrupts) */
+    UART_CTRL |= CTRL_RXIE;
+    while ((UART_STATE & STATE_RXFULL) != 0u && !marv_uart_rx_full()) {
+        (void)marv_uart_rx_put((uint8_t)(UART_DATA & 0xFFu));
+    }
+    if ((UART_STATE & STATE_RXFULL) != 0u) { /* full again at once */
+        UART_CTRL &= ~CTRL_RXIE;
+        marv_uart_rx_hold();
+    }
 }
 
 void marv_uart_cmsdk_tx_irq(void)

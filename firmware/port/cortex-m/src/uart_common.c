@@ -27,6 +27,21 @@ void marv_uart_reset_state(void)
     marv_uart_g.stats.tx_refused = 0u;
     marv_uart_g.stats.irqs = 0u;
     marv_uart_g.stats.tx_kicks = 0u;
+    marv_uart_g.stats.rx_holds = 0u;
+    marv_uart_g.rx_held = 0u;
+}
+
+int marv_uart_rx_full(void)
+{
+    return (marv_uart_g.rx_head - marv_uart_g.rx_tail) >= MARV_UART_RX_RING;
+}
+
+void marv_uart_rx_hold(void)
+{
+    if (!marv_uart_g.rx_held) {
+        marv_uart_g.rx_held = 1u;
+        marv_uart_g.stats.rx_holds++;
+    }
 }
 
 int marv_uart_rx_put(uint8_t b)
@@ -96,6 +111,12 @@ size_t marv_uart_read(uint8_t *buf, size_t max)
     }
     MARV_UART_BARRIER();
     marv_uart_g.rx_tail = tail;
+    if (k > 0u && marv_uart_g.rx_held) { /* room again: let the held bytes in */
+        const uint32_t primask = marv_uart_irq_save();
+        marv_uart_g.rx_held = 0u;
+        marv_uart_hw_rx_resume();
+        marv_uart_irq_restore(primask);
+    }
     return k;
 }
 
@@ -136,6 +157,7 @@ void marv_uart_get_stats(marv_uart_stats *out)
     out->tx_refused = marv_uart_g.stats.tx_refused;
     out->irqs = marv_uart_g.stats.irqs;
     out->tx_kicks = marv_uart_g.stats.tx_kicks;
+    out->rx_holds = marv_uart_g.stats.rx_holds;
     marv_uart_irq_restore(primask);
 }
 

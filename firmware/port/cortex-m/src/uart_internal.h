@@ -22,6 +22,7 @@
 typedef struct {
     volatile uint32_t rx_head, rx_tail;
     volatile uint32_t tx_head, tx_tail;
+    volatile uint32_t rx_held; /* 1: the driver masked its receive interrupt, ring full */
     uint8_t rx[MARV_UART_RX_RING];
     uint8_t tx[MARV_UART_TX_RING];
     volatile marv_uart_stats stats;
@@ -49,6 +50,10 @@ static inline void marv_uart_irq_restore(uint32_t primask)
 void marv_uart_reset_state(void);
 /* Interrupt side: store a received byte; 0 when the ring was full (byte dropped, counted). */
 int marv_uart_rx_put(uint8_t b);
+/* Interrupt side: 1 when the RX ring has no room; the driver then leaves the byte in the UART,
+ * masks its receive interrupt and calls marv_uart_rx_hold(). */
+int marv_uart_rx_full(void);
+void marv_uart_rx_hold(void);
 /* Interrupt side (or with interrupts masked): next byte to send; 0 when the ring is empty. */
 int marv_uart_tx_get(uint8_t *b);
 
@@ -57,6 +62,9 @@ int marv_uart_tx_get(uint8_t *b);
 void marv_uart_hw_kick(void);
 /* Driver: the part of marv_uart_service() that depends on the hardware (masked). */
 void marv_uart_hw_service(void);
+/* Driver: unmask the receive interrupt after a hold, and take what waits in the UART while the
+ * ring has room (called with interrupts masked, by marv_uart_read() once it made room). */
+void marv_uart_hw_rx_resume(void);
 
 /* NVIC helpers (the same registers on armv6-m and armv7-m). */
 void marv_uart_nvic_enable(uint32_t irq, uint8_t priority);

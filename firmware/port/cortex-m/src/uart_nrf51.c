@@ -158,10 +158,20 @@ void marv_uart_hw_service(void)
     }
 }
 
+void marv_uart_hw_rx_resume(void)
+{
+    INTENSET = INT_RXDRDY; /* RXDRDY is still set: the interrupt comes when unmasked */
+}
+
 void marv_uart_nrf51_irq(void)
 {
     marv_uart_g.stats.irqs++;
     while (EVENTS_RXDRDY != 0u) {
+        if (marv_uart_rx_full()) { /* leave it in RXD (RXDRDY stays set) until there is room */
+            INTENCLR = INT_RXDRDY;
+            marv_uart_rx_hold();
+            break;
+        }
         EVENTS_RXDRDY = 0u; /* clear first, then read: the next byte raises it again */
         (void)EVENTS_RXDRDY; /* the write has reached the peripheral */
         (void)marv_uart_rx_put((uint8_t)(RXD & 0xFFu));
