@@ -9,6 +9,7 @@
 
 #define PREDICT_STEPS 4
 #define DRIVE_HEADROOM MARV_R(0.95)
+#define U_ROOM MARV_R(0.8)
 #define SCALE_RISE MARV_R(0.05)
 
 int marv_best_default_params(marv_best_params *p)
@@ -188,7 +189,7 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
 {
     const marv_best_params *p;
     marv_real sgn, theta_p, e, theta_d, theta, e_theta, kappa_p, gmax, margin, klim, s, v;
-    marv_real kappa, uN, wN, u0, w0, scale, k_theta, approach, kmax;
+    marv_real kappa, uN, wN, u0, w0, scale, u_cap, k_theta, approach, kmax;
     marv_real max_gamma_now = MARV_R(0.0);
     int rc, i;
     if (b == NULL || in == NULL || out == NULL || in->chain == NULL || in->gamma == NULL) {
@@ -363,10 +364,13 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     /* the drive's limits, with headroom for the dynamic compensator's corrections: every
      * velocity scales with v at a given curvature */
     scale = MARV_R(1.0);
+    /* the tractor's speed keeps U_ROOM of the drive's limit for the compensator, unless the
+     * requested speed itself needs more (then DRIVE_HEADROOM) */
+    u_cap = marv_max(U_ROOM * in->u_max, marv_min(DRIVE_HEADROOM * in->u_max, marv_fabs(in->speed)));
     if (off(p, MARV_BEST_OFF_DRIVE)) {
         /* the controller's final saturation clips (keeping the curvature) */
-    } else if (marv_fabs(u0) > DRIVE_HEADROOM * in->u_max) {
-        scale = marv_min(scale, marv_div(DRIVE_HEADROOM * in->u_max, marv_fabs(u0), MARV_R(1.0)));
+    } else if (marv_fabs(u0) > u_cap) {
+        scale = marv_min(scale, marv_div(u_cap, marv_fabs(u0), MARV_R(1.0)));
     }
     if (!off(p, MARV_BEST_OFF_DRIVE) && marv_fabs(w0) > DRIVE_HEADROOM * in->w_max) {
         scale = marv_min(scale, marv_div(DRIVE_HEADROOM * in->w_max, marv_fabs(w0), MARV_R(1.0)));

@@ -288,6 +288,46 @@ START_TEST(test_drive_limits_scale_the_speed)
 }
 END_TEST
 
+/* Room for the dynamic compensator: in a turn the tractor moves faster than the last trailer;
+ * its speed is held to 80 % of u_max when the requested speed is below that, and may use up to
+ * 95 % when the requested speed itself needs it (straight chain: u0 = |speed|). */
+START_TEST(test_drive_keeps_room_for_the_compensator)
+{
+    marv_chain_params c = chain2();
+    marv_best_input in = straight_input(&c);
+    marv_best_output o;
+    const double R = 1.0, b = 0.20;
+    const double k_axle = 1.0 / sqrt(R * R - b * b);
+    const double Ra = 1.0 / k_axle, L = 0.455, Lh1 = 0.28, L0 = 0.30;
+    const double R1 = sqrt(Ra * Ra + L * L - Lh1 * Lh1), R0 = sqrt(R1 * R1 + L * L - L0 * L0);
+    double U, umax;
+    in.kappa = (float)(-1.0 / R);
+    in.psiN = (float)(-atan(b * k_axle));
+    g_gamma[2] = (float)(atan(L / Ra) + atan(Lh1 / R1));
+    g_gamma[1] = (float)(atan(L / R1) + atan(L0 / R0));
+    in.psi0 = in.psiN + g_gamma[1] + g_gamma[2];
+    /* free: the drive far from binding */
+    init_default();
+    in.u_max = 10.0f;
+    o = settle(&in, 40);
+    U = fabs((double)o.u0);
+    ck_assert_double_gt(U, 1.06 * 0.35); /* the tractor is faster in this turn */
+    /* a drive limit with U between 80 % and 95 % of it: the speed is cut to 80 % */
+    umax = U / 0.85;
+    init_default();
+    in.u_max = (float)umax;
+    o = settle(&in, 40);
+    ck_assert_double_eq_tol(fabs((double)o.u0), 0.8 * umax, 1e-3);
+    ck_assert_double_eq_tol((double)o.kappa, k_axle, 1e-3); /* the curvature kept */
+    /* straight, the requested 0.35 m/s above 80 % of u_max = 0.36: up to 95 % (0.342) */
+    in = straight_input(&c);
+    init_default();
+    in.u_max = 0.36f;
+    o = settle(&in, 40);
+    ck_assert_double_eq_tol(fabs((double)o.u0), 0.95 * 0.36, 1e-4);
+}
+END_TEST
+
 /* ---------------------------------------------------------------- checks */
 START_TEST(test_params_and_inputs_checked)
 {
@@ -392,6 +432,7 @@ static Suite *suite(void)
     tcase_add_test(tc, test_no_margin_starts_the_recovery);
     tcase_add_test(tc, test_facing_away_recovers_forward_and_back);
     tcase_add_test(tc, test_drive_limits_scale_the_speed);
+    tcase_add_test(tc, test_drive_keeps_room_for_the_compensator);
     tcase_add_test(tc, test_params_and_inputs_checked);
     tcase_add_test(tc, test_deterministic);
     tcase_add_test(tc, test_parts_switch_off);

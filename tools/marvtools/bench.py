@@ -208,10 +208,12 @@ def bench_firmware() -> dict[str, Any]:
         return {"all": {"error": "arm-none-eabi-gcc or qemu-system-arm missing"}}
     print("[bench] controller firmware marv_fw: sizes, node step under qemu -icount ...")
     for name, target in firmware.TARGETS.items():
-        try:
-            out[name] = firmware.budgets(target)
-        except (firmware.FirmwareError, subprocess.SubprocessError) as e:
-            out[name] = {"error": str(e)}
+        for method in (None, "best"):  # the mission's (paper), then best
+            key = name if method is None else f"{name}-{method}"
+            try:
+                out[key] = firmware.budgets(target, method=method)
+            except (firmware.FirmwareError, subprocess.SubprocessError) as e:
+                out[key] = {"error": str(e)}
     return out
 
 
@@ -274,7 +276,9 @@ def main(args: argparse.Namespace) -> int:
             continue
         goal = " (goals on the M4F: flash <= 49152 B, RAM <= 8192 B with the stack, node step " \
                "<= 12000 instructions)" if name == "qemu-m4" else ""
-        print(f"  marv_fw {e['label']}: flash {e['flash_bytes']} B, RAM {e['ram_bytes']} B "
+        if name == "qemu-m4-best":
+            goal = " (goal on the M4F: node step <= 20000 instructions with best)"
+        print(f"  marv_fw {e['label']} method {e['method']}: flash {e['flash_bytes']} B, RAM {e['ram_bytes']} B "
               f"({e['static_ram_bytes']} static + {e['stack_reserved_bytes']} stack, "
               f"{e['stack_used_bytes']} used); node step (pair in, control step, frames out) "
               f"median {e['node_step_insn_p50']} mean {e['node_step_insn_mean']} p99 "

@@ -211,6 +211,8 @@ def parse_stats(text: str) -> dict[str, Any]:
 # budgets (tools/marv bench)
 
 FW_GOALS = {"flash_bytes": 48 * 1024, "ram_bytes": 8 * 1024, "node_step_insn": 12000}
+# the method best (issue 12): its node step on the Cortex-M4F
+FW_GOALS_BEST = {"node_step_insn": 20000}
 FLASH_SECTIONS = (".isr_vector", ".text", ".rodata", ".ARM.exidx", ".ARM.extab", ".data")
 RAM_SECTIONS = (".data", ".bss", ".stack")
 
@@ -226,18 +228,19 @@ def section_sizes(elf: Path) -> dict[str, int]:
     return out
 
 
-def budgets(target: Target, mission: Path | None = None) -> dict[str, Any]:
+def budgets(target: Target, mission: Path | None = None,
+            method: str | None = None) -> dict[str, Any]:
     """Flash and RAM of marv_fw.elf (the SLCAN firmware) and the node step's instructions from
     its loopback image under qemu -icount shift=0,sleep=off (one instruction per nanosecond of
-    guest time; deterministic)."""
+    guest time; deterministic). `method` overrides the mission's (-DMARV_MISSION_METHOD)."""
     mission = mission or ROOT / "scenarios" / "paper_a_perp.json"
     cmake = _tool("cmake", "cmake")
     qemu = _tool("qemu-system-arm", "qemu-system-arm")
-    bdir = ROOT / "build" / f"fw-bench-{target.name}"
+    bdir = ROOT / "build" / (f"fw-bench-{target.name}" + (f"-{method}" if method else ""))
     cfg = [cmake, "-S", str(ROOT), "-B", str(bdir),
            f"-DCMAKE_TOOLCHAIN_FILE={ROOT / 'cmake' / 'arm-none-eabi.cmake'}",
            f"-DMARV_ARM_CPU={target.cpu}", "-DCMAKE_BUILD_TYPE=RelWithDebInfo",
-           f"-DMARV_MISSION={mission}"]
+           f"-DMARV_MISSION={mission}", f"-DMARV_MISSION_METHOD={method or ''}"]
     if not (bdir / "CMakeCache.txt").exists() and shutil.which("ninja"):
         cfg += ["-G", "Ninja"]
     for cmd in (cfg, [cmake, "--build", str(bdir), "--target", "marv_fw", "marv_fw_loopback"]):
@@ -262,6 +265,7 @@ def budgets(target: Target, mission: Path | None = None) -> dict[str, Any]:
                             f"{st.get('kind')}): {(r.stdout + r.stderr)[-500:]}")
     res: dict[str, Any] = {
         "target": target.name, "label": target.label, "mission": str(mission),
+        "method": method or "the mission's",
         "flash_bytes": flash, "ram_bytes": ram, "stack_reserved_bytes": sec.get(".stack", 0),
         "static_ram_bytes": sec.get(".data", 0) + sec.get(".bss", 0),
         "sections": sec, "loopback_exit": r.returncode, "loopback_wall_s": round(wall, 2),
@@ -274,5 +278,5 @@ def budgets(target: Target, mission: Path | None = None) -> dict[str, Any]:
         "period_insn_mean": st.get("period_ns_mean"), "stack_used_bytes": st.get("stack_bytes"),
     }
     if target.name == "qemu-m4":
-        res["goals"] = FW_GOALS
+        res["goals"] = FW_GOALS_BEST if method == "best" else FW_GOALS
     return res

@@ -34,9 +34,11 @@
  *  - curvature: the correction on top of the path's curvature is cut by
  *    klim = clamp(m / margin_full, kappa_min_frac, 1);
  *  - speed: v = |speed| * clamp((m - margin_stop) / (margin_full - margin_stop),
- *    min_speed_frac, 1), lower still when the tractor's references would exceed 95 % of the
- *    drive's limits (all velocities scale with v at a given curvature, so the drive never has
- *    to clip: clipping changes the curvature), and rising at most 0.05 a step;
+ *    min_speed_frac, 1), lower still when the tractor's references would exceed the drive's
+ *    limits less a headroom for the dynamic compensator (w: 95 % of w_max; u: 80 % of u_max,
+ *    or up to 95 % when the requested speed itself needs it), as all velocities scale with v
+ *    at a given curvature (so the drive rarely has to clip: clipping changes the curvature, a
+ *    compensator out of room lags), and rising at most 0.05 a step;
  *  - when m < margin_stop: the recovery.
  *
  * FORWARD (the recovery, as a driver does it): when the margin is gone, or the chain faces
