@@ -8,6 +8,20 @@ marv_strict_warnings(marv_core)
 if(NOT CMAKE_CROSSCOMPILING)
   target_link_libraries(marv_core PUBLIC m)
 endif()
+# The switches of best's ablation (best_no_<part>, docs/best.md): compiled in on the host,
+# out of the Cortex-M builds (about 1 KiB of flash; a mission asking for one is refused there).
+if(CMAKE_CROSSCOMPILING)
+  set(_marv_best_ablation_default OFF)
+else()
+  set(_marv_best_ablation_default ON)
+endif()
+option(MARV_BEST_ABLATION "best's ablation switches in marv_core" ${_marv_best_ablation_default})
+target_compile_definitions(marv_core PRIVATE MARV_BEST_ABLATION=$<BOOL:${MARV_BEST_ABLATION}>)
+# On the microcontroller, code that runs once (the mission's mapping) or outside the node step
+# (the SLCAN device, byte by byte between steps) is optimised for size: the flash budget.
+if(CMAKE_CROSSCOMPILING)
+  set_source_files_properties(src/marv_mission.c src/marv_slcan.c PROPERTIES COMPILE_OPTIONS -Os)
+endif()
 
 # The test matrix's other standard: the same sources, strict flags, as C11 (C99 above, or the
 # other way round when MARV_C_STANDARD=11). Built with everything, so a break fails the build.

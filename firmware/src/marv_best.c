@@ -48,8 +48,22 @@ int marv_best_default_params(marv_best_params *p)
 
 static int pos(marv_real x) { return marv_isfinite(x) && x > MARV_R(0.0); }
 
+/* The ablation's switches are compiled in unless MARV_BEST_ABLATION is 0 (the Cortex-M
+ * builds: they cost about 1 KiB of flash there, and only batch runs use them). */
+#ifndef MARV_BEST_ABLATION
+#define MARV_BEST_ABLATION 1
+#endif
+#if MARV_BEST_ABLATION
+#define ABLATION_PARTS ((uint32_t)MARV_BEST_OFF_ALL)
+#else
+#define ABLATION_PARTS 0u
+#endif
+
 /* 1 when the ablation switched this part of the method off (marv_best_params.disabled) */
-static int off(const marv_best_params *p, uint32_t part) { return (p->disabled & part) != 0u; }
+static int off(const marv_best_params *p, uint32_t part)
+{
+    return (p->disabled & part & ABLATION_PARTS) != 0u;
+}
 
 int marv_best_validate(const marv_best_params *p)
 {
@@ -69,7 +83,7 @@ int marv_best_validate(const marv_best_params *p)
         !(p->blend_h_near < p->blend_h_far) || !pos(p->v_ref) ||
         !pos(p->min_reversing_share) || p->min_reversing_share > MARV_R(1.0) ||
         !pos(p->gamma_ss_margin) || !pos(p->kappa_rate) ||
-        (p->disabled & ~(uint32_t)MARV_BEST_OFF_ALL) != 0u) {
+        (p->disabled & ~ABLATION_PARTS) != 0u) { /* a part this build cannot switch off */
         return MARV_BEST_E_PARAM;
     }
     return MARV_OK;

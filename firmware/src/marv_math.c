@@ -183,3 +183,26 @@ marv_real marv_tanh(marv_real x)
     }
     return (x < MARV_R(0.0)) ? -t : t;
 }
+
+uint64_t marv_u64_div(uint64_t n, uint32_t d)
+{
+    uint64_t q = 0u, r = 0u;
+    int i;
+    if (d == 0u) {
+        return UINT64_MAX;
+    }
+    if (n < (uint64_t)d) {
+        return 0u;
+    }
+    if (n <= 0xFFFFFFFFu) {
+        return (uint64_t)((uint32_t)n / d); /* a 32-bit division (one instruction on the M4) */
+    }
+    for (i = 63; i >= 0; --i) {
+        r = (r << 1) | ((n >> i) & 1u);
+        if (r >= d) {
+            r -= d;
+            q |= (uint64_t)1u << i;
+        }
+    }
+    return q;
+}

@@ -261,11 +261,11 @@ static uint32_t clock_ms(marv_node_ms_clock *c, uint64_t t)
     uint64_t d;
     if (t < c->base_us) {
         const uint64_t back = c->base_us - t;
-        return c->base_ms - (uint32_t)((back + (US_PER_MS - 1u)) / US_PER_MS);
+        return c->base_ms - (uint32_t)marv_u64_div(back + (US_PER_MS - 1u), US_PER_MS);
     }
     d = t - c->base_us;
     if (d >= 0x80000000u) {
-        const uint64_t whole = d / US_PER_MS;
+        const uint64_t whole = marv_u64_div(d, US_PER_MS);
         c->base_us += whole * US_PER_MS;
         c->base_ms += (uint32_t)whole;
         d = t - c->base_us;
@@ -555,7 +555,7 @@ static uint64_t advance(marv_node *n, uint64_t now_us)
     d = deadline_of(n, n->k);
     if (now_us > d && now_us - d > n->period_us) {
         /* an overrun: skip the missed periods rather than run them on old data */
-        const uint32_t k_now = (uint32_t)((now_us - n->sched_us) / n->period_us);
+        const uint32_t k_now = (uint32_t)marv_u64_div(now_us - n->sched_us, (uint32_t)n->period_us);
         n->st.skipped_periods += k_now - n->k;
         n->k = k_now;
         n->just_skipped = 1u;

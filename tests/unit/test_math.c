@@ -172,6 +172,35 @@ START_TEST(test_tanh)
 }
 END_TEST
 
+/* marv_u64_div against the compiler's 64-bit division: edges and 100,000 pseudo-random pairs
+ * (a fixed xorshift sequence), every width of numerator and divisor. */
+START_TEST(test_u64_div)
+{
+    uint64_t x = 0x9E3779B97F4A7C15u;
+    int k;
+    ck_assert_uint_eq(marv_u64_div(0u, 7u), 0u);
+    ck_assert_uint_eq(marv_u64_div(6u, 7u), 0u);
+    ck_assert_uint_eq(marv_u64_div(7u, 7u), 1u);
+    ck_assert_uint_eq(marv_u64_div(UINT64_MAX, 1u), UINT64_MAX);
+    ck_assert_uint_eq(marv_u64_div(UINT64_MAX, 0xFFFFFFFFu), UINT64_MAX / 0xFFFFFFFFu);
+    ck_assert_uint_eq(marv_u64_div(0x100000000u, 1000u), 0x100000000u / 1000u);
+    ck_assert_uint_eq(marv_u64_div(12345u, 0u), UINT64_MAX); /* guarded */
+    for (k = 0; k < 100000; ++k) {
+        uint64_t n;
+        uint32_t d;
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        n = x >> (k % 64);
+        d = (uint32_t)(x >> 32) >> (k % 32);
+        if (d == 0u) {
+            d = 1u;
+        }
+        ck_assert_uint_eq(marv_u64_div(n, d), n / d);
+    }
+}
+END_TEST
+
 static Suite *math_suite(void)
 {
     Suite *s = suite_create("marv_math");
@@ -184,6 +213,7 @@ static Suite *math_suite(void)
     tcase_add_test(tc, test_pythagoras);
     tcase_add_test(tc, test_edge_cases);
     tcase_add_test(tc, test_tanh);
+    tcase_add_test(tc, test_u64_div);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -115,4 +115,9 @@ static inline marv_real marv_wrap_angle(marv_real a)
     return a;
 }
 
+/** floor(n / d) of unsigned integers by shift and subtract, UINT64_MAX for d == 0: the node's
+ *  rare 64-bit time divisions without the C library's 64-bit division (about 700 bytes of
+ *  flash on a Cortex-M). At most 64 iterations. */
+uint64_t marv_u64_div(uint64_t n, uint32_t d);
+
 #endif /* MARV_MATH_H */

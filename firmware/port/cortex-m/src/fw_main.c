@@ -22,6 +22,7 @@
 #include <string.h>
 
 #include "marv/marv_mission.h"
+#include "marv/marv_math.h"
 #include "marv/marv_node.h"
 #include "marv_can_hal.h"
 #include "marv_fw.h"
@@ -32,7 +33,7 @@
  * the 25-MHz MPS2, 62.5 on the 16-MHz nRF51). Under qemu -icount shift=0 one nanosecond is one
  * executed instruction (the loopback image's budget figures); in a real-time run it is
  * emulated time, whatever the host took. */
-#define TICKS_TO_NS(t) ((uint64_t)(t) * 1000000000u / (uint64_t)MARV_BOARD_CPU_HZ)
+#define TICKS_TO_NS(t) marv_u64_div((uint64_t)(t) * 1000000000u, (uint32_t)MARV_BOARD_CPU_HZ)
 #define STATS_EVERY_US 5000000u
 
 /* A histogram of step costs for the percentiles: 128 bins of HIST_W ticks. */
@@ -103,7 +104,7 @@ static uint32_t cost_pct(const cost_stats *c, uint32_t p)
 
 static uint32_t mean_ns(uint64_t sum_ticks, uint32_t n)
 {
-    return n ? (uint32_t)(TICKS_TO_NS(sum_ticks) / n) : 0u;
+    return n ? (uint32_t)marv_u64_div(TICKS_TO_NS(sum_ticks), n) : 0u;
 }
 
 static void put_cost(marv_line *l, const char *name, const cost_stats *c)
