@@ -161,9 +161,10 @@ def test_pil_cortex_m0_keeps_real_time(tmp_path: Path) -> None:
     lat = latency_ms(Path(live["log"]))
     assert lat["n"] >= 190 and lat["max"] < 50.0, lat
     fw = live["firmware"]
-    assert fw["board"] == "microbit" and fw["steps"] >= 140, fw
-    assert fw["skipped_periods"] == 0 and fw["faults"] == 0, fw
-    assert fw["odom_missed"] == fw["hitch_missed"] == fw["rx_overruns"] == 0, fw
+    why = json.dumps(fw, sort_keys=True)  # the whole report (pytest shortens a dict)
+    assert fw["board"] == "microbit" and fw["steps"] >= 140, why
+    assert fw["skipped_periods"] == 0 and fw["faults"] == 0, why
+    assert fw["odom_missed"] == 0 and fw["hitch_missed"] == 0 and fw["rx_overruns"] == 0, why
 
 
 def test_pil_rejects_other_buses(tmp_path: Path) -> None:

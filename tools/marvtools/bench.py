@@ -48,14 +48,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-live", action="store_true", help="skip the live timing runs")
 
 
-def bench_batch() -> dict[str, Any]:
+def bench_batch(method: str | None = None) -> dict[str, Any]:
+    """marv_bench on scenarios/bench_lemniscate.json (its method, paper), or on a copy of it
+    with another method."""
+    import tempfile
+
     from marvtools import setup_env
 
     setup_env.build("release")
     exe = build_dir("release") / "sim_host" / "marv_bench"
-    r = subprocess.run([str(exe), str(ROOT / "scenarios" / "bench_lemniscate.json")],
-                       capture_output=True, text=True, check=True)
-    return json.loads(r.stdout)
+    scen = ROOT / "scenarios" / "bench_lemniscate.json"
+    with tempfile.TemporaryDirectory() as tmp:
+        if method is not None:
+            doc = json.loads(scen.read_text())
+            doc["method"] = method
+            scen = Path(tmp) / f"bench_lemniscate_{method}.json"
+            scen.write_text(json.dumps(doc))
+        r = subprocess.run([str(exe), str(scen)], capture_output=True, text=True, check=True)
+    out = json.loads(r.stdout)
+    out["method"] = method or "paper"
+    return out
 
 
 def worker_maxrss_kib(cases_file: str) -> int:
@@ -221,9 +233,12 @@ def main(args: argparse.Namespace) -> int:
     figures: dict[str, Any] = {"host": os.uname().nodename, "cores": os.cpu_count(), "goals": GOALS}
     print("[bench] batch speed and controller step cost (release build) ...")
     figures["batch"] = bench_batch()
+    figures["batch_best"] = bench_batch("best")
+    for b in (figures["batch"], figures["batch_best"]):
+        print(f"  batch ({b['method']}): {b['scenario']} {b['sim_time_s']:.0f} s simulated in "
+              f"{b['batch_wall_s_median'] * 1e3:.1f} ms -> {b['realtime_factor']:.0f}x real time "
+              f"(goal >= 2000x) at RK4 dt {b['rk4_dt_s']} s")
     b = figures["batch"]
-    print(f"  batch: {b['scenario']} {b['sim_time_s']:.0f} s simulated in {b['batch_wall_s_median'] * 1e3:.1f} ms "
-          f"-> {b['realtime_factor']:.0f}x real time (goal >= 2000x) at RK4 dt {b['rk4_dt_s']} s")
     print(f"  controller step: median {b['step_ns_median']:.0f} ns, p99 {b['step_ns_p99']:.0f} ns")
     if not args.no_sweep:
         print(f"[bench] sweep of {args.cases} random 60-s cases x 2 methods ...")
