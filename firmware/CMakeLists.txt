@@ -17,8 +17,9 @@ else()
 endif()
 option(MARV_BEST_ABLATION "best's ablation switches in marv_core" ${_marv_best_ablation_default})
 target_compile_definitions(marv_core PRIVATE MARV_BEST_ABLATION=$<BOOL:${MARV_BEST_ABLATION}>)
-# On the microcontroller, code that runs once (the mission's mapping) or outside the node step
-# (the SLCAN device, byte by byte between steps) is optimised for size: the flash budget.
+# On the microcontroller, code that runs once (the mission's mapping) or is not in the node
+# step's measured path (the SLCAN device's command handling) is optimised for size: the flash
+# budget.
 if(CMAKE_CROSSCOMPILING)
   set_source_files_properties(src/marv_mission.c src/marv_slcan.c PROPERTIES COMPILE_OPTIONS -Os)
 endif()
@@ -36,6 +37,8 @@ if(NOT CMAKE_CROSSCOMPILING)
   set_target_properties(marv_core_c${MARV_OTHER_C_STANDARD} PROPERTIES
     C_STANDARD ${MARV_OTHER_C_STANDARD} C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
   marv_strict_warnings(marv_core_c${MARV_OTHER_C_STANDARD})
+  target_compile_definitions(marv_core_c${MARV_OTHER_C_STANDARD} PRIVATE
+    MARV_BEST_ABLATION=$<BOOL:${MARV_BEST_ABLATION}>)
 endif()
 
 # Cross builds for Arm Cortex-M (cmake/arm-none-eabi.cmake): start-up, board support, replay image.

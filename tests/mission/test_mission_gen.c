@@ -241,6 +241,11 @@ START_TEST(test_bad_missions_exit_2)
             ": vehicle: rejected by the controller (code -130)");
     rejects("gen_syntax", "{\"name\":", "", "scenario error: ");
     rejects("gen_no_case", GOOD "}", "--case other", "no case 'other'");
+    /* a build without best's ablation switches (Cortex-M) refuses their methods */
+    rejects("gen_ablation", GOOD ",\"method\":\"best_no_drive\"}", "--no-ablation",
+            "exist only in builds with MARV_BEST_ABLATION=ON");
+    rejects("gen_ablation2", GOOD "}", "--method best_no_cap --no-ablation",
+            "exist only in builds with MARV_BEST_ABLATION=ON");
     /* usage errors */
     write_file("gen_good.json", GOOD "}", path, sizeof(path));
     snprintf(args, sizeof(args), "'%s'", path);
@@ -251,6 +256,15 @@ START_TEST(test_bad_missions_exit_2)
     ck_assert_ptr_nonnull(strstr(out, "not a C identifier"));
     ck_assert_int_eq(gen("--out /tmp/never.c /nonexistent/m.json", out, sizeof(out)), 2);
     ck_assert_ptr_nonnull(strstr(out, "cannot open"));
+    /* best itself is fine without the switches, and best_no_<part> with them */
+    snprintf(args, sizeof(args), "'%s' --out %s/gen_b.c --method best --no-ablation", path,
+             MARV_TEST_TMPDIR);
+    ck_assert_int_eq(gen(args, out, sizeof(out)), 0);
+    snprintf(args, sizeof(args), "'%s' --out %s/gen_b.c --method best_no_cap", path,
+             MARV_TEST_TMPDIR);
+    ck_assert_int_eq(gen(args, out, sizeof(out)), 0);
+    snprintf(args, sizeof(args), "%s/gen_b.c", MARV_TEST_TMPDIR);
+    remove(args);
     /* a good one writes the file */
     snprintf(args, sizeof(args), "'%s' --out %s/gen_good.c --name good", path, MARV_TEST_TMPDIR);
     ck_assert_int_eq(gen(args, out, sizeof(out)), 0);

@@ -70,3 +70,24 @@ def test_encoders_difference(tmp_path: Path) -> None:
 def test_missing_folder_exit_2(tmp_path: Path, capsys) -> None:
     assert best_report.main([str(tmp_path / "nothing")]) == 2
     assert "best_report:" in capsys.readouterr().err
+
+
+def test_encoders_of_other_cases_refused(tmp_path: Path) -> None:
+    import pytest
+
+    make(tmp_path / "ideal", [True, True, True])
+    make(tmp_path / "enc", [True, True, True])
+    doc = json.loads((tmp_path / "enc" / "results.json").read_text())
+    doc["config"]["seed"] = 2
+    (tmp_path / "enc" / "results.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="seed"):
+        best_report.encoders(best_report.load(tmp_path / "ideal"),
+                             best_report.load(tmp_path / "enc"))
+
+
+def test_cell_without_best_is_a_missed_goal(tmp_path: Path) -> None:
+    make(tmp_path, [True, True, True])
+    doc = best_report.load(tmp_path)
+    del doc["cells"][0]["methods"]["best"]
+    table, fails = best_report.table(doc)
+    assert "| - |" in table and fails  # shown as '-', and the goal counts as missed

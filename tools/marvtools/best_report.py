@@ -35,8 +35,14 @@ def key(c: dict[str, Any]) -> tuple[str, float, int]:
     return (c["set"], float(c["speed_mps"]), int(c["trailers"]))
 
 
-def pct(x: float) -> str:
-    return f"{100.0 * x:.1f} %"
+def pct(x: float | None) -> str:
+    return "-" if x is None else f"{100.0 * x:.1f} %"
+
+
+def rate(m: dict[str, Any], method: str) -> float | None:
+    """A method's completed rate in a cell, None when the cell lacks it."""
+    v = m.get(method, {}).get("completed_rate")
+    return float(v) if isinstance(v, (int, float)) else None
 
 
 def table(doc: dict[str, Any]) -> tuple[str, list[str]]:
@@ -48,17 +54,17 @@ def table(doc: dict[str, Any]) -> tuple[str, list[str]]:
         m = c["methods"]
         b = m.get("best", {})
         lines.append(f"| {c['set']} | {c['speed_mps']} | {c['trailers']} | "
-                     + " | ".join(pct(m[x]["completed_rate"]) for x in methods)
+                     + " | ".join(pct(rate(m, x)) for x in methods)
                      + f" | {b.get('jackknife', '-')} / {b.get('stopped', '-')} |")
         g = GOALS.get(key(c))
-        if g is not None and "best" in m and m["best"]["completed_rate"] < g:
-            fails.append(f"{key(c)}: {pct(m['best']['completed_rate'])} < {pct(g)}")
+        r = rate(m, "best")
+        if g is not None and (r is None or r < g):
+            fails.append(f"{key(c)}: {pct(r)} < {pct(g)}")
     return "\n".join(lines), fails
 
 
 def goals(doc: dict[str, Any]) -> str:
-    by = {key(c): c["methods"]["best"]["completed_rate"] for c in doc["cells"]
-          if "best" in c["methods"]}
+    by = {key(c): rate(c["methods"], "best") for c in doc["cells"]}
     lines = ["| goal | measured | met |", "|---|---|---|"]
     for k, g in GOALS.items():
         v = by.get(k)
@@ -96,15 +102,19 @@ def rms(d: Path, doc: dict[str, Any]) -> tuple[str, list[str]]:
 
 
 def encoders(doc: dict[str, Any], enc: dict[str, Any]) -> tuple[str, list[str]]:
-    ideal = {key(c): c["methods"]["best"] for c in doc["cells"] if "best" in c["methods"]}
+    for k in ("n", "seed", "duration_s"):
+        a, b = doc.get("config", {}).get(k), enc.get("config", {}).get(k)
+        if a != b:
+            raise ValueError(f"the two result sets differ in {k} ({a} and {b}): not comparable")
+    ideal = {key(c): rate(c["methods"], "best") for c in doc["cells"]}
     lines = ["| set | speed | trailers | ideal | encoders, 1 count noise | difference |",
              "|---|---|---|---|---|---|"]
     off = []
     for c in enc["cells"]:
         k = key(c)
-        if k not in ideal:
+        a, e = ideal.get(k), rate(c["methods"], "best")
+        if a is None or e is None:
             continue
-        a, e = ideal[k]["completed_rate"], c["methods"]["best"]["completed_rate"]
         lines.append(f"| {k[0]} | {k[1]} | {k[2]} | {pct(a)} | {pct(e)} | "
                      f"{100.0 * (e - a):+.1f} points |")
         if abs(e - a) > 0.01 + 1e-9:
@@ -130,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
             print("## Encoders\n\n" + e + "\n")
             print(f"cells more than 1 point apart: {off or 'none'}\n")
         print(f"goals missed: {fails or 'none'}")
-    except (OSError, KeyError, ValueError) as e:
+    except (OSError, KeyError, ValueError, TypeError) as e:
         print(f"best_report: {e}", file=sys.stderr)
         return 2
     return 0

@@ -16,6 +16,7 @@
 
 static const char usage[] =
     "usage: marv_mission_gen MISSION.json [--case NAME] [--method M] --out FILE.c [--name SYMBOL]\n"
+    "                        [--no-ablation]  (refuse best_no_<part>: a build without them)\n"
     "Writes FILE.c defining `const marv_mission_params SYMBOL` (default SYMBOL:\n"
     "marv_mission_data) from one case of a mission or scenario file (default: the first).\n"
     "exit: 0 written, 1 cannot write FILE.c, 2 bad usage or bad mission\n";
@@ -284,6 +285,7 @@ int main(int argc, char **argv)
 {
     const char *file = NULL, *case_name = NULL, *out = NULL, *symbol = "marv_mission_data";
     const char *method = NULL;
+    int no_ablation = 0;
     static marv_mission m;
     marv_mission_params p;
     char err[1024];
@@ -304,6 +306,8 @@ int main(int argc, char **argv)
             out = argv[++i];
         } else if (strcmp(a, "--name") == 0 && has_val) {
             symbol = argv[++i];
+        } else if (strcmp(a, "--no-ablation") == 0) {
+            no_ablation = 1;
         } else if (a[0] == '-' && a[1] != '\0') {
             fprintf(stderr, "marv_mission_gen: unknown option or missing value: %s\n%s", a, usage);
             return 2;
@@ -338,6 +342,13 @@ int main(int argc, char **argv)
     }
     if (marv_mission_to_params(&m, &p) != 0) {
         fprintf(stderr, "marv_mission_gen: internal: conversion failed\n");
+        return 2;
+    }
+    if (no_ablation && p.gains.best_disabled != 0u) {
+        fprintf(stderr, "marv_mission_gen: %s: method: the ablation's best_no_<part> methods "
+                        "exist only in builds with MARV_BEST_ABLATION=ON (the host; the "
+                        "Cortex-M builds leave them out for the flash budget): use best\n",
+                file);
         return 2;
     }
     f = fopen(out, "w");

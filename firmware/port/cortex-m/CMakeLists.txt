@@ -186,6 +186,9 @@ endif()
 if(NOT MARV_MISSION_METHOD STREQUAL "")
   list(APPEND _gen_args --method "${MARV_MISSION_METHOD}")
 endif()
+if(NOT MARV_BEST_ABLATION) # firmware/CMakeLists.txt: the ablation's switches are left out
+  list(APPEND _gen_args --no-ablation)
+endif()
 add_custom_command(OUTPUT ${_mission_c}
   COMMAND ${_gen} ${_gen_args} --out ${_mission_c} --name marv_fw_mission
   DEPENDS ${MARV_MISSION} marv_host_tools ${_gen}

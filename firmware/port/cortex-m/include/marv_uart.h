@@ -19,7 +19,8 @@
  *    at once (never blocks; it queues what fits and says how much); the first byte is written
  *    to the data register at once if the transmitter is idle, the TX interrupt sends the rest.
  * The rings are single-producer/single-consumer (interrupt on one side, the main loop on the
- * other), so neither side needs to mask interrupts except for the short transmitter kick-off.
+ * other), so neither side needs to mask interrupts except for the short transmitter kick-off
+ * and the resume after a receive hold.
  * Call everything from the main loop (thread mode), not from other interrupt handlers.
  *
  * Drivers (one is linked per board, see firmware/port/cortex-m/CMakeLists.txt):

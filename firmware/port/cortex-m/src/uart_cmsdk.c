@@ -149,7 +149,7 @@ void marv_uart_hw_rx_resume(void)
     while ((UART_STATE & STATE_RXFULL) != 0u && !marv_uart_rx_full()) {
         (void)marv_uart_rx_put((uint8_t)(UART_DATA & 0xFFu));
     }
-    if ((UART_STATE & STATE_RXFULL) != 0u) { /* full again at once */
+    if ((UART_STATE & STATE_RXFULL) != 0u && marv_uart_rx_full()) { /* full again at once */
         UART_CTRL &= ~CTRL_RXIE;
         marv_uart_rx_hold();
     }
