@@ -31,4 +31,13 @@ def test_demo_runs_and_writes_its_log(tmp_path, capsys):
     res = (tmp_path / "paper" / "paper_a_best_live.json")
     assert res.exists() and '"jackknife": false' in res.read_text()
     assert "[demo] plots, summary table, report:" in out
+    # the report shows every figure the demo drew (they sit in paper/figures/<run>/)
+    import re
+
+    page = (tmp_path / "paper" / "report.html").read_text()
+    srcs = re.findall(r'<img src="([^"]+)"', page)
+    pngs = sorted(p.relative_to(tmp_path / "paper").as_posix()
+                  for p in (tmp_path / "paper" / "figures").rglob("*.png"))
+    assert len(pngs) >= 5 * 24 and sorted(srcs) == pngs, (len(srcs), len(pngs))
+    assert "No figures in this folder" not in page
     assert "[demo] lcm types: LCM types ok" in out

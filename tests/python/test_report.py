@@ -133,3 +133,84 @@ def test_report_command(tmp_path):
     r = run_tool("report", str(tmp_path / "nope"))
     assert r.returncode == 2 and "no such folder" in r.stderr
     assert run_tool("report").returncode == 2
+
+
+class _Rows(html.parser.HTMLParser):
+    """Per <tr>: its class, data-run, text and the <img> sources in it, in page order."""
+
+    def __init__(self):
+        super().__init__()
+        self.rows, self.loose_imgs, self._row = [], [], None
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "tr":
+            self._row = {"class": a.get("class"), "run": a.get("data-run"), "text": "",
+                         "imgs": []}
+        elif tag == "img":
+            (self._row["imgs"] if self._row is not None else self.loose_imgs).append(a["src"])
+
+    def handle_data(self, data):
+        if self._row is not None:
+            self._row["text"] += data + "|"
+
+    def handle_endtag(self, tag):
+        if tag == "tr" and self._row is not None:
+            self.rows.append(self._row)
+            self._row = None
+
+
+def _png(path, w=40, h=30):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = plt.figure(figsize=(w / 10, h / 10), dpi=10)
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def test_figures_in_sub_folders_under_their_runs_row(tmp_path):
+    """The tools write figures to DIR/figures/<run>/<run>_<figure>.png: every one is on the page,
+    each run's right under its row of the table, the rest (no row) after it; every <img>
+    points at a real PNG (decoded here, width > 0)."""
+    import matplotlib.image as mpimg
+
+    live = {**PAPER_A, "name": "paper_a_best_live", "method": "best"}
+    (tmp_path / "paper.json").write_text(json.dumps({"cases": [PAPER_A, PAPER_A_FIXED]}))
+    (tmp_path / "paper_a_best_live.json").write_text(json.dumps(live))
+    runs = {"paper_a_paper": ("trajectory", "hitch_angles"), "paper_a_fixed": ("hitch_angles",),
+            "paper_a_best_live": ("trajectory", "wheels"), "orphan_run": ("gains",)}
+    for run, keys in runs.items():
+        for k in keys:
+            _png(tmp_path / "figures" / run / f"{run}_{k}.png")
+    _png(tmp_path / ".hidden" / "x_trajectory.png")  # hidden folders are not searched
+    page = write_report(tmp_path, generate=False)
+    p = _Rows()
+    p.feed(page.read_text())
+    # the figure row follows the row of its run
+    for i, row in enumerate(p.rows):
+        if row["class"] == "figs":
+            prev = p.rows[i - 1]["text"]
+            run = row["run"]
+            if run == "paper_a_best_live":
+                assert prev.startswith("paper_a_best_live|best|"), prev
+            else:
+                name, method = run.rsplit("_", 1)
+                assert prev.startswith(f"{name}|{method}|"), (run, prev)
+            assert sorted(row["imgs"]) == sorted(
+                f"figures/{run}/{run}_{k}.png" for k in runs[run]), row
+    fig_rows = {row["run"] for row in p.rows if row["class"] == "figs"}
+    assert fig_rows == {"paper_a_paper", "paper_a_fixed", "paper_a_best_live"}
+    assert p.loose_imgs == ["figures/orphan_run/orphan_run_gains.png"]  # after the table
+    every = [s for row in p.rows for s in row["imgs"]] + p.loose_imgs
+    assert len(every) == 6 and not any(".hidden" in s for s in every)
+    for src in every:
+        img = mpimg.imread(tmp_path / src)
+        assert img.shape[1] > 0 and img.shape[0] > 0
+    md = (tmp_path / "report.md").read_text()
+    assert md.index("### paper_a_paper") < md.index("### paper_a_fixed") < \
+        md.index("### orphan_run")
+    assert "No figures in this folder" not in page.read_text()

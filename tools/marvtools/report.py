@@ -8,7 +8,9 @@ Inputs, all in DIR itself:
              progress_m, sim_time_s. JSON files that hold no results (scenario files) are
              skipped.
   *.lcmlog   run logs: their figures (tools/marv plot) are made when DIR has none of them yet.
-  *.png, *.svg, *.gif   figures, grouped by run (the file name up to the last "_<figure>").
+  *.png, *.svg, *.gif   figures, in DIR or any folder below it (the tools write them to
+             DIR/figures/<run>/), grouped by run (the file name up to the last "_<figure>");
+             a run's figures are shown under its row of the table, the others after it.
 
     from marvtools.report import write_report
     page = write_report(Path("out/paper"))       # -> out/paper/report.html
@@ -97,8 +99,12 @@ def figure_group(path: Path) -> tuple[str, int]:
 
 
 def find_figures(folder: Path) -> dict[str, list[Path]]:
+    """The figures in `folder` and below it, per run (hidden folders are skipped)."""
     groups: dict[str, list[tuple[int, Path]]] = {}
-    for f in sorted(folder.iterdir()):
+    for f in sorted(folder.rglob("*")):
+        rel = f.relative_to(folder).parts
+        if any(part.startswith(".") for part in rel):
+            continue
         if f.suffix.lower() in FIGURE_EXTS and f.is_file():
             run, order = figure_group(f)
             groups.setdefault(run, []).append((order, f))
@@ -161,6 +167,16 @@ def fmt_number(v: Any, digits: int) -> str:
     return f"{v:.{digits}f}"
 
 
+def run_key(row: dict[str, Any], figures: dict[str, list[Path]]) -> str | None:
+    """The figure group of a result row: its name with its method (how the tools name a run's
+    log and figures, e.g. paper_a_best), or its name alone (live runs: paper_a_best_live)."""
+    name, method = str(row.get("name", "")), row.get("method")
+    for key in ((f"{name}_{method}" if method else None), name):
+        if key and key in figures:
+            return key
+    return None
+
+
 def table_rows(rows: list[dict[str, Any]]) -> list[list[str]]:
     return [[fmt_cell(k, r.get(k)) for k in COLUMNS] for r in rows]
 
@@ -194,9 +210,21 @@ th { background: #eee; } td:first-child, td:nth-child(2) { text-align: left; }
 tr.jk td { background: #fde4e1; }
 figure { display: inline-block; margin: 0.5em; vertical-align: top; }
 figure img { max-width: 560px; border: 1px solid #ddd; }
+tr.figs td { text-align: left; background: #fafafa; }
+tr.figs figure img { max-width: 360px; }
 figcaption { font-size: 0.85em; color: #555; }
 .notes { color: #666; font-size: 0.85em; }
 """
+
+
+def figures_html(folder: Path, files: list[Path]) -> str:
+    e = html.escape
+    out = []
+    for f in files:
+        rel = f.relative_to(folder).as_posix()
+        out.append(f"<figure><a href=\"{e(rel)}\"><img src=\"{e(rel)}\" alt=\"{e(f.stem)}\">"
+                   f"</a><figcaption>{e(f.name)}</figcaption></figure>")
+    return "".join(out)
 
 
 def render_html(folder: Path, inputs: ReportInputs, title: str) -> str:
@@ -217,9 +245,15 @@ def render_html(folder: Path, inputs: ReportInputs, title: str) -> str:
             parts.append("</table>")
         parts.append("<table><tr>" + "".join(f"<th>{e(HEADERS[k])}</th>" for k in COLUMNS)
                      + "</tr>")
+        shown: set[str] = set()
         for r, cells in zip(inputs.rows, table_rows(inputs.rows)):
             cls = ' class="jk"' if r.get("jackknife") else ""
             parts.append(f"<tr{cls}>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>")
+            key = run_key(r, inputs.figures)
+            if key is not None and key not in shown:
+                shown.add(key)
+                parts.append(f"<tr class=\"figs\" data-run=\"{e(key)}\"><td colspan=\"{len(COLUMNS)}\">"
+                             + figures_html(folder, inputs.figures[key]) + "</td></tr>")
         parts.append("</table>")
         files = sorted({r["_file"] for r in inputs.rows})
         parts.append(f"<p class=\"notes\">From {', '.join(e(f) for f in files)}. Jackknife: "
@@ -229,16 +263,16 @@ def render_html(folder: Path, inputs: ReportInputs, title: str) -> str:
         parts.append("<p>No run results (*.json) in this folder.</p>")
     for name, summary in inputs.summaries:
         parts.append(f"<h3>Summary of {e(name)}</h3><pre>{e(json.dumps(summary, indent=2))}</pre>")
+    shown_runs = {run_key(r, inputs.figures) for r in inputs.rows}
+    rest = {run: files for run, files in inputs.figures.items() if run not in shown_runs}
     parts.append("<h2>Figures</h2>")
     if not inputs.figures:
         parts.append("<p>No figures in this folder.</p>")
-    for run, files in inputs.figures.items():
-        parts.append(f"<h3>{e(run)}</h3><div>")
-        for f in files:
-            rel = f.relative_to(folder).as_posix()
-            parts.append(f"<figure><a href=\"{e(rel)}\"><img src=\"{e(rel)}\" alt=\"{e(f.stem)}\">"
-                         f"</a><figcaption>{e(f.name)}</figcaption></figure>")
-        parts.append("</div>")
+    elif not rest:
+        parts.append("<p>Every run's figures are under its row of the table.</p>")
+    for run, files in rest.items():
+        parts.append(f"<h3>{e(run)}</h3><div class=\"figs\" data-run=\"{e(run)}\">"
+                     + figures_html(folder, files) + "</div>")
     if inputs.notes:
         parts.append("<h2>Notes</h2><ul class=\"notes\">"
                      + "".join(f"<li>{e(n)}</li>" for n in inputs.notes) + "</ul>")
@@ -269,7 +303,11 @@ def render_markdown(folder: Path, inputs: ReportInputs, title: str) -> str:
     lines += ["", "## Figures", ""]
     if not inputs.figures:
         lines.append("No figures in this folder.")
-    for run, files in inputs.figures.items():
+    # in the table's order first, then the runs without a row
+    order = [k for k in dict.fromkeys(run_key(r, inputs.figures) for r in inputs.rows) if k]
+    order += [k for k in inputs.figures if k not in order]
+    for run in order:
+        files = inputs.figures[run]
         lines += [f"### {run}", ""]
         lines += [f"![{f.stem}]({f.relative_to(folder).as_posix()})" for f in files]
         lines.append("")
