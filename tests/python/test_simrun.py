@@ -195,6 +195,25 @@ def test_sweep_shards_merge_to_the_full_sweep(tmp_path: Path) -> None:
 
 
 @needs_sim
+def test_sweep_runs_each_case_from_its_own_file_with_the_same_results(tmp_path: Path) -> None:
+    """run_sweep hands every run a file with its case alone (split_cases): the results equal
+    marv_sim's on the whole file, index by index."""
+    cases = simrun.random_cases(5, seed=11, duration=8.0)
+    f = tmp_path / "cases.json"
+    f.write_text(json.dumps(cases))
+    swept = simrun.run_sweep(str(f), ["paper", "best"], workers=2, progress=False)
+    assert [(r["index"], r["method"]) for r in swept] == \
+        [(i, m) for i in range(5) for m in ("paper", "best")]
+    for r in swept:
+        direct = simrun.run_case(str(f), r["index"], r["method"])
+        assert r == direct, (r["index"], r["method"])
+    split = simrun.split_cases(f, tmp_path)
+    assert len(split) == 5
+    one = json.loads(Path(split[3]).read_text())
+    assert one == {"cases": [cases["cases"][3]]}
+
+
+@needs_sim
 def test_sweep_speed_override(tmp_path: Path) -> None:
     f = tmp_path / "c.json"
     f.write_text(json.dumps({"cases": [CIRCLE]}))

@@ -11,6 +11,7 @@ import json
 import math
 import os
 import subprocess
+import tempfile
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -89,6 +90,27 @@ def run_case(file: str, index: int, method: str | None, speed: float | None = No
         raise SimError(r.stderr.strip() or f"marv_sim exited {r.returncode}", r.returncode)
     res = json.loads(r.stdout.strip().splitlines()[-1])
     res["index"] = index
+    return res
+
+
+def split_cases(path: str | os.PathLike[str], folder: Path) -> list[str]:
+    """One file per case of a {"cases": [...]} file, so that each run's process parses its own
+    case only: from a 1000-case file the parse was a third of a 60-s run's time. The cases are
+    unchanged (a case holds all its keys, its seed included)."""
+    doc = json.loads(Path(path).read_text())
+    rest = {k: v for k, v in doc.items() if k != "cases"}
+    out = []
+    for i, case in enumerate(doc["cases"]):
+        f = folder / f"case_{i:06d}.json"
+        f.write_text(json.dumps({**rest, "cases": [case]}))
+        out.append(str(f))
+    return out
+
+
+def _run_split(file: str, index: int, method: str | None, speed: float | None,
+               exe: str | None) -> dict[str, Any]:
+    res = run_case(file, 0, method, speed, exe)
+    res["index"] = index  # its index in the whole file
     return res
 
 
@@ -294,18 +316,26 @@ def run_sweep(file: str, methods: Sequence[str], *, speed: float | None = None,
                     prog.step()
     else:
         n = workers or os.cpu_count() or 1
-        # Threads only wait on child processes here: each run is its own `marv_sim` process.
+        # Threads only wait on child processes here: each run is its own `marv_sim` process,
+        # given a file with its case alone (split_cases) when the file has several
+        tmp = tempfile.TemporaryDirectory(prefix="marv-sweep-")
+        split = split_cases(file, Path(tmp.name)) if len(cases) > 1 else None
         pool = ThreadPoolExecutor(max_workers=n)
         try:
-            futs = [pool.submit(run_case, file, i, m, speed, str(exe)) for i, m in jobs]
+            if split is not None:
+                futs = [pool.submit(_run_split, split[i], i, m, speed, str(exe)) for i, m in jobs]
+            else:
+                futs = [pool.submit(run_case, file, i, m, speed, str(exe)) for i, m in jobs]
             for fut in as_completed(futs):
                 results.append(fut.result())
                 if prog:
                     prog.step()
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)   # no new runs after a failure/Ctrl-C
+            tmp.cleanup()
             raise
         pool.shutdown(wait=True)
+        tmp.cleanup()
     if prog:
         prog.close()
     order = {m: k for k, m in enumerate(methods)}
