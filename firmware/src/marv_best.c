@@ -65,7 +65,7 @@ static int off(const marv_best_params *p, uint32_t part)
     return (p->disabled & part & ABLATION_PARTS) != 0u;
 }
 
-int marv_best_validate(const marv_best_params *p)
+MARV_COLD int marv_best_validate(const marv_best_params *p)
 {
     if (p == NULL) {
         return MARV_E_NULL;
@@ -107,7 +107,7 @@ static marv_real steady_max_gamma(const marv_chain_params *c, marv_real k)
     return m;
 }
 
-marv_real marv_best_curvature_for(const marv_chain_params *chain, marv_real gamma_ss)
+MARV_COLD marv_real marv_best_curvature_for(const marv_chain_params *chain, marv_real gamma_ss)
 {
     marv_real lo = MARV_R(0.0), hi = MARV_R(10.0);
     int k;

@@ -120,7 +120,7 @@ static int validate_config(const marv_controller_config *cfg)
     return MARV_OK;
 }
 
-int marv_controller_init(marv_controller *c, const marv_controller_config *cfg, uint32_t now_ms,
+MARV_COLD int marv_controller_init(marv_controller *c, const marv_controller_config *cfg, uint32_t now_ms,
                          const marv_pose *tractor, const marv_real gamma[],
                          const uint32_t init_ticks[2], const uint32_t init_hitch[])
 {

@@ -188,7 +188,7 @@ static void finish_init(marv_estimator *est)
     est->initialised = 1;
 }
 
-int marv_estimator_init(marv_estimator *est, const marv_estimator_params *prm, uint32_t now_ms,
+MARV_COLD int marv_estimator_init(marv_estimator *est, const marv_estimator_params *prm, uint32_t now_ms,
                         marv_real x0_m, marv_real y0_m, marv_real psi0_rad,
                         uint32_t left_ticks, uint32_t right_ticks,
                         const uint32_t *hitch_counts)

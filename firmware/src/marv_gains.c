@@ -51,7 +51,7 @@ int marv_gains_default_params(marv_gains_params *p, int n_trailers)
     return rc;
 }
 
-int marv_gains_validate(const marv_gains_params *p)
+MARV_COLD int marv_gains_validate(const marv_gains_params *p)
 {
     int i;
     if (p == NULL) {

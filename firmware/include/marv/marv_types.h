@@ -26,6 +26,15 @@ typedef float marv_real;
 /** Literal of the scalar type: MARV_R(0.5) is 0.5f. */
 #define MARV_R(x) ((marv_real)(x##f))
 
+/** Marks a function that runs once or seldom (initialisation, validation): GCC and Clang
+ *  optimise it for size and lay out its calls as unlikely (the microcontroller's flash
+ *  budget); nothing elsewhere. */
+#if defined(__GNUC__)
+#define MARV_COLD __attribute__((cold))
+#else
+#define MARV_COLD
+#endif
+
 #define MARV_PI MARV_R(3.14159265358979323846)
 #define MARV_TWO_PI MARV_R(6.28318530717958647692)
 #define MARV_HALF_PI MARV_R(1.57079632679489661923)

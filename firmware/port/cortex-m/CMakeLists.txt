@@ -198,8 +198,8 @@ add_custom_command(OUTPUT ${_mission_c}
 set(_fw_common src/startup.c src/port.c src/semihost.c src/fw_main.c ${_mission_c})
 # start-up, reports and the serial line's drivers are optimised for size (the flash budget);
 # the node step's code keeps the build type's -O2
-set_source_files_properties(src/startup.c src/semihost.c src/fw_main.c src/can_slcan.c
-  src/uart_common.c src/uart_cmsdk.c src/uart_nrf51.c ${_mission_c} PROPERTIES COMPILE_OPTIONS -Os)
+set_source_files_properties(src/startup.c src/semihost.c src/can_slcan.c src/uart_common.c
+  src/uart_cmsdk.c src/uart_nrf51.c ${_mission_c} PROPERTIES COMPILE_OPTIONS -Os)
 foreach(fw marv_fw marv_fw_loopback)
   if(fw STREQUAL "marv_fw")
     add_executable(${fw} ${_fw_common} src/can_slcan.c src/uart_common.c ${_uart}

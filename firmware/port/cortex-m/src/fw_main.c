@@ -69,6 +69,14 @@ static marv_node_config g_cfg;
 
 static uint64_t now_us(void) { return marv_port_micros(); }
 
+/* The reports and the start-up run seldom: optimised for size (GCC's cold attribute), the
+ * flash budget; the main loop keeps the build type's -O2. */
+#if defined(__GNUC__)
+#define FW_COLD __attribute__((cold, noinline))
+#else
+#define FW_COLD
+#endif
+
 static void cost_add(cost_stats *c, uint32_t ticks)
 {
     uint32_t bin = ticks / c->w;
@@ -89,7 +97,7 @@ static void cost_add(cost_stats *c, uint32_t ticks)
 }
 
 /* Upper edge (instructions) of the bin holding the p-th percentile. */
-static uint32_t cost_pct(const cost_stats *c, uint32_t p)
+FW_COLD static uint32_t cost_pct(const cost_stats *c, uint32_t p)
 {
     uint32_t i, acc = 0u;
     const uint32_t want = (c->n * p + 99u) / 100u;
@@ -107,7 +115,7 @@ static uint32_t mean_ns(uint64_t sum_ticks, uint32_t n)
     return n ? (uint32_t)marv_u64_div(TICKS_TO_NS(sum_ticks), n) : 0u;
 }
 
-static void put_cost(marv_line *l, const char *name, const cost_stats *c)
+FW_COLD static void put_cost(marv_line *l, const char *name, const cost_stats *c)
 {
     marv_line_str(l, " ");
     marv_line_str(l, name);
@@ -127,7 +135,7 @@ static void put_cost(marv_line *l, const char *name, const cost_stats *c)
     marv_line_u32(l, (uint32_t)TICKS_TO_NS(c->max));
 }
 
-static void report(const char *kind)
+FW_COLD static void report(const char *kind)
 {
     marv_line l;
     const marv_node_status *st = marv_node_get_status(&g_fw.node);
@@ -219,7 +227,7 @@ static void report(const char *kind)
     marv_line_flush(&l);
 }
 
-static int configure(marv_node_config *cfg)
+FW_COLD static int configure(marv_node_config *cfg)
 {
     int rc = marv_node_default_config(cfg);
     if (rc == MARV_OK) {
