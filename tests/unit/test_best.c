@@ -146,6 +146,26 @@ START_TEST(test_turns_towards_the_path)
 }
 END_TEST
 
+/* The paper's chain in its steady reversing turn with the point b ahead of the axle on a circle
+ * of radius R (hand-derived): the axle runs on 1 / sqrt(R^2 - b^2), returned; the hitch angles
+ * gamma_2, then gamma_1, as in hand_gamma_max. Travel direction -x at the point; the path turns
+ * left along the travel: along +T it turns right, kappa(+T) = -1/R; the motion heading theta =
+ * pi, the point's velocity is at theta + atan(b k) for curvature k along the motion, so the body
+ * is rotated by -atan(b k_axle) from the tangent. */
+static double steady_turn(marv_best_input *in, double R)
+{
+    const double b = 0.20;
+    const double k_axle = 1.0 / sqrt(R * R - b * b);
+    const double Ra = 1.0 / k_axle, L = 0.455, Lh1 = 0.28, L0 = 0.30;
+    const double R1 = sqrt(Ra * Ra + L * L - Lh1 * Lh1), R0 = sqrt(R1 * R1 + L * L - L0 * L0);
+    in->kappa = (float)(-1.0 / R);
+    in->psiN = (float)(-atan(b * k_axle));
+    g_gamma[2] = (float)(atan(L / Ra) + atan(Lh1 / R1));
+    g_gamma[1] = (float)(atan(L / R1) + atan(L0 / R0));
+    in->psi0 = in->psiN + g_gamma[1] + g_gamma[2];
+    return k_axle;
+}
+
 /* On a circle of radius R with the point on it and the chain in its steady turn, the law
  * holds the axle's curvature 1 / sqrt(R^2 - b^2) (closed form; the point, b ahead of the axle
  * in the motion, runs on R) and needs no correction. */
@@ -154,22 +174,9 @@ START_TEST(test_circle_steady_state)
     marv_chain_params c = chain2();
     marv_best_input in = straight_input(&c);
     marv_best_output o;
-    const double R = 3.0, b = 0.20;
-    const double k_axle = 1.0 / sqrt(R * R - b * b);
-    /* the chain's steady hitch angles for that turn (hand): gamma_2, then gamma_1 */
-    const double Ra = 1.0 / k_axle, L = 0.455, Lh1 = 0.28, L0 = 0.30;
-    const double R1 = sqrt(Ra * Ra + L * L - Lh1 * Lh1), R0 = sqrt(R1 * R1 + L * L - L0 * L0);
+    double k_axle;
     init_default();
-    /* travel direction -x at the point; the path turns left along the travel: along +T it
-     * turns right, kappa(+T) = -1/R; the motion heading theta = pi, the point's velocity is at
-     * theta + atan(b k) for curvature k along the motion, so the body is rotated by
-     * -atan(b k_axle... ) from the tangent: psi_N = -atan(b / sqrt(R^2 - b^2)) */
-    in.kappa = (float)(-1.0 / R);
-    in.psiN = (float)(-atan(b * k_axle));
-    g_gamma[2] = (float)(atan(L / Ra) + atan(Lh1 / R1));
-    g_gamma[1] = (float)(atan(L / R1) + atan(L0 / R0));
-    in.psi0 = in.psiN + g_gamma[1] + g_gamma[2];
-    (void)c;
+    k_axle = steady_turn(&in, 3.0);
     o = settle(&in, 40);
     ck_assert_int_eq(o.mode, MARV_BEST_REVERSE);
     ck_assert_double_eq_tol((double)o.heading_error, 0.0, 1e-4);
@@ -296,16 +303,8 @@ START_TEST(test_drive_keeps_room_for_the_compensator)
     marv_chain_params c = chain2();
     marv_best_input in = straight_input(&c);
     marv_best_output o;
-    const double R = 1.0, b = 0.20;
-    const double k_axle = 1.0 / sqrt(R * R - b * b);
-    const double Ra = 1.0 / k_axle, L = 0.455, Lh1 = 0.28, L0 = 0.30;
-    const double R1 = sqrt(Ra * Ra + L * L - Lh1 * Lh1), R0 = sqrt(R1 * R1 + L * L - L0 * L0);
+    const double k_axle = steady_turn(&in, 1.0);
     double U, umax;
-    in.kappa = (float)(-1.0 / R);
-    in.psiN = (float)(-atan(b * k_axle));
-    g_gamma[2] = (float)(atan(L / Ra) + atan(Lh1 / R1));
-    g_gamma[1] = (float)(atan(L / R1) + atan(L0 / R0));
-    in.psi0 = in.psiN + g_gamma[1] + g_gamma[2];
     /* free: the drive far from binding */
     init_default();
     in.u_max = 10.0f;

@@ -166,9 +166,10 @@ COMMANDS: tuple[Command, ...] = (
             "out/ablation).",
             handler="marvtools.ablation:main", needs_env=True,
             add_arguments=lambda p: _module_args(p, "marvtools.ablation")),
-    Command("paper", "reproduce the paper's three scenarios",
-            "Run scenarios/paper_{a,b,c}.json with gain adjustment (paper) and without (fixed);\n"
-            "write DIR/paper.json, DIR/paper.md, the logs and figures (default DIR: out/paper).",
+    Command("paper", "reproduce the paper's scenarios, and run them with best",
+            "Run the paper's six scenarios (scenarios/paper_{a,b,c}.json and paper_{a,b,c}_perp)\n"
+            "without gain adjustment (fixed), with it (paper) and with our method best; write\n"
+            "DIR/paper.json, DIR/paper.md, the logs and figures (default DIR: out/paper).",
             handler="marvtools.paper:main", needs_env=True,
             add_arguments=lambda p: _module_args(p, "marvtools.paper")),
     Command("run", "a live closed loop on a CAN bus, logged",
