@@ -35,13 +35,16 @@ from marvtools import ROOT, VENV, build_dir, venv_python
 #: CAN), a Java runtime for lcm-spy (default-jre, not only -headless: lcm-spy's window needs
 #: the AWT X11 libraries, which the headless runtime leaves out), the Cortex-M toolchain and emulator, GLib for LCM's CMake
 #: package, venv for .venv, Xvfb (+ xauth for xvfb-run) for headless lcm-spy, and qemu-system-x86
-#: + busybox-static for the KVM guest of marvtools.guest (vcan where UML cannot run).
+#: + busybox-static for the KVM guest of marvtools.guest (vcan where UML cannot run), and
+#: Chromium (+ a font, as apt runs without recommends) for the headless-browser check of the
+#: reports (marvtools.browser).
 DEBIAN_PACKAGES: tuple[str, ...] = (
     "build-essential", "cmake", "ninja-build", "pkg-config", "check",
     "can-utils", "iproute2", "user-mode-linux", "qemu-system-x86", "busybox-static",
     "default-jre-headless", "default-jre",
     "gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "qemu-system-arm",
     "libglib2.0-dev", "python3-venv", "xvfb", "xauth",
+    "chromium", "fonts-dejavu-core",
 )
 #: Installed only when there is no `javac` (the Java bindings of the LCM types need one).
 JDK_PACKAGE = "default-jdk-headless"

@@ -1,0 +1,95 @@
+"""Progress on a terminal, quiet elsewhere: the one progress helper of marv's tools.
+
+Long work (sweeps, the demo's stages, live runs, the soak) shows a tqdm bar on stderr when
+stderr is a terminal, and nothing at all otherwise (a log file, a pipe, CI, pytest's capture):
+the text a tool prints for the record is the same either way.
+
+    with progress.bar(total=len(jobs), desc="sweep", unit="run") as bar:
+        for ...:
+            bar.update()
+
+    with progress.stage("demo: live runs"):   # one line "demo: live runs ... 12.3 s" on a tty
+        ...
+
+MARV_PROGRESS=1 forces the bars on (tests of the terminal form use it), MARV_PROGRESS=0 off.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+import time
+from typing import Any, Iterator, TextIO
+
+
+def enabled(stream: TextIO | None = None) -> bool:
+    """Whether progress is shown on `stream` (default stderr)."""
+    force = os.environ.get("MARV_PROGRESS", "")
+    if force in ("0", "1"):
+        return force == "1"
+    s = stream if stream is not None else sys.stderr
+    try:
+        return bool(s.isatty())
+    except (AttributeError, ValueError):
+        return False
+
+
+class _Quiet:
+    """The stand-in for a bar when progress is off: same calls, no output."""
+
+    n = 0
+
+    def __init__(self, total: int | None = None) -> None:
+        self.total = total
+
+    def update(self, k: int = 1) -> None:
+        self.n += k
+
+    def set_postfix_str(self, s: str = "", refresh: bool = True) -> None:
+        pass
+
+    def set_description_str(self, s: str = "", refresh: bool = True) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self) -> "_Quiet":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def bar(total: int | None = None, desc: str = "", unit: str = "it",
+        stream: TextIO | None = None, **kw: Any) -> Any:
+    """A tqdm bar on a terminal (stderr by default); a silent stand-in otherwise.
+
+    Without tqdm installed (a bare checkout outside .venv) the stand-in is used too.
+    """
+    s = stream if stream is not None else sys.stderr
+    if not enabled(s):
+        return _Quiet(total)
+    try:
+        from tqdm import tqdm  # type: ignore[import-untyped]
+    except ImportError:
+        return _Quiet(total)
+    return tqdm(total=total, desc=desc, unit=unit, file=s, dynamic_ncols=True,
+                leave=kw.pop("leave", True), **kw)
+
+
+@contextlib.contextmanager
+def stage(label: str, stream: TextIO | None = None) -> Iterator[None]:
+    """A stage of long work: a spinner-less tqdm line with its elapsed time, on a terminal."""
+    s = stream if stream is not None else sys.stderr
+    if not enabled(s):
+        yield
+        return
+    b = bar(total=None, desc=label, unit="", stream=s,
+            bar_format="{desc} ... {elapsed}")
+    t0 = time.monotonic()
+    try:
+        yield
+    finally:
+        b.set_description_str(f"{label} ({time.monotonic() - t0:.1f} s)")
+        b.close()
