@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from marvtools import OUT, ROOT, VENV, build_dir
+from marvtools import OUT, ROOT, VENV, build_dir, progress
 
 DEFAULT_SCENARIO = ROOT / "scenarios" / "paper_a_perp.json"
 DEFAULT_LCM = "udpm://239.255.76.67:7667?ttl=0"
@@ -187,7 +187,7 @@ def _follow_sim_qemu(sim_p: subprocess.Popen[Any], qemu: Any, out: Path) -> int:
     for line in sim_p.stdout:
         line = line.rstrip("\n")
         if line.strip() and not line.startswith("marv_sim: run over"):
-            print(line)
+            progress.echo(line)
         rc = qemu.proc.poll()
         if rc is not None:
             raise RunError(f"the firmware (qemu) ended during the run, exit status {rc}: "
@@ -301,8 +301,11 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
                                  text=True, env=env, start_new_session=True)
         procs.append(sim_p)
         assert sim_p.stdout is not None
+        run_s = duration or _scenario_duration(scenario)
         if qemu is not None:
-            sim_rc = _follow_sim_qemu(sim_p, qemu, out)
+            with progress.clock(run_s, f"[run] {Path(scenario).stem} on {target.name}"
+                                if target else "[run]"):
+                sim_rc = _follow_sim_qemu(sim_p, qemu, out)
             return _finish(out, log, log_p, result_file, sim_rc, rt_priority,
                            f"{target.name} (SLCAN on {qemu.pty})" if target else "",
                            None, controller, qemu)
@@ -321,17 +324,8 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         ctl_p = subprocess.Popen(ctl_cmd, stdout=(out / "controller.txt").open("w"),
                                  stderr=subprocess.STDOUT, env=env, start_new_session=True)
         procs.append(ctl_p)
-        for line in sim_p.stdout:
-            line = line.rstrip("\n")
-            if line.startswith("marv_sim: run over"):
-                _stop(ctl_p)                   # the controller commands a stop and exits
-            elif line.strip():
-                print(line)
-            if ctl_p.poll() not in (None, 0):
-                raise RunError(f"marv_controller failed (exit {ctl_p.returncode}): "
-                               f"{(out / 'controller.txt').read_text()[-600:].strip()}",
-                               2 if ctl_p.returncode == 2 else 1)
-        sim_rc = sim_p.wait()
+        with progress.clock(run_s, f"[run] {Path(scenario).stem}"):
+            sim_rc = _follow_sim_controller(sim_p, ctl_p, out)
         _stop(ctl_p)
         return _finish(out, log, log_p, result_file, sim_rc, rt_priority,
                        spec if kind == "socketcan" else "pty (SLCAN)", ctl_p.returncode,
@@ -343,6 +337,33 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
             qemu.close()
         _stop(sim_p, signal.SIGTERM, 5.0)
         _stop(log_p, signal.SIGINT, 3.0)
+
+
+def _scenario_duration(scenario: str) -> float:
+    """The run's length for the progress bar (0: unknown; the simulator checks the file)."""
+    try:
+        doc = json.loads(Path(scenario).read_text())
+        d = doc.get("duration_s", 0.0) if isinstance(doc, dict) else 0.0
+        return float(d) if isinstance(d, (int, float)) else 0.0
+    except (OSError, ValueError):
+        return 0.0
+
+
+def _follow_sim_controller(sim_p: subprocess.Popen[Any], ctl_p: subprocess.Popen[Any],
+                           out: Path) -> int:
+    """Relays the simulator's lines until it ends; stops the controller at the run's end."""
+    assert sim_p.stdout is not None
+    for line in sim_p.stdout:
+        line = line.rstrip("\n")
+        if line.startswith("marv_sim: run over"):
+            _stop(ctl_p)                   # the controller commands a stop and exits
+        elif line.strip():
+            progress.echo(line)
+        if ctl_p.poll() not in (None, 0):
+            raise RunError(f"marv_controller failed (exit {ctl_p.returncode}): "
+                           f"{(out / 'controller.txt').read_text()[-600:].strip()}",
+                           2 if ctl_p.returncode == 2 else 1)
+    return sim_p.wait()
 
 
 def main(args: argparse.Namespace) -> int:
@@ -389,7 +410,11 @@ def main(args: argparse.Namespace) -> int:
                     inner += [opt, str(val)]
             env = {"PYTHONPATH": str(ROOT / "tools"), "MARV_NO_SETUP": "1",
                    "MARV_BUILD_DIR": str(build_dir())}
-            r = guest.run(shlex.join(inner), cwd=str(ROOT), env=env, backend=spec, timeout=1800)
+            # the guest boots (a few seconds) before the run starts: the bar is of wall time
+            with progress.clock((args.duration or _scenario_duration(scenario)) + 5.0,
+                                f"[run] {name} in the guest"):
+                r = guest.run(shlex.join(inner), cwd=str(ROOT), env=env, backend=spec,
+                              timeout=1800)
             sys.stdout.write(r.output)
             return r.returncode
         run_local(scenario, kind, spec, out, log, lcm_url=lcm_url, duration=args.duration,

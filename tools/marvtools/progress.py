@@ -16,6 +16,7 @@ MARV_PROGRESS=1 forces the bars on (tests of the terminal form use it), MARV_PRO
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import sys
 import time
@@ -74,8 +75,28 @@ def bar(total: int | None = None, desc: str = "", unit: str = "it",
         from tqdm import tqdm  # type: ignore[import-untyped]
     except ImportError:
         return _Quiet(total)
-    return tqdm(total=total, desc=desc, unit=unit, file=s, dynamic_ncols=True,
-                leave=kw.pop("leave", True), **kw)
+    # a terminal that reports no size (a fresh pty, a serial console) gets 80 columns, not 0
+    try:
+        cols = os.get_terminal_size(s.fileno()).columns
+    except (AttributeError, OSError, ValueError, io.UnsupportedOperation):
+        cols = 0
+    size = {"dynamic_ncols": True} if cols > 0 else {"ncols": 80, "nrows": 24}
+    return tqdm(total=total, desc=desc, unit=unit, file=s, leave=kw.pop("leave", True),
+                **size, **kw)
+
+
+def echo(text: str, stream: TextIO | None = None) -> None:
+    """Print a line of output (stdout by default) without breaking a bar on the terminal."""
+    out = stream if stream is not None else sys.stdout
+    if enabled():
+        try:
+            from tqdm import tqdm  # type: ignore[import-untyped]
+        except ImportError:
+            pass
+        else:
+            tqdm.write(text, file=out)
+            return
+    print(text, file=out, flush=True)
 
 
 @contextlib.contextmanager
@@ -92,4 +113,35 @@ def stage(label: str, stream: TextIO | None = None) -> Iterator[None]:
         yield
     finally:
         b.set_description_str(f"{label} ({time.monotonic() - t0:.1f} s)")
+        b.close()
+
+
+@contextlib.contextmanager
+def clock(total_s: float, desc: str, stream: TextIO | None = None,
+          interval_s: float = 0.5) -> Iterator[None]:
+    """A bar of seconds for work that runs in real time (a live run of `total_s` seconds):
+    a background thread moves it with the wall clock until the block ends."""
+    s = stream if stream is not None else sys.stderr
+    if not enabled(s) or not total_s > 0:
+        yield
+        return
+    import threading
+
+    b = bar(total=round(total_s, 1), desc=desc, unit="s", stream=s,
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s")
+    stop = threading.Event()
+    t0 = time.monotonic()
+
+    def tick() -> None:
+        while not stop.wait(interval_s):
+            b.n = min(total_s, time.monotonic() - t0)
+            b.refresh()
+
+    th = threading.Thread(target=tick, name="marv-progress", daemon=True)
+    th.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        th.join()
         b.close()
