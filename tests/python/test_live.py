@@ -107,6 +107,11 @@ def test_live_over_pty_matches_batch(tmp_path: Path) -> None:
     # from init on; the start of the control clock does not restart them)
     assert ctl_out.count(", 0 missed, 1 resyncs") == 2, ctl_out
     assert live["controller_exit"] == 0                # stopped by SIGTERM, commanded a stop
+    # the logger was stopped between events: its log ends whole, no repair was needed
+    assert "log_note" not in live and "[run] note" not in r.stderr, r.stderr
+    from marvtools import logread
+
+    logread.read_log(tmp_path / "run" / "run.lcmlog", strict=True)
     # the log holds the whole run and the plotting tools read it
     log = read_log(tmp_path / "run" / "run.lcmlog")
     assert len(log["MARV_STATE"]) >= 50 * 11           # >= 50 Hz

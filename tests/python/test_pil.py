@@ -82,6 +82,8 @@ def pil(tmp_path: Path, controller: str, duration: float) -> tuple[dict, dict]:
     assert r.returncode == 0, r.stdout + r.stderr
     assert "paper_a_perp [paper]:" in r.stdout
     live = json.loads((tmp_path / "run" / "result.json").read_text())
+    # the log ends on a whole event (the logger stopped cleanly): no repair
+    assert "log_note" not in live and "[run] note" not in r.stderr, r.stderr
     batch = simrun.run_case(str(path), 0, None)
     return live, batch
 

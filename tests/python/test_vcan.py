@@ -118,3 +118,31 @@ def test_a_stop_frame_from_cansend_stops_the_vehicle(guest_run: Path) -> None:
     assert tick_rate(moving) > 10000            # > 8 cm/s at 125,038 ticks/m before the STOP
     assert tick_rate(settled) < 0.01 * tick_rate(moving), (tick_rate(settled), tick_rate(moving))
     assert "STOP frame received" in (guest_run / "B.sim.err").read_text()
+
+
+def test_a_run_in_the_guest_ends_its_log_whole(tmp_path: Path) -> None:
+    """`tools/marv run --bus guest`: the LCM log written through the guest ends on a whole
+    event (the logger is stopped cleanly), so no repair note; it reads strictly."""
+    import os
+    import subprocess
+    import sys
+
+    from marvtools import guest, logread
+
+    backend, why = guest.available()
+    if backend is None:
+        pytest.skip(f"no Linux guest with vcan can start here: {why}")
+    scen = tmp_path / "scenario.json"
+    scen.write_text(json.dumps({**SCENARIO, "duration_s": 4}))
+    env = dict(os.environ, MARV_NO_SETUP="1", PYTHONPATH=str(ROOT / "tools"))
+    r = subprocess.run([sys.executable, "-m", "marvtools", "run", str(scen), "--bus", "guest",
+                        "--out", str(tmp_path / "run")], capture_output=True, text=True,
+                       env=env, cwd=ROOT, timeout=300)
+    if "cannot start" in r.stderr and r.returncode == 2:
+        pytest.skip(r.stderr.strip()[-300:])
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "[run] note" not in r.stdout + r.stderr, r.stdout + r.stderr
+    live = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert "log_note" not in live
+    run = logread.read_log(tmp_path / "run" / "run.lcmlog", strict=True)
+    assert run.partial == "" and run.counts["MARV_STATE"] >= 50 * 3   # >= 50 Hz, 4 s

@@ -135,13 +135,29 @@ def choose_bus(bus: str) -> tuple[str, str]:
 def _programs() -> tuple[Path, Path, Path]:
     b = build_dir()
     sim, ctl = b / "sim_host" / "marv_sim", b / "firmware" / "port" / "linux" / "marv_controller"
-    logger = VENV / "bin" / "lcm-logger"
+    logger = _lcm_logger()
     for p in (sim, ctl):
         if not p.exists():
             raise RunError(f"{p} is not built: run `tools/marv build`", 2)
     if not logger.exists():
         raise RunError(f"{logger} is missing: run `tools/marv setup`", 2)
     return sim, ctl, logger
+
+
+def _lcm_logger() -> Path:
+    """The lcm wheel's lcm-logger program itself. Not .venv/bin/lcm-logger: that is a Python
+    wrapper which runs the program with subprocess.call, and a SIGINT to the wrapper makes
+    call() SIGKILL the program, which then dies with half an event in its write buffer (every
+    live run ended with a repaired log that way)."""
+    try:
+        from marvtools.spy import lcm_prefix
+
+        real = lcm_prefix() / "bin" / "lcm-logger"
+        if real.is_file() and os.access(real, os.X_OK):
+            return real
+    except ImportError:
+        pass
+    return VENV / "bin" / "lcm-logger"
 
 
 def _stop(proc: subprocess.Popen[Any] | None, sig: int = signal.SIGTERM, timeout: float = 5.0) -> bool:
