@@ -152,3 +152,102 @@ def test_failure_report_names_step_and_what_to_do(tmp_path, capsys):
     assert "FAILED at step 'python venv': pip failed" in err
     assert "fatal: something broke" in err
     assert "what to do: check PyPI" in err
+
+
+# --------------------------------------------------------------------------------------------
+# marvtools installed into the venv (site-packages/marvtools.pth)
+
+
+def _bare_venv(folder):
+    import sys
+
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(folder)], check=True)
+    return folder / "bin" / "python"
+
+
+def _import_from(py, cwd):
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MARV_ROOT")}
+    return subprocess.run([str(py), "-c", "import marvtools; print(marvtools.__file__); "
+                           "print(marvtools.ROOT); print(marvtools.build_dir())"],
+                          capture_output=True, text=True, env=env, cwd=cwd)
+
+
+def test_marvtools_install_makes_it_importable_without_pythonpath(tmp_path):
+    venv = tmp_path / "venv"
+    py = _bare_venv(venv)
+    assert _import_from(py, tmp_path).returncode != 0            # a venv knows no marvtools
+    assert setup_env.install_marvtools(venv, py) is True
+    pth = setup_env.marvtools_pth(venv)
+    assert pth.parent.name == "site-packages" and pth.name == "marvtools.pth"
+    r = _import_from(py, tmp_path)
+    assert r.returncode == 0, r.stderr
+    init, root, build = r.stdout.split()
+    assert init == str(setup_env.ROOT / "tools" / "marvtools" / "__init__.py")
+    assert root == str(setup_env.ROOT)                            # the checkout's build tree
+    assert build == str(setup_env.ROOT / "build" / "default")
+    # a second time: nothing to do, the file is not rewritten
+    before = pth.stat().st_mtime_ns
+    assert setup_env.install_marvtools(venv, py) is False
+    assert pth.stat().st_mtime_ns == before
+
+
+def test_marvtools_install_refuses_a_folder_without_marvtools(tmp_path):
+    venv = tmp_path / "venv"
+    py = _bare_venv(venv)
+    (tmp_path / "not-tools").mkdir()
+    with pytest.raises(setup_env.SetupError) as exc:
+        setup_env.install_marvtools(venv, py, tools=tmp_path / "not-tools")
+    assert exc.value.step == "python venv"
+    assert "not importable" in exc.value.message
+    assert "No module named 'marvtools'" in exc.value.message
+    assert not setup_env.marvtools_pth(venv).exists()           # tried again at the next start
+
+
+def test_unchanged_venv_step_runs_nothing(monkeypatch, tmp_path, capsys):
+    """Requirements unchanged and marvtools.pth in place: the step starts no process (it runs
+    at each command's start), and prints one "ok" line; a missing .pth is written without pip."""
+    venv = tmp_path / "venv"
+    py = _bare_venv(venv)
+    req = tmp_path / "requirements.txt"
+    req.write_text("lcm==1.5.3\n")
+    (venv / setup_env.STAMP_NAME).write_text(setup_env.requirements_hash(req) + "\n")
+    monkeypatch.setattr(setup_env, "VENV", venv)
+    monkeypatch.setattr(setup_env, "venv_python", lambda: py)
+    monkeypatch.setattr(setup_env, "REQUIREMENTS", req)
+
+    pip_calls = _fake_calls(monkeypatch)                          # subprocess.call: pip
+    setup_env.step_venv()
+    out = capsys.readouterr().out.strip()
+    assert out.startswith("[setup] python venv: ok; marvtools installed (") and \
+        "marvtools.pth -> " in out, out
+    assert pip_calls == []
+    assert _import_from(py, tmp_path).returncode == 0
+
+    def no_process(*a, **k):
+        raise AssertionError(f"started a process: {a}")
+
+    monkeypatch.setattr(subprocess, "run", no_process)
+    monkeypatch.setattr(subprocess, "Popen", no_process)
+    setup_env.step_venv()
+    assert capsys.readouterr().out.strip() == "[setup] python venv: ok"
+    assert pip_calls == []
+
+
+def test_pip_run_is_followed_by_the_marvtools_install(monkeypatch, tmp_path, capsys):
+    venv = tmp_path / "venv"
+    py = _bare_venv(venv)
+    req = tmp_path / "requirements.txt"
+    req.write_text("lcm==1.5.3\n")
+    monkeypatch.setattr(setup_env, "VENV", venv)
+    monkeypatch.setattr(setup_env, "venv_python", lambda: py)
+    monkeypatch.setattr(setup_env, "REQUIREMENTS", req)
+    monkeypatch.setattr(setup_env, "LOG_DIR", tmp_path / "logs")
+    calls = _fake_calls(monkeypatch)                              # the venv check and pip
+    setup_env.step_venv()                                         # no stamp yet: pip runs
+    assert [c[1:4] for c in calls][-1] == ["-m", "pip", "install"]
+    assert (venv / setup_env.STAMP_NAME).read_text().strip() == setup_env.requirements_hash(req)
+    out = capsys.readouterr().out
+    assert "[setup] python venv: marvtools installed (" in out
+    assert _import_from(py, tmp_path).returncode == 0

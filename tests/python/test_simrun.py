@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import os
 import subprocess
 import sys
@@ -232,6 +233,48 @@ def test_sweep_on_a_local_dask_cluster(tmp_path: Path) -> None:
     local = simrun.run_sweep(str(f), ["fixed", "paper"], workers=2, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:
+        runs: dict[str, int] = {}
         remote = simrun.run_sweep(str(f), ["fixed", "paper"], dask_address=cluster.scheduler_address,
-                                  progress=False)
+                                  progress=False, dask_runs=runs)
     assert remote == local
+    assert sum(runs.values()) == 8 and len(runs) <= 2     # the runs each worker did
+
+
+def _sweep_cli(f: Path, **env: str) -> subprocess.CompletedProcess[str]:
+    e = {k: v for k, v in ENV.items() if k != "MARV_PROGRESS"}
+    e.update(env, PYTHONPATH=str(ROOT / "tools"))
+    return subprocess.run([sys.executable, "-m", "marvtools", "sweep", str(f), "--methods",
+                           "fixed,paper", "--workers", "2"], capture_output=True, text=True,
+                          env=e, cwd=ROOT)
+
+
+@needs_sim
+def test_sweep_progress_is_a_tqdm_bar_on_demand_and_silent_otherwise(tmp_path: Path) -> None:
+    """The sweep's progress is marvtools.progress's: with MARV_PROGRESS=1 a tqdm bar on stderr
+    (desc "sweep", unit "run", up to 6/6 for 3 cases x 2 methods); with stderr not a terminal
+    (a pipe, here) nothing at all on stderr. stdout is the same table either way."""
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps(simrun.random_cases(3, seed=2, duration=3.0)))
+    shown = _sweep_cli(f, MARV_PROGRESS="1")
+    assert shown.returncode == 0, shown.stderr
+    assert re.search(r"sweep: 100%\|[^|\n]*\| 6/6 \[", shown.stderr), shown.stderr
+    assert "run/s]" in shown.stderr                      # tqdm's rate, in the sweep's unit
+    quiet = _sweep_cli(f)
+    assert quiet.returncode == 0 and quiet.stderr == ""
+    drop_time = lambda out: [ln for ln in out.splitlines() if " runs in " not in ln]  # noqa: E731
+    assert drop_time(quiet.stdout) == drop_time(shown.stdout)
+
+
+@needs_sim
+def test_run_sweep_progress_false_shows_nothing_even_when_forced(tmp_path: Path, monkeypatch,
+                                                                 capsys) -> None:
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps(simrun.random_cases(2, seed=2, duration=2.0)))
+    monkeypatch.setenv("MARV_PROGRESS", "1")
+    simrun.run_sweep(str(f), ["fixed"], workers=2, progress=False)
+    assert capsys.readouterr().err == ""
+    simrun.run_sweep(str(f), ["fixed"], workers=2)           # progress=True: the bar
+    assert "2/2" in capsys.readouterr().err
+    monkeypatch.delenv("MARV_PROGRESS")
+    simrun.run_sweep(str(f), ["fixed"], workers=2)           # captured stderr: no terminal
+    assert capsys.readouterr().err == ""

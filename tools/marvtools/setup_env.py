@@ -7,7 +7,9 @@ environment starts (demo, test, build, ...), and as `tools/marv setup`. Steps, i
    missing); only missing ones are installed, with one `apt-get update` before
    `apt-get install` (as root, or through sudo). MARV_SKIP_APT=1 skips this step.
 2. Python: `.venv/` is created with `python -m venv` if missing; `pip install -r
-   tools/requirements.txt` runs only when the file's SHA-256 differs from the stamp in .venv.
+   tools/requirements.txt` runs only when the file's SHA-256 differs from the stamp in .venv;
+   marvtools is installed into .venv (a `marvtools.pth` naming tools/, see install_marvtools),
+   so that any process of .venv imports it, e.g. `.venv/bin/dask scheduler` and `dask worker`.
 3. CMake configure of build/default with the `default` preset, only if it is not configured.
 4. Build with the `default` preset (ninja: a no-op when nothing changed).
 
@@ -250,13 +252,16 @@ def step_venv(reinstall: bool = False) -> None:
         created = True
     stamp = VENV / STAMP_NAME
     if not (reinstall or created or pip_needed(REQUIREMENTS, stamp)):
-        say(step, "ok")
+        if install_marvtools(VENV, py):
+            say(step, f"ok; marvtools installed ({_rel(marvtools_pth(VENV))} -> {_rel(TOOLS)})")
+        else:
+            say(step, "ok")
         return
     if not _venv_works(py):
         raise SetupError(step, f"{_rel(py)} does not run",
                          f"remove {_rel(VENV)} (rm -rf .venv) and run again")
     log = LOG_DIR / "pip.log"
-    n = count_requirements()
+    n = count_requirements(REQUIREMENTS)
     t0 = time.monotonic()
     say(step, f"installing {n} packages from {_rel(REQUIREMENTS)}...", end="")
     try:
@@ -267,8 +272,81 @@ def step_venv(reinstall: bool = False) -> None:
     except SetupError:
         print(" failed", flush=True)
         raise
-    stamp.write_text(requirements_hash() + "\n")
+    stamp.write_text(requirements_hash(REQUIREMENTS) + "\n")
     print(f" ok ({time.monotonic() - t0:.0f} s)", flush=True)
+    if install_marvtools(VENV, py):
+        say(step, f"marvtools installed ({_rel(marvtools_pth(VENV))} -> {_rel(TOOLS)})")
+
+
+# marvtools is "installed" into .venv as a path configuration file, site-packages/marvtools.pth,
+# whose one path line is the checkout's tools/ folder: Python's `site` module adds it to
+# sys.path at every start of .venv's interpreter, so `.venv/bin/dask scheduler`, `dask worker`
+# and `.venv/bin/python` import marvtools without PYTHONPATH, from this checkout (its ROOT, its
+# build tree: marvtools.build_dir()). That is what an editable install (`pip install -e .`)
+# amounts to for a package at tools/marvtools, without its costs: pip's editable install needs a
+# build backend in .venv (setuptools and, for setuptools < 70.1, wheel: on Debian 12's venv
+# `pip install --no-build-isolation --no-deps -e .` fails with "invalid command 'bdist_wheel'",
+# and Python 3.12's venv has no setuptools at all) or an index to fetch one from, 2-3 s of pip
+# and egg-info files in the checkout. The .pth needs nothing, works offline, and checking it
+# is one small file read, so it runs at each start (it also follows a moved checkout).
+MARVTOOLS_PTH = "marvtools.pth"
+TOOLS = ROOT / "tools"
+
+
+def site_packages(venv: Path = VENV, py: Path | None = None) -> Path:
+    """The site-packages folder of a venv: lib/python3.X/site-packages (asks the interpreter
+    only when there is not exactly one such folder)."""
+    found = sorted(venv.glob("lib/python3*/site-packages"))
+    if len(found) == 1:
+        return found[0]
+    py = py or venv / "bin" / "python"
+    try:
+        out = subprocess.run([str(py), "-c",
+                              "import sysconfig; print(sysconfig.get_path('purelib'))"],
+                             capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError) as exc:
+        raise SetupError("python venv", f"cannot find the site-packages of {_rel(venv)}: {exc}",
+                         f"remove {_rel(venv)} (rm -rf .venv) and run again") from None
+    return Path(out)
+
+
+def marvtools_pth(venv: Path = VENV) -> Path:
+    return site_packages(venv) / MARVTOOLS_PTH
+
+
+def pth_text(tools: Path = TOOLS) -> str:
+    return ("# marv's set-up (tools/marvtools/setup_env.py): the checkout's tools/ on sys.path\n"
+            f"{tools.resolve()}\n")
+
+
+def install_marvtools(venv: Path = VENV, py: Path | None = None, tools: Path = TOOLS) -> bool:
+    """Make marvtools importable in the venv (site-packages/marvtools.pth, see above).
+
+    Idempotent: False, and nothing written, when the file already names this tools/ folder.
+    After writing, the venv's interpreter (without PYTHONPATH) must import marvtools from
+    there, else SetupError.
+    """
+    pth = site_packages(venv, py) / MARVTOOLS_PTH
+    want = pth_text(tools)
+    try:
+        if pth.read_text() == want:
+            return False
+    except OSError:
+        pass
+    pth.write_text(want)
+    py = py or venv / "bin" / "python"
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MARV_ROOT")}
+    r = subprocess.run([str(py), "-c", "import marvtools; print(marvtools.__file__)"],
+                       capture_output=True, text=True, env=env, cwd="/")
+    expected = tools.resolve() / "marvtools" / "__init__.py"
+    if r.returncode != 0 or Path(r.stdout.strip()).resolve() != expected:
+        pth.unlink(missing_ok=True)   # so that the next start tries again
+        why = (r.stderr.strip().splitlines() or [r.stdout.strip()])[-1]
+        raise SetupError("python venv",
+                         f"marvtools is not importable from {_rel(tools)} in {_rel(venv)} after "
+                         f"writing {_rel(pth)}: {why}",
+                         f"remove {_rel(venv)} (rm -rf .venv) and run again")
+    return True
 
 
 # ---------------------------------------------------------------------------------------------

@@ -3,6 +3,11 @@
 Every run is the C program `marv_sim batch` (sim_host/src/sim_main.c): the plant and the real
 controller core in lockstep. Scenario files are validated by the C parser (one
 implementation of the contract); Python only reads them to count and name the cases.
+
+A sweep runs on this machine's cores (threads that each wait on one `marv_sim` process) or, with
+--dask ADDRESS, on a Dask cluster started with Dask's own commands (docs/dask.md): each task
+carries its case's JSON text and runs the worker host's own marv_sim (dask_run), after a
+preflight (dask_check_*) that turns a cluster unable to run marv's tasks into one message.
 """
 from __future__ import annotations
 
@@ -18,7 +23,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from marvtools import ROOT, build_dir
+from marvtools import ROOT, build_dir, progress as progress_bars
 
 RESULT_KEYS = ("name", "method", "jackknife", "jackknife_time_s", "max_abs_gamma_deg",
                "rms_cross_track_m", "final_cross_track_m", "progress_m", "sim_time_s",
@@ -36,6 +41,10 @@ class SimError(Exception):
     def __init__(self, message: str, code: int = 2) -> None:
         super().__init__(message)
         self.code = code
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # keeps the exit code when the error comes back pickled from a Dask worker
+        return (SimError, (str(self), self.code))
 
 
 def sim_binary(preset: str | None = None) -> Path:
@@ -93,16 +102,25 @@ def run_case(file: str, index: int, method: str | None, speed: float | None = No
     return res
 
 
-def split_cases(path: str | os.PathLike[str], folder: Path) -> list[str]:
-    """One file per case of a {"cases": [...]} file, so that each run's process parses its own
-    case only: from a 1000-case file the parse was a third of a 60-s run's time. The cases are
-    unchanged (a case holds all its keys, its seed included)."""
-    doc = json.loads(Path(path).read_text())
+def case_texts(path: str | os.PathLike[str]) -> list[str]:
+    """The JSON text of a file holding each case alone, case by case: {**rest, "cases": [case]}
+    for a {"cases": [...]} file (the cases unchanged: a case holds all its keys, its seed
+    included), the file's own text for a file of one scenario."""
+    text = Path(path).read_text()
+    doc = json.loads(text)
+    if not (isinstance(doc, dict) and "cases" in doc):
+        return [text]
     rest = {k: v for k, v in doc.items() if k != "cases"}
+    return [json.dumps({**rest, "cases": [case]}) for case in doc["cases"]]
+
+
+def split_cases(path: str | os.PathLike[str], folder: Path) -> list[str]:
+    """One file per case of a {"cases": [...]} file (case_texts), so that each run's process
+    parses its own case only: from a 1000-case file the parse was a third of a 60-s run's time."""
     out = []
-    for i, case in enumerate(doc["cases"]):
+    for i, text in enumerate(case_texts(path)):
         f = folder / f"case_{i:06d}.json"
-        f.write_text(json.dumps({**rest, "cases": [case]}))
+        f.write_text(text)
         out.append(str(f))
     return out
 
@@ -268,85 +286,280 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--shard", type=parse_shard, metavar="K/N",
                    help="run only the K-th of N slices (1-based), for batch schedulers")
     p.add_argument("--dask", metavar="ADDRESS",
-                   help="run the cases on an existing Dask cluster (scheduler address)")
+                   help="run the cases on a running Dask cluster: its scheduler's address, "
+                   "e.g. tcp://HOST:8786 (set-up: docs/dask.md)")
+    p.add_argument("--dask-timeout", type=float, default=DASK_TIMEOUT_S, metavar="S",
+                   help="with --dask: seconds to wait for the scheduler to answer and for a "
+                   f"first worker (default {DASK_TIMEOUT_S:g})")
     p.add_argument("--merge", nargs="+", metavar="SHARD.json",
                    help="combine the outputs of shards (instead of running) into --json OUT")
     p.add_argument("--json", metavar="OUT", help="write {\"cases\": [...], \"summary\": {...}}")
 
 
-class Progress:
-    """A one-line progress counter on stderr, only on a terminal."""
-
-    def __init__(self, total: int, label: str = "sweep") -> None:
-        self.total, self.label, self.done = total, label, 0
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.monotonic()
-
-    def step(self) -> None:
-        self.done += 1
-        if self.tty and (self.done == self.total or self.done % 10 == 0):
-            el = time.monotonic() - self.t0
-            print(f"\r[{self.label}] {self.done}/{self.total} runs, {el:.1f} s", end="",
-                  file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.tty:
-            print(file=sys.stderr)
-
-
 def run_sweep(file: str, methods: Sequence[str], *, speed: float | None = None,
               workers: int | None = None, shard: tuple[int, int] | None = None,
-              dask_address: str | None = None, progress: bool = True) -> list[dict[str, Any]]:
-    """Runs every selected case under every method; results sorted by (index, method)."""
+              dask_address: str | None = None, progress: bool = True,
+              dask_timeout: float | None = None,
+              dask_runs: dict[str, int] | None = None) -> list[dict[str, Any]]:
+    """Runs every selected case under every method; results sorted by (index, method).
+
+    progress: a bar on stderr when it is a terminal (marvtools.progress), else nothing.
+    With dask_address the runs go to that Dask cluster (dask_timeout: seconds for the scheduler
+    to answer and for a first worker); dask_runs, if given, is filled with the number of runs
+    each worker did (by its name, or its address when it has none).
+    """
     exe = sim_binary()
     check_file(file, exe)
     cases = load_cases(file)
     jobs = [(i, m) for i in shard_indices(len(cases), shard) for m in methods]
-    prog = Progress(len(jobs)) if progress else None
-    results: list[dict[str, Any]] = []
-    if dask_address:
-        from dask.distributed import Client  # type: ignore[import-not-found]
 
-        with Client(dask_address) as client:
-            futs = [client.submit(run_case, os.path.abspath(file), i, m, speed, str(exe),
-                                  pure=False) for i, m in jobs]
-            for fut in as_completed_dask(futs):
-                results.append(fut.result())
-                if prog:
-                    prog.step()
+    def new_bar() -> Any:
+        return (progress_bars.bar(total=len(jobs), desc="sweep", unit="run") if progress
+                else _NoProgress())
+
+    if dask_address:
+        results = _sweep_on_dask(dask_address, file, jobs, methods, speed, new_bar,
+                                 DASK_TIMEOUT_S if dask_timeout is None else dask_timeout,
+                                 dask_runs)
     else:
-        n = workers or os.cpu_count() or 1
-        # Threads only wait on child processes here: each run is its own `marv_sim` process,
-        # given a file with its case alone (split_cases) when the file has several
-        tmp = tempfile.TemporaryDirectory(prefix="marv-sweep-")
-        split = split_cases(file, Path(tmp.name)) if len(cases) > 1 else None
-        pool = ThreadPoolExecutor(max_workers=n)
-        try:
-            if split is not None:
-                futs = [pool.submit(_run_split, split[i], i, m, speed, str(exe)) for i, m in jobs]
-            else:
-                futs = [pool.submit(run_case, file, i, m, speed, str(exe)) for i, m in jobs]
-            for fut in as_completed(futs):
-                results.append(fut.result())
-                if prog:
-                    prog.step()
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)   # no new runs after a failure/Ctrl-C
-            tmp.cleanup()
-            raise
-        pool.shutdown(wait=True)
-        tmp.cleanup()
-    if prog:
-        prog.close()
+        results = _sweep_here(file, jobs, len(cases), speed, exe, new_bar, workers)
     order = {m: k for k, m in enumerate(methods)}
     results.sort(key=lambda r: (r["index"], order.get(r["method"], 99)))
     return results
 
 
-def as_completed_dask(futs: list[Any]) -> Iterable[Any]:
-    from dask.distributed import as_completed as dask_as_completed  # type: ignore[import-not-found]
+class _NoProgress:
+    """progress=False: no bar, whatever the terminal or MARV_PROGRESS say."""
 
-    return dask_as_completed(futs)
+    def update(self, k: int = 1) -> None:
+        pass
+
+    def __enter__(self) -> "_NoProgress":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        pass
+
+
+def _sweep_here(file: str, jobs: list[tuple[int, str]], n_cases: int, speed: float | None,
+                exe: Path, new_bar: Any, workers: int | None) -> list[dict[str, Any]]:
+    n = workers or os.cpu_count() or 1
+    results: list[dict[str, Any]] = []
+    # Threads only wait on child processes here: each run is its own `marv_sim` process,
+    # given a file with its case alone (split_cases) when the file has several
+    tmp = tempfile.TemporaryDirectory(prefix="marv-sweep-")
+    split = split_cases(file, Path(tmp.name)) if n_cases > 1 else None
+    pool = ThreadPoolExecutor(max_workers=n)
+    try:
+        if split is not None:
+            futs = [pool.submit(_run_split, split[i], i, m, speed, str(exe)) for i, m in jobs]
+        else:
+            futs = [pool.submit(run_case, file, i, m, speed, str(exe)) for i, m in jobs]
+        with new_bar() as bar:
+            for fut in as_completed(futs):
+                results.append(fut.result())
+                bar.update()
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)   # no new runs after a failure/Ctrl-C
+        tmp.cleanup()
+        raise
+    pool.shutdown(wait=True)
+    tmp.cleanup()
+    return results
+
+
+# --------------------------------------------------------------------------------------------
+# sweeps on a Dask cluster (docs/dask.md)
+#
+# The scheduler and every worker must import marvtools (the scheduler unpickles the task graph,
+# which names marvtools.simrun.dask_run): the set-up installs it into .venv, so a cluster
+# started with `.venv/bin/dask scheduler` / `.venv/bin/dask worker` of a set-up checkout has
+# it. A task carries its case's JSON text (not a path: the worker may be another host) and
+# runs the worker's own marv_sim (sim_binary() there: its checkout's build tree, or
+# $MARV_BUILD_DIR/sim_host/marv_sim when the worker was started with MARV_BUILD_DIR set).
+
+#: Default of --dask-timeout: seconds for the scheduler to answer, and for a first worker.
+DASK_TIMEOUT_S = 10.0
+
+DASK_DOC = "docs/dask.md"
+
+
+def dask_check_worker(methods: Sequence[str]) -> dict[str, Any]:
+    """Runs on each worker (the sweep's preflight, client.run): can it run marv's tasks?
+
+    Returns where it runs and "problem": None, or what stops it (no built marv_sim, a marv_sim
+    that does not run or lacks a method of the sweep)."""
+    import socket
+
+    info: dict[str, Any] = {"host": socket.gethostname(), "root": str(ROOT), "problem": None}
+    try:
+        exe = sim_binary()
+    except SimError:
+        exe = build_dir() / "sim_host" / "marv_sim"
+        env = os.environ.get("MARV_BUILD_DIR")
+        how = (f"the worker's MARV_BUILD_DIR is {env}: set it to a build folder" if env else
+               "run `tools/marv setup` or `tools/marv build` in that checkout, or start the "
+               "worker with MARV_BUILD_DIR set to a build folder")
+        info["problem"] = f"no built marv_sim on host {info['host']}: {exe} does not exist ({how})"
+        return info
+    info["marv_sim"] = str(exe)
+    try:
+        r = subprocess.run([str(exe), "methods"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        info["problem"] = f"{exe} on host {info['host']} does not run: {e}"
+        return info
+    if r.returncode != 0:
+        info["problem"] = (f"{exe} on host {info['host']} does not run (`marv_sim methods` "
+                           f"exited {r.returncode}: {r.stderr.strip()[:200]})")
+        return info
+    known = {ln.split("\t", 1)[0] for ln in r.stdout.splitlines() if ln.strip()}
+    missing = [m for m in methods if m not in known]
+    if missing:
+        info["problem"] = (f"{exe} on host {info['host']} lacks method(s) "
+                           f"{', '.join(missing)} (a build of another version? update and "
+                           "rebuild that checkout)")
+    return info
+
+
+def dask_check_scheduler() -> dict[str, Any]:
+    """Runs on the scheduler (client.run_on_scheduler): that it runs at all shows marvtools is
+    importable there."""
+    import socket
+
+    return {"host": socket.gethostname(), "root": str(ROOT)}
+
+
+def dask_run(case_text: str, index: int, method: str | None,
+             speed: float | None) -> tuple[dict[str, Any], str]:
+    """One run on a Dask worker: its case's JSON text into a temporary file, the worker's own
+    marv_sim on it. Returns (the result, with the case's index in the whole file; the worker's
+    name, or its address)."""
+    exe = sim_binary()
+    with tempfile.TemporaryDirectory(prefix="marv-task-") as d:
+        f = Path(d) / "case.json"
+        f.write_text(case_text)
+        res = run_case(str(f), 0, method, speed, str(exe))
+    res["index"] = index
+    try:
+        from distributed import get_worker  # type: ignore[import-not-found]
+
+        w = get_worker()
+        who = str(w.name) if w.name is not None else str(w.address)
+    except (ImportError, ValueError):
+        who = "?"
+    return res, who
+
+
+def _remote_error(e: BaseException) -> str:
+    """One line for an error that came back from the cluster."""
+    import re
+
+    missing = re.search(r"No module named '[^']+'", str(e))
+    if missing:
+        return missing.group(0)
+    lines = str(e).strip().splitlines()
+    para = lines[:lines.index("")] if "" in lines else lines      # its first paragraph
+    first = " ".join(ln.strip() for ln in para)[:300]
+    if type(e) is Exception and first:    # client.run's wrapper of a remote error: its repr
+        return first
+    return f"{type(e).__name__}: {first}".rstrip(": ")
+
+
+def _not_importable(e: BaseException) -> bool:
+    t = str(e)
+    return (isinstance(e, ImportError) or "ModuleNotFoundError" in t or
+            "No module named" in t or "deserializ" in t)
+
+
+def _dask_preflight(client: Any, address: str, methods: Sequence[str]) -> None:
+    """Raises SimError (exit 2) with every problem found, unless the scheduler and all workers
+    can run marv's tasks."""
+    problems: list[str] = []
+    try:
+        client.run_on_scheduler(dask_check_scheduler)
+    except Exception as e:   # noqa: BLE001  (whatever came back: it cannot run our code)
+        if _not_importable(e):
+            problems.append("the scheduler cannot import marvtools "
+                            f"({_remote_error(e)}): start it with `.venv/bin/dask scheduler` "
+                            "of a checkout where `tools/marv setup` has run")
+        else:
+            problems.append(f"the scheduler cannot run marv's code ({_remote_error(e)})")
+    info = client.scheduler_info()
+    names = {addr: (str(w.get("name")) if w.get("name") not in (None, "") else addr)
+             for addr, w in info.get("workers", {}).items()}
+    answers = client.run(dask_check_worker, list(methods), on_error="return")
+    for addr in sorted(answers):
+        a = answers[addr]
+        name = names.get(addr, addr)
+        label = f"worker {name}" + (f" ({addr})" if name != addr else "")
+        if isinstance(a, BaseException):
+            if _not_importable(a):
+                problems.append(f"{label} cannot import marvtools ({_remote_error(a)}): start it "
+                                "with `.venv/bin/dask worker ADDRESS` of a checkout where "
+                                "`tools/marv setup` has run")
+            else:
+                problems.append(f"{label} cannot run marv's code ({_remote_error(a)})")
+        elif isinstance(a, dict) and a.get("problem"):
+            problems.append(f"{label}: {a['problem']}")
+    if problems:
+        raise SimError(f"the Dask cluster at {address} cannot run marv's tasks:\n  "
+                       + "\n  ".join(problems) + f"\n(what each host needs: {DASK_DOC})", 2)
+
+
+def _sweep_on_dask(address: str, file: str, jobs: list[tuple[int, str]], methods: Sequence[str],
+                   speed: float | None, new_bar: Any, timeout: float,
+                   runs_per_worker: dict[str, int] | None) -> list[dict[str, Any]]:
+    try:
+        from dask.distributed import Client  # type: ignore[import-not-found]
+        from distributed import as_completed as dask_as_completed  # type: ignore[import-not-found]
+    except ImportError as e:
+        raise SimError(f"--dask needs the Python package dask[distributed] ({e}): run "
+                       "`tools/marv setup`", 2) from None
+    texts = case_texts(file)
+    try:
+        client = Client(address, timeout=timeout)
+    except (ValueError, TypeError) as e:
+        raise SimError(f"--dask {address}: not a Dask scheduler address ({_remote_error(e)}); "
+                       "expected tcp://HOST:PORT, as `dask scheduler` prints it", 2) from None
+    except (OSError, TimeoutError) as e:
+        raise SimError(f"--dask {address}: no Dask scheduler answers there within {timeout:g} s "
+                       f"({_remote_error(e)}); start one with `.venv/bin/dask scheduler` "
+                       f"(see {DASK_DOC}) and check the address and port", 2) from None
+    results: list[dict[str, Any]] = []
+    with client:
+        try:
+            client.wait_for_workers(1, timeout=timeout)
+        except (TimeoutError, OSError) as e:
+            raise SimError(f"--dask {address}: the scheduler has no workers (none joined within "
+                           f"{timeout:g} s); start them with `.venv/bin/dask worker {address}` "
+                           f"(see {DASK_DOC})", 2) from None
+        _dask_preflight(client, address, methods)
+        futs = [client.submit(dask_run, texts[i], i, m, speed, pure=False) for i, m in jobs]
+        try:
+            with new_bar() as bar:     # only now: no bar before an error of the checks above
+                for fut in dask_as_completed(futs):
+                    res, who = fut.result()
+                    results.append(res)
+                    if runs_per_worker is not None:
+                        runs_per_worker[who] = runs_per_worker.get(who, 0) + 1
+                    bar.update()
+        except SimError:
+            raise
+        except Exception as e:  # noqa: BLE001  (mapped below, or re-raised)
+            from distributed import CancelledError, KilledWorker  # type: ignore[import-not-found]
+            from distributed.comm.core import CommClosedError  # type: ignore[import-not-found]
+
+            if _not_importable(e):
+                raise SimError(f"a run failed on the Dask cluster at {address}: the scheduler "
+                               "or a worker could not load marv's task, most likely a worker "
+                               "without marvtools that joined after the check "
+                               f"({_remote_error(e)}); see {DASK_DOC}", 2) from None
+            if isinstance(e, (KilledWorker, CancelledError, CommClosedError, OSError,
+                              TimeoutError)):
+                raise SimError(f"the Dask cluster at {address} lost runs ({_remote_error(e)}): "
+                               "did a worker or the scheduler stop?", 2) from None
+            raise
+    return results
 
 
 def merge_outputs(files: Sequence[str]) -> list[dict[str, Any]]:
@@ -383,11 +596,18 @@ def sweep_main(args: argparse.Namespace) -> int:
                 raise SimError("--methods: no method given", 2)
             if args.workers is not None and args.workers < 1:
                 raise SimError("--workers must be >= 1", 2)
+            if args.dask_timeout <= 0:
+                raise SimError("--dask-timeout must be > 0", 2)
             t0 = time.monotonic()
+            per_worker: dict[str, int] = {}
             results = run_sweep(args.cases, methods, speed=args.speed, workers=args.workers,
-                                shard=args.shard, dask_address=args.dask)
+                                shard=args.shard, dask_address=args.dask,
+                                dask_timeout=args.dask_timeout, dask_runs=per_worker)
             wall = time.monotonic() - t0
             print(f"[sweep] {len(results)} runs in {wall:.1f} s")
+            if args.dask:
+                print(f"[sweep] on the Dask cluster {args.dask}: runs per worker: "
+                      + ", ".join(f"{w} {n}" for w, n in sorted(per_worker.items())))
     except SimError as e:
         print(f"tools/marv sweep: {e}", file=sys.stderr)
         return e.code
