@@ -1,4 +1,4 @@
-"""marvtools.browser / `tools/marv browser-check`: pages opened in a real headless Chromium.
+"""marvtools.browser / `tools/marv browse`: pages opened in a real headless Chromium.
 
 The demo's report is checked in tests/python/test_demo.py with the same function; here the
 checker itself is shown to tell a loaded image from a missing or corrupt one, and a real report
@@ -56,14 +56,14 @@ def test_command_exit_codes(tmp_path):
     _png(tmp_path / "ok.png")
     (tmp_path / "good.html").write_text('<title>g</title><img src="ok.png">')
     (tmp_path / "bad.html").write_text('<title>b</title><img src="nope.png">')
-    r = run_tool("browser-check", str(tmp_path / "good.html"), "--screenshot",
+    r = run_tool("browse", str(tmp_path / "good.html"), "--screenshot",
                  str(tmp_path / "g.png"))
     assert r.returncode == 0, r.stderr
     assert "1/1 images loaded" in r.stdout and (tmp_path / "g.png").stat().st_size > 1000
-    r = run_tool("browser-check", str(tmp_path / "bad.html"))
+    r = run_tool("browse", str(tmp_path / "bad.html"))
     assert r.returncode == 1
     assert "0/1 images loaded" in r.stdout and "NOT loaded: nope.png" in r.stdout
-    r = run_tool("browser-check", str(tmp_path / "absent.html"))
+    r = run_tool("browse", str(tmp_path / "absent.html"))
     assert r.returncode == 2
     assert "absent.html: no such file" in r.stderr and "Traceback" not in r.stderr
 

@@ -1,5 +1,5 @@
 """A page checked the way a person sees it: headless Chromium opens it, says which images
-loaded, and takes a screenshot. `tools/marv browser-check PAGE.html [--screenshot PNG]`.
+loaded, and takes a screenshot. `tools/marv browse PAGE.html [--screenshot PNG]`.
 
 Standard library only. Chromium (Debian `chromium`, installed by the set-up) is driven over
 the Chrome DevTools Protocol on `--remote-debugging-pipe`: commands are JSON objects, each
@@ -292,12 +292,12 @@ def check_page(page: str | Path, screenshot: str | Path | None = None, *, width:
 
 
 def main(args: argparse.Namespace) -> int:
-    """`tools/marv browser-check PAGE.html [--screenshot PNG]`."""
+    """`tools/marv browse PAGE.html [--screenshot PNG]`."""
     try:
         check = check_page(args.page, args.screenshot, width=args.width, height=args.height,
                            timeout=args.timeout)
     except BrowserError as exc:
-        print(f"tools/marv browser-check: error: {exc}", file=sys.stderr)
+        print(f"tools/marv browse: error: {exc}", file=sys.stderr)
         return 2
     print(f"{args.page}: {check.summary()}")
     if check.screenshot:

@@ -192,7 +192,7 @@ COMMANDS: tuple[Command, ...] = (
             "the runs in DIR (figures of DIR/*.lcmlog are made when missing).",
             handler="marvtools.report:main", needs_env=True,
             add_arguments=inspect_args.args_report),
-    Command("browser-check", "open an HTML page in headless Chromium: images, screenshot",
+    Command("browse", "open a page in headless Chromium: images loaded, screenshot",
             "Open PAGE.html in headless Chromium (as a person would see it): report how many\n"
             "images loaded (naturalWidth > 0) and save a screenshot with --screenshot.\n"
             "Exit 0: every image loaded; 1: some did not; 2: no browser, no page.",
