@@ -39,7 +39,8 @@ from marvtools import ROOT, VENV, build_dir, venv_python
 #: package, venv for .venv, Xvfb (+ xauth for xvfb-run) for headless lcm-spy, and qemu-system-x86
 #: + busybox-static for the KVM guest of marvtools.guest (vcan where UML cannot run), and
 #: Chromium (+ a font, as apt runs without recommends) for the headless-browser check of the
-#: reports (marvtools.browser).
+#: reports (marvtools.browser); clang with its libFuzzer/sanitizer runtimes, cppcheck (MISRA
+#: addon), clang-tidy and valgrind for the reliability checks of the suite (tests/fuzz, ...).
 DEBIAN_PACKAGES: tuple[str, ...] = (
     "build-essential", "cmake", "ninja-build", "pkg-config", "check",
     "can-utils", "iproute2", "user-mode-linux", "qemu-system-x86", "busybox-static",
@@ -47,6 +48,7 @@ DEBIAN_PACKAGES: tuple[str, ...] = (
     "gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "qemu-system-arm",
     "libglib2.0-dev", "python3-venv", "xvfb", "xauth",
     "chromium", "fonts-dejavu-core",
+    "clang", "libclang-rt-14-dev", "cppcheck", "clang-tidy", "valgrind",
 )
 #: Installed only when there is no `javac` (the Java bindings of the LCM types need one).
 JDK_PACKAGE = "default-jdk-headless"
