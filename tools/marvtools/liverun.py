@@ -355,6 +355,19 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         _stop(log_p, signal.SIGINT, 3.0)
 
 
+def _check_method(method: str) -> None:
+    """An unknown --method is a usage error before any program starts (`marv_sim methods`
+    lists the methods this build has)."""
+    sim = build_dir() / "sim_host" / "marv_sim"
+    try:
+        r = subprocess.run([str(sim), "methods"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired):
+        return                            # _programs() reports a missing build
+    known = [ln.split("\t", 1)[0] for ln in r.stdout.splitlines() if ln.strip()]
+    if r.returncode == 0 and known and method not in known:
+        raise RunError(f"--method: unknown method '{method}' (one of: {' '.join(known)})", 2)
+
+
 def _scenario_duration(scenario: str) -> float:
     """The run's length for the progress bar (0: unknown; the simulator checks the file)."""
     try:
@@ -397,6 +410,8 @@ def main(args: argparse.Namespace) -> int:
             simrun.check_file(scenario)   # the C parser's message, before anything starts
         except simrun.SimError as e:
             raise RunError(str(e), e.code) from e
+        if args.method:
+            _check_method(args.method)
         controller = getattr(args, "controller", "linux") or "linux"
         if controller != "linux":
             if args.bus not in ("auto", "pty"):

@@ -568,6 +568,9 @@ def merge_outputs(files: Sequence[str]) -> list[dict[str, Any]]:
     for f in files:
         try:
             doc = json.loads(Path(f).read_text())
+        except UnicodeDecodeError as e:
+            raise SimError(f"--merge: {f} is not a sweep output (not UTF-8 text: byte "
+                           f"{e.start} is 0x{e.object[e.start]:02x})", 2) from e
         except (OSError, json.JSONDecodeError) as e:
             raise SimError(f"--merge: cannot read {f}: {e}", 2) from e
         if not isinstance(doc, dict) or not isinstance(doc.get("cases"), list):

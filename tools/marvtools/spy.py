@@ -695,11 +695,34 @@ def launch(log: Path | None, url: str | None, no_build: bool) -> int:
     return rc
 
 
+def _check_log(log: Path) -> None:
+    """A log to play must be a whole LCM log: a missing, unreadable or truncated one is a
+    usage error (exit 2) before any window opens."""
+    from marvtools import logread
+
+    if not log.is_file():
+        raise SpyUsageError(f"{log}: no such file")
+    try:
+        data = log.read_bytes()
+    except OSError as exc:
+        raise SpyUsageError(f"{log}: cannot read: {exc.strerror}") from None
+    scanned, end, problem = logread.scan_events(data)
+    if not scanned:
+        raise SpyUsageError(f"{log}: not an LCM log: no complete event in its {len(data)} "
+                            f"bytes ({problem})")
+    if problem:
+        raise SpyUsageError(f"{log}: truncated or corrupt log: {problem}; {len(scanned)} good "
+                            f"events (bytes 0..{end} of {len(data)}); lcm-logplayer-gui would "
+                            "stop at the damage")
+
+
 def main(args: argparse.Namespace) -> int:
     """`tools/marv spy`."""
-    if args.check:
-        return run_check(no_build=args.no_build)
     try:
+        if args.log:
+            _check_log(Path(args.log))
+        if args.check:
+            return run_check(no_build=args.no_build)
         if args.screenshot:
             png = take_screenshot(Path(args.screenshot), Path(args.log) if args.log else None,
                                   no_build=args.no_build)
