@@ -1,4 +1,5 @@
-# marv_mission: the robot-side mission loader (host library, C99, malloc/stdio) and the
+# marv_mission: the robot-side mission loader (host library, C99, stdio, no heap: every
+# allocation from the caller's arena, marv_mission/arena.h) and the
 # generator marv_mission_gen (mission file -> a C source with a const marv_mission_params).
 # It does not depend on sim_host: the robot's programs link it instead of the simulator.
 #
@@ -35,20 +36,19 @@ if(NOT TARGET marv_core)
   target_link_libraries(marv_core PUBLIC m)
 endif()
 
-add_library(marv_mission STATIC src/json.c src/io.c src/mission.c)
+add_library(marv_mission STATIC src/arena.c src/json.c src/io.c src/mission.c)
 target_include_directories(marv_mission PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(marv_mission PUBLIC marv_core m)
 set_target_properties(marv_mission PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
                                               C_EXTENSIONS OFF)
-marv_host_warnings(marv_mission)
-target_compile_options(marv_mission PRIVATE -Wconversion)
+# the firmware's rules (C99, the strict warning set, -Werror): it is firmware/ code, no heap
+marv_strict_warnings(marv_mission)
 
 add_executable(marv_mission_gen src/gen_main.c)
 target_link_libraries(marv_mission_gen PRIVATE marv_mission)
 set_target_properties(marv_mission_gen PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
                                                   C_EXTENSIONS OFF)
-marv_host_warnings(marv_mission_gen)
-target_compile_options(marv_mission_gen PRIVATE -Wconversion)
+marv_strict_warnings(marv_mission_gen)
 
 if(MARV_MISSION_STANDALONE)
   install(TARGETS marv_mission_gen RUNTIME DESTINATION bin)

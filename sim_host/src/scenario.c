@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "marv_mission/arena.h"
 #include "marv_mission/io.h"
 #include "marv_mission/json.h"
 
@@ -182,7 +183,20 @@ int marv_sim_scenario_validate(const marv_sim_scenario *sc, const char *prefix, 
 }
 
 /* ------------------------------------------------------------------------------------------ */
-/* Top level                                                                                  */
+/* Top level: the mission loader's document level (firmware/mission, no heap) in an arena of  */
+/* the simulator's own. sim_host is no firmware: the arena is malloc'ed here, sized from the   */
+/* text and doubled while the parser says it is too small (up to ARENA_MAX), then the cases    */
+/* are copied out and the arena freed.                                                         */
+
+/* A first try: a sweep's cases file needs about 8.4 bytes of parser memory per byte of text
+ * (the tree, 4.7, and the cases, 1,176 bytes each for 325 bytes of text); the densest JSON
+ * 24 ("[0,0,...]"): one more try. */
+#define ARENA_PER_BYTE 16u
+#define ARENA_BASE ((size_t)64u * 1024u)
+/* the most the simulator gives the parser: more is "too large: needs more than N bytes" */
+#define ARENA_MAX ((size_t)1u << 30)
+/* the biggest file read (the file's text is read into an arena of its own first) */
+#define FILE_MAX ((size_t)64u * 1024u * 1024u)
 
 void marv_sim_scenario_set_free(marv_sim_scenario_set *set)
 {
@@ -209,42 +223,88 @@ static const char *name_of(const void *p)
     return ((const marv_sim_scenario *)p)->mission.name;
 }
 
+static int out_of_memory(const char *source, char *err, size_t errlen)
+{
+    if (err != NULL && errlen > 0) {
+        snprintf(err, errlen, "scenario error: %s%sout of memory", source != NULL ? source : "",
+                 source != NULL ? ": " : "");
+    }
+    return MARV_SIM_SCENARIO_E_NOMEM;
+}
+
 int marv_sim_scenario_parse(const char *text, size_t len, const char *source,
                             marv_sim_scenario_set *out, char *err, size_t errlen)
 {
-    void *cases = NULL;
-    size_t count = 0;
-    int rc;
+    size_t cap;
     if (out == NULL) {
         if (err != NULL && errlen > 0) {
             snprintf(err, errlen, "scenario error: (top level): NULL output");
         }
         return MARV_SIM_SCENARIO_E_INVALID;
     }
-    rc = marv_mission_parse_document(text, len, source, sizeof(marv_sim_scenario), parse_one,
-                                     name_of, &cases, &count, err, errlen);
-    out->cases = (marv_sim_scenario *)cases;
-    out->count = count;
-    return rc;
+    out->cases = NULL;
+    out->count = 0;
+    cap = len < (ARENA_MAX - ARENA_BASE) / ARENA_PER_BYTE ? ARENA_BASE + ARENA_PER_BYTE * len
+                                                           : ARENA_MAX;
+    for (;;) {
+        marv_arena arena;
+        void *cases = NULL;
+        size_t count = 0;
+        int rc;
+        void *mem = malloc(cap);
+        if (mem == NULL) {
+            return out_of_memory(source, err, errlen);
+        }
+        marv_arena_init(&arena, mem, cap);
+        rc = marv_mission_parse_document(text, len, source, &arena, sizeof(marv_sim_scenario),
+                                         parse_one, name_of, &cases, &count, err, errlen);
+        if (rc == 0) {
+            out->cases = (marv_sim_scenario *)malloc(count * sizeof(marv_sim_scenario));
+            if (out->cases == NULL) {
+                free(mem);
+                return out_of_memory(source, err, errlen);
+            }
+            memcpy(out->cases, cases, count * sizeof(marv_sim_scenario));
+            out->count = count;
+        }
+        free(mem);
+        if (rc != MARV_SIM_SCENARIO_E_NOMEM || cap >= ARENA_MAX) {
+            return rc;
+        }
+        cap = cap > ARENA_MAX / 2u ? ARENA_MAX : 2u * cap;
+    }
 }
 
 int marv_sim_scenario_load_file(const char *filename, marv_sim_scenario_set *out, char *err,
                                 size_t errlen)
 {
-    char *text = NULL;
-    size_t len = 0;
-    int rc;
+    size_t cap = (size_t)1u << 20;
     if (out != NULL) {
         out->cases = NULL;
         out->count = 0;
     }
-    rc = marv_mission_read_file(filename, &text, &len, err, errlen);
-    if (rc != 0) {
-        return rc;
+    for (;;) {
+        marv_arena arena;
+        char *text = NULL;
+        size_t len = 0;
+        int rc;
+        void *mem = malloc(cap);
+        if (mem == NULL) {
+            return out_of_memory(filename, err, errlen);
+        }
+        marv_arena_init(&arena, mem, cap);
+        rc = marv_mission_read_file(filename, &arena, &text, &len, err, errlen);
+        if (rc == 0) {
+            rc = marv_sim_scenario_parse(text, len, filename, out, err, errlen);
+            free(mem);
+            return rc;
+        }
+        free(mem);
+        if (rc != MARV_SIM_SCENARIO_E_NOMEM || cap > FILE_MAX) {
+            return rc; /* cannot open, or bigger than FILE_MAX: "file too large (> N bytes)" */
+        }
+        cap = cap > FILE_MAX / 4u ? FILE_MAX + 1u : 4u * cap; /* the text and its NUL */
     }
-    rc = marv_sim_scenario_parse(text, len, filename, out, err, errlen);
-    free(text);
-    return rc;
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -282,13 +342,19 @@ static void write_sim_keys(const void *ctx, marv_mission_writer *w, marv_mission
 char *marv_sim_scenario_to_json(const marv_sim_scenario *sc)
 {
     marv_mission_json_options o;
+    char *buf;
     if (sc == NULL) {
         return NULL;
     }
     o.hook = write_sim_keys;
     o.ctx = sc;
     o.implied_jackknife_deg = sc->jackknife_deg;
-    return marv_mission_to_json(&sc->mission, &o);
+    buf = (char *)malloc(MARV_MISSION_JSON_MAX);
+    if (buf != NULL && marv_mission_to_json(&sc->mission, &o, buf, MARV_MISSION_JSON_MAX) < 0) {
+        free(buf);
+        buf = NULL;
+    }
+    return buf;
 }
 
 int marv_sim_scenario_describe(const marv_sim_scenario *sc, char *buf, size_t n)

@@ -59,3 +59,30 @@ add_test(NAME unit.mission_standalone
     --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/standalone
     --expect ${MARV_GEN_DIR}/mission_paper_a_perp.c)
 set_tests_properties(unit.mission_standalone PROPERTIES LABELS "unit" TIMEOUT 300)
+
+# The rule of firmware/ (no heap): no object of the firmware libraries or of the firmware
+# programs built here references malloc/calloc/realloc/free (nm -u), and no source under
+# firmware/ calls them outside comments (also the Cortex-M port, which is not built here).
+find_program(MARV_NO_HEAP_NM NAMES nm)
+if(MARV_NO_HEAP_NM)
+  set(MARV_NO_HEAP_FILES $<TARGET_FILE:marv_core> $<TARGET_FILE:marv_mission>
+                         $<TARGET_OBJECTS:marv_mission_gen>)
+  foreach(t marv_core_c11 marv_core_c99)
+    if(TARGET ${t})
+      list(APPEND MARV_NO_HEAP_FILES $<TARGET_OBJECTS:${t}>)
+    endif()
+  endforeach()
+  if(TARGET marv_linux_port)
+    list(APPEND MARV_NO_HEAP_FILES $<TARGET_FILE:marv_linux_port>)
+  endif()
+  foreach(t marv_controller marv_codec)
+    if(TARGET ${t})
+      list(APPEND MARV_NO_HEAP_FILES $<TARGET_OBJECTS:${t}>)
+    endif()
+  endforeach()
+  add_test(NAME unit.firmware_no_heap
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/no_heap_check.sh ${MARV_NO_HEAP_NM} ${CMAKE_C_COMPILER}
+            ${PROJECT_SOURCE_DIR}/firmware ${MARV_NO_HEAP_FILES}
+    COMMAND_EXPAND_LISTS)
+  set_tests_properties(unit.firmware_no_heap PROPERTIES LABELS "unit")
+endif()

@@ -13,6 +13,16 @@
 
 #define PI 3.14159265358979323846
 
+/* The loader's memory in these tests: as the robot's programs give it (MARV_MISSION_ARENA_BYTES),
+ * emptied for each use. */
+static marv_arena *fresh_arena(void)
+{
+    static unsigned char mem[MARV_MISSION_ARENA_BYTES];
+    static marv_arena arena;
+    marv_arena_init(&arena, mem, sizeof(mem));
+    return &arena;
+}
+
 extern const marv_mission_params mission_paper_a_perp;
 extern const marv_mission_params mission_polyline;
 
@@ -95,7 +105,7 @@ static void loaded(const char *file, marv_mission_params *p)
     marv_mission m;
     char path[1024], err[512];
     snprintf(path, sizeof(path), "%s/scenarios/%s", MARV_SOURCE_DIR, file);
-    ck_assert_msg(marv_mission_load_file(path, NULL, &m, err, sizeof(err)) == 0, "%s", err);
+    ck_assert_msg(marv_mission_load_file(path, NULL, fresh_arena(), &m, err, sizeof(err)) == 0, "%s", err);
     memset(p, 0, sizeof(*p));
     ck_assert_int_eq(marv_mission_to_params(&m, p), 0);
 }
@@ -275,6 +285,59 @@ START_TEST(test_bad_missions_exit_2)
 }
 END_TEST
 
+/* Files too big for the generator's fixed memory (MARV_MISSION_ARENA_BYTES): exit 2 with the
+ * limit named, no output; --memory reports the high-water mark. */
+START_TEST(test_too_big_exits_2)
+{
+    char path[600], outc[700], args[2048], out[4096], want[1024];
+    FILE *f;
+    size_t i;
+    snprintf(outc, sizeof(outc), "%s/gen_big.c", MARV_TEST_TMPDIR);
+    remove(outc);
+    /* a file bigger than the whole arena */
+    snprintf(path, sizeof(path), "%s/gen_big.json", MARV_TEST_TMPDIR);
+    f = fopen(path, "wb");
+    ck_assert_ptr_nonnull(f);
+    for (i = 0; i < MARV_MISSION_ARENA_BYTES / 64u + 1u; ++i) {
+        fputs("                                                               \n", f);
+    }
+    fputs(GOOD "}", f);
+    fclose(f);
+    snprintf(args, sizeof(args), "'%s' --out '%s'", path, outc);
+    ck_assert_int_eq(gen(args, out, sizeof(out)), 2);
+    snprintf(want, sizeof(want), "%s: file too large (> %lu bytes)", path,
+             (unsigned long)(MARV_MISSION_ARENA_BYTES - 1u));
+    ck_assert_msg(strstr(out, want) != NULL, "'%s' not in: %s", want, out);
+    ck_assert(!exists(outc));
+    /* a file that fits, with a tree that does not: 1.5 MB of "[0,0,...]" */
+    f = fopen(path, "wb");
+    ck_assert_ptr_nonnull(f);
+    fputs("[0", f);
+    for (i = 0; i < 750000u; ++i) {
+        fputs(",0", f);
+    }
+    fputs("]", f);
+    fclose(f);
+    ck_assert_int_eq(gen(args, out, sizeof(out)), 2);
+    snprintf(want, sizeof(want),
+             "scenario error: %s: too large: needs more than %lu bytes of parser memory", path,
+             (unsigned long)MARV_MISSION_ARENA_BYTES);
+    ck_assert_msg(strstr(out, want) != NULL, "'%s' not in: %s", want, out);
+    ck_assert(!exists(outc));
+    remove(path);
+    /* --memory: how much a file needed */
+    write_file("gen_mem.json", GOOD "}", path, sizeof(path));
+    snprintf(args, sizeof(args), "'%s' --out '%s' --memory", path, outc);
+    ck_assert_int_eq(gen(args, out, sizeof(out)), 0);
+    snprintf(want, sizeof(want), "loader memory: high-water ");
+    ck_assert_msg(strstr(out, want) != NULL, "'%s' not in: %s", want, out);
+    snprintf(want, sizeof(want), " of %lu bytes", (unsigned long)MARV_MISSION_ARENA_BYTES);
+    ck_assert_msg(strstr(out, want) != NULL, "'%s' not in: %s", want, out);
+    remove(outc);
+    remove(path);
+}
+END_TEST
+
 static Suite *suite(void)
 {
     Suite *s = suite_create("mission_gen");
@@ -284,6 +347,7 @@ static Suite *suite(void)
     tcase_add_test(tc, test_generated_values);
     tcase_add_test(tc, test_generated_mission_drives_the_core);
     tcase_add_test(tc, test_bad_missions_exit_2);
+    tcase_add_test(tc, test_too_big_exits_2);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -1,7 +1,8 @@
 /* The robot-side mission loader: mission and scenario files (the simulator-only keys skipped,
  * unknown keys rejected by name), case selection, the conversion to the core's params (units
  * converted by hand here), the method override, the mission's canonical JSON, the core's own
- * checks. */
+ * checks; the loader's memory (the caller's arena: a 1000-case file within the documented
+ * size, clean errors when too small, at every size). */
 #include <check.h>
 #include <math.h>
 #include <stdio.h>
@@ -11,6 +12,16 @@
 #include "marv_mission/mission.h"
 
 #define PI 3.14159265358979323846
+
+/* The loader's memory in these tests: as the robot's programs give it (MARV_MISSION_ARENA_BYTES),
+ * emptied for each use. */
+static marv_arena *fresh_arena(void)
+{
+    static unsigned char mem[MARV_MISSION_ARENA_BYTES];
+    static marv_arena arena;
+    marv_arena_init(&arena, mem, sizeof(mem));
+    return &arena;
+}
 
 static const char *MINIMAL =
     "{\"name\":\"m\",\"path\":{\"type\":\"circle\",\"r_m\":2},\"speed_mps\":-0.3,"
@@ -36,11 +47,10 @@ static void write_file(const char *name, const char *text, char *path, size_t n)
 static int parse1(const char *text, marv_mission *m, char *err, size_t n)
 {
     marv_mission_set set;
-    int rc = marv_mission_parse(text, strlen(text), NULL, &set, err, n);
+    int rc = marv_mission_parse(text, strlen(text), NULL, fresh_arena(), &set, err, n);
     if (rc == 0) {
         ck_assert_uint_ge(set.count, 1);
         *m = set.cases[0];
-        marv_mission_set_free(&set);
     } else {
         ck_assert_ptr_null(set.cases);
     }
@@ -64,7 +74,7 @@ START_TEST(test_loads_a_scenario_file)
     marv_mission m;
     char path[1024], err[512];
     snprintf(path, sizeof(path), "%s/scenarios/paper_a_perp.json", MARV_SOURCE_DIR);
-    ck_assert_msg(marv_mission_load_file(path, NULL, &m, err, sizeof(err)) == 0, "%s", err);
+    ck_assert_msg(marv_mission_load_file(path, NULL, fresh_arena(), &m, err, sizeof(err)) == 0, "%s", err);
     ck_assert_str_eq(m.name, "paper_a_perp");
     ck_assert_int_eq(m.path.type, MARV_PATH_LEMNISCATE);
     ck_assert_double_eq(m.path.a_m, 2.0);
@@ -143,34 +153,34 @@ START_TEST(test_case_selection)
     char path[512], err[512], want[768];
     marv_mission m;
     write_file("loader_cases.json", text, path, sizeof(path));
-    ck_assert_int_eq(marv_mission_load_file(path, NULL, &m, err, sizeof(err)), 0);
+    ck_assert_int_eq(marv_mission_load_file(path, NULL, fresh_arena(), &m, err, sizeof(err)), 0);
     ck_assert_str_eq(m.name, "a");
-    ck_assert_int_eq(marv_mission_load_file(path, "b", &m, err, sizeof(err)), 0);
+    ck_assert_int_eq(marv_mission_load_file(path, "b", fresh_arena(), &m, err, sizeof(err)), 0);
     ck_assert_str_eq(m.name, "b");
     ck_assert_int_eq(m.drive, MARV_DRIVE_REVERSE);
     ck_assert_double_eq(m.speed_mps, 0.3);
-    ck_assert_int_eq(marv_mission_load_file(path, "zz", &m, err, sizeof(err)),
+    ck_assert_int_eq(marv_mission_load_file(path, "zz", fresh_arena(), &m, err, sizeof(err)),
                      MARV_MISSION_E_NO_CASE);
     snprintf(want, sizeof(want), "scenario error: %s: no case 'zz' (cases: a, b)", path);
     ck_assert_str_eq(err, want);
     remove(path);
-    ck_assert_int_eq(marv_mission_load_file("/nonexistent/m.json", NULL, &m, err, sizeof(err)),
+    ck_assert_int_eq(marv_mission_load_file("/nonexistent/m.json", NULL, fresh_arena(), &m, err, sizeof(err)),
                      MARV_MISSION_E_IO);
     ck_assert_str_eq(err, "scenario error: /nonexistent/m.json: cannot open: No such file or "
                           "directory");
     write_file("loader_bad.json", "{\"name\":\"x\",,}", path, sizeof(path));
-    ck_assert_int_eq(marv_mission_load_file(path, NULL, &m, err, sizeof(err)),
+    ck_assert_int_eq(marv_mission_load_file(path, NULL, fresh_arena(), &m, err, sizeof(err)),
                      MARV_MISSION_E_SYNTAX);
     remove(path);
     write_file("loader_dup.json", with(",\"duration_s\":-1"), path, sizeof(path));
-    ck_assert_int_eq(marv_mission_load_file(path, NULL, &m, err, sizeof(err)),
+    ck_assert_int_eq(marv_mission_load_file(path, NULL, fresh_arena(), &m, err, sizeof(err)),
                      MARV_MISSION_E_SYNTAX); /* duplicate key duration_s */
     remove(path);
     write_file("loader_invalid.json",
                "{\"name\":\"m\",\"path\":{\"type\":\"circle\",\"r_m\":2},\"speed_mps\":-0.3,"
                "\"duration_s\":-1,\"initial\":{\"x_m\":2,\"y_m\":0,\"heading_deg\":-90}}",
                path, sizeof(path));
-    ck_assert_int_eq(marv_mission_load_file(path, NULL, &m, err, sizeof(err)),
+    ck_assert_int_eq(marv_mission_load_file(path, NULL, fresh_arena(), &m, err, sizeof(err)),
                      MARV_MISSION_E_INVALID);
     snprintf(want, sizeof(want), "scenario error: %s: duration_s: must be > 0", path);
     ck_assert_str_eq(err, want);
@@ -274,13 +284,12 @@ START_TEST(test_mission_json)
 {
     marv_mission a, b;
     char err[512];
-    char *ja, *jb;
+    static char ja[MARV_MISSION_JSON_MAX], jb[MARV_MISSION_JSON_MAX];
     ck_assert_int_eq(parse1(with(",\"sensors\":\"encoders\",\"seed\":5,\"jackknife_deg\":70,"
                                  "\"drive\":\"reverse\",\"encoders\":{\"hitch_sign\":[-1,1]}"),
                             &a, err, sizeof(err)),
                      0);
-    ja = marv_mission_to_json(&a, NULL);
-    ck_assert_ptr_nonnull(ja);
+    ck_assert_int_gt(marv_mission_to_json(&a, NULL, ja, sizeof(ja)), 0);
     ck_assert_ptr_null(strstr(ja, "sensors"));
     ck_assert_ptr_null(strstr(ja, "seed"));
     ck_assert_ptr_null(strstr(ja, "rk4_dt_s"));
@@ -292,11 +301,55 @@ START_TEST(test_mission_json)
     ck_assert_ptr_nonnull(strstr(ja, "\"drive\":\"reverse\""));
     ck_assert_ptr_nonnull(strstr(ja, "\"hitch_sign\":[-1,1]"));
     ck_assert_msg(parse1(ja, &b, err, sizeof(err)) == 0, "%s: %s", ja, err);
-    jb = marv_mission_to_json(&b, NULL);
+    ck_assert_int_eq(marv_mission_to_json(&b, NULL, jb, sizeof(jb)), (int)strlen(ja));
     ck_assert_str_eq(ja, jb);
     ck_assert(memcmp(&a, &b, sizeof(a)) == 0);
-    free(ja);
-    free(jb);
+    /* a buffer too small: -1, never an overrun; NULL mission: -1 */
+    ck_assert_int_eq(marv_mission_to_json(&a, NULL, jb, strlen(ja)), -1);
+    ck_assert_int_eq(marv_mission_to_json(&a, NULL, jb, strlen(ja) + 1), (int)strlen(ja));
+    ck_assert_int_eq(marv_mission_to_json(NULL, NULL, jb, sizeof(jb)), -1);
+}
+END_TEST
+
+/* MARV_MISSION_JSON_MAX holds the longest text: every number 24 characters, 32 points, 4
+ * trailers, a name of control characters (6 characters each), everything optional written
+ * (3,732 bytes); the scenario's hooks add under 400 bytes. */
+START_TEST(test_mission_json_max)
+{
+    static marv_mission m;
+    static char buf[MARV_MISSION_JSON_MAX];
+    const double x = -1.2345678901234567e-300;
+    int i, j, n;
+    marv_mission_default(&m);
+    memset(m.name, 1, sizeof(m.name) - 1);
+    m.name[sizeof(m.name) - 1] = '\0';
+    m.path.type = MARV_PATH_POLYLINE;
+    m.path.n_points = MARV_MISSION_POLYLINE_MAX;
+    for (i = 0; i < MARV_MISSION_POLYLINE_MAX; ++i) {
+        m.path.points[i][0] = x;
+        m.path.points[i][1] = x;
+    }
+    m.speed_mps = m.duration_s = m.initial.x_m = m.initial.y_m = m.initial.heading_deg = x;
+    m.drive = MARV_DRIVE_FORWARD;
+    m.vehicle.n_trailers = MARV_MISSION_MAX_TRAILERS;
+    for (i = 0; i < MARV_MISSION_MAX_ELEMENTS; ++i) {
+        m.initial.gamma_deg[i] = m.vehicle.L[i] = m.vehicle.Lh[i] = x;
+        m.encoders.hitch_offset_deg[i] = x;
+        m.encoders.hitch_sign[i] = -1;
+    }
+    for (j = 0; j < 6; ++j) {
+        m.vehicle.model_theta[j] = x;
+    }
+    m.vehicle.b_m = m.vehicle.track_m = m.vehicle.wheel_radius_m = x;
+    m.gains.K1 = m.gains.K2 = m.gains.ku = m.gains.kw = x;
+    m.gains.lambda_K1 = m.gains.lambda_ku = m.gains.lambda_kw = x;
+    m.limits.u_enabled = m.limits.w_enabled = 1;
+    m.limits.u_mps = m.limits.w_dps = m.limits.jackknife_deg = m.control_dt_s = x;
+    m.encoders.wheel_ticks_per_rev = m.encoders.hitch_counts_per_rev = 4294967295u;
+    n = marv_mission_to_json(&m, NULL, buf, sizeof(buf));
+    ck_assert_int_gt(n, 3500); /* 3,732 */
+    ck_assert_int_lt(n + 400, (int)MARV_MISSION_JSON_MAX * 3 / 4); /* a margin */
+    ck_assert_uint_eq(strlen(buf), (size_t)n);
 }
 END_TEST
 
@@ -321,10 +374,154 @@ START_TEST(test_core_check)
 }
 END_TEST
 
+/* ------------------------------------------------------------------------------------------ */
+/* Memory: the caller's arena only                                                            */
+
+/* A sweep's cases file as `tools/marv cases --set any --n N --seed 1 --trailers 4 --sensors
+ * encoders --hitch-noise 1` writes it (the biggest the project generates per case), into
+ * path. Returns its size. */
+static size_t write_cases_file(const char *name, int n, char *path, size_t pn)
+{
+    FILE *f;
+    int k;
+    long size;
+    snprintf(path, pn, "%s/%s", MARV_TEST_TMPDIR, name);
+    f = fopen(path, "wb");
+    ck_assert_ptr_nonnull(f);
+    fputs("{\"cases\": [\n", f);
+    for (k = 1; k <= n; ++k) {
+        fprintf(f,
+                "{\"name\": \"any_s1_%04d\", \"path\": {\"type\": \"lemniscate\", \"a_m\": 2.0}, "
+                "\"speed_mps\": -0.35, \"duration_s\": 60.0, \"initial\": {\"x_m\": %.6f, "
+                "\"y_m\": %.6f, \"heading_deg\": %.4f, \"gamma1_deg\": 0.0, \"gamma2_deg\": 0.0, "
+                "\"gamma3_deg\": 0.0, \"gamma4_deg\": 0.0}, \"vehicle\": {\"n_trailers\": 4, "
+                "\"L_m\": [0.455, 0.455, 0.455, 0.455], \"Lh_m\": [0.28, 0.28, 0.28]}, "
+                "\"method\": \"paper\", \"seed\": %d, \"sensors\": \"encoders\", \"noise\": "
+                "{\"hitch_counts_std\": 1.0}}%s\n",
+                k, -0.610961 + 0.001 * k, 1.288704 - 0.001 * k, -179.5 + 0.359 * k,
+                1000000 + k, k < n ? "," : "");
+    }
+    fputs("]}\n", f);
+    size = ftell(f);
+    fclose(f);
+    ck_assert_int_gt(size, 0);
+    return (size_t)size;
+}
+
+/* The biggest file the robot's programs must take (a 1000-case sweep file) loads within
+ * MARV_MISSION_ARENA_BYTES with the margin mission.h documents; the arena is empty after. */
+START_TEST(test_thousand_cases_within_the_arena)
+{
+    marv_mission m;
+    marv_arena *a = fresh_arena();
+    char path[1024], err[512];
+    size_t size = write_cases_file("loader_1000.json", 1000, path, sizeof(path));
+    ck_assert_uint_gt(size, 400000); /* as big as the generator's: 447,580 bytes */
+    ck_assert_msg(marv_mission_load_file(path, "any_s1_1000", a, &m, err, sizeof(err)) == 0,
+                  "%s", err);
+    ck_assert_str_eq(m.name, "any_s1_1000");
+    ck_assert_int_eq(m.vehicle.n_trailers, 4);
+    ck_assert_uint_eq(a->used, 0);
+    ck_assert_uint_eq(a->top, 0);
+    /* the file, its tree and 1000 cases at once: a fraction of the arena */
+    ck_assert_uint_gt(a->high_water, size + 1000 * sizeof(marv_mission));
+    ck_assert_uint_lt(a->high_water, MARV_MISSION_ARENA_BYTES / 2);
+    printf("loader_1000.json (%lu bytes): high-water %lu of %lu bytes\n", (unsigned long)size,
+           (unsigned long)a->high_water, (unsigned long)a->cap);
+    remove(path);
+}
+END_TEST
+
+/* An arena too small: a clear error (which limit, how big), the arena given back, no crash. */
+START_TEST(test_arena_too_small)
+{
+    static unsigned char mem[64 * 1024];
+    marv_arena a;
+    marv_mission m;
+    char path[1024], err[512], want[1200];
+    size_t size = write_cases_file("loader_small.json", 100, path, sizeof(path));
+    /* the file does not fit at all */
+    marv_arena_init(&a, mem, size / 2);
+    ck_assert_int_eq(marv_mission_load_file(path, NULL, &a, &m, err, sizeof(err)),
+                     MARV_MISSION_E_NOMEM);
+    snprintf(want, sizeof(want), "scenario error: %s: file too large (> %lu bytes)", path,
+             (unsigned long)(size / 2 - 1));
+    ck_assert_str_eq(err, want);
+    ck_assert_uint_eq(a.used, 0);
+    /* exactly the file and its NUL fit: too large for the tree */
+    marv_arena_init(&a, mem, size + 1);
+    ck_assert_int_eq(marv_mission_load_file(path, NULL, &a, &m, err, sizeof(err)),
+                     MARV_MISSION_E_NOMEM);
+    snprintf(want, sizeof(want),
+             "scenario error: %s: too large: needs more than %lu bytes of parser memory", path,
+             (unsigned long)(size + 1));
+    ck_assert_str_eq(err, want);
+    ck_assert_uint_eq(a.used, 0);
+    ck_assert_uint_eq(a.top, 0);
+    /* one byte less than the file and its NUL: the file does not fit */
+    marv_arena_init(&a, mem, size);
+    ck_assert_int_eq(marv_mission_load_file(path, NULL, &a, &m, err, sizeof(err)),
+                     MARV_MISSION_E_NOMEM);
+    ck_assert_ptr_nonnull(strstr(err, "file too large"));
+    remove(path);
+}
+END_TEST
+
+/* The document level (tree + cases) at every arena size: the same missions, or a clean
+ * "too large" with the arena given back. */
+START_TEST(test_parse_in_every_arena_size)
+{
+    const char *text =
+        "{\"cases\":[{\"name\":\"a\",\"path\":{\"type\":\"polyline\",\"points\":[[0,0],[1,0],"
+        "[1,1]]},\"speed_mps\":-0.3,\"duration_s\":10,\"initial\":{\"x_m\":0,\"y_m\":0,"
+        "\"heading_deg\":180}},{\"name\":\"b\",\"path\":{\"type\":\"circle\",\"r_m\":1},"
+        "\"speed_mps\":-0.3,\"duration_s\":10,\"initial\":{\"x_m\":1,\"y_m\":0,\"heading_deg\":"
+        "-90},\"gains\":{\"K1\":0.5},\"sensors\":\"encoders\"}]}";
+    size_t len = strlen(text), need, cap, n_ok = 0;
+    marv_mission_set ref, set;
+    static marv_mission ref_cases[2];
+    char err[512], want[128];
+    marv_arena *big = fresh_arena();
+    ck_assert_msg(marv_mission_parse(text, len, NULL, big, &ref, err, sizeof(err)) == 0, "%s",
+                  err);
+    ck_assert_uint_eq(ref.count, 2);
+    memcpy(ref_cases, ref.cases, sizeof(ref_cases));
+    need = big->high_water;
+    for (cap = 0; cap <= need + 64; ++cap) {
+        unsigned char *mem = (unsigned char *)malloc(cap > 0 ? cap : 1); /* ASan: exact size */
+        marv_arena a;
+        int rc;
+        ck_assert_ptr_nonnull(mem);
+        marv_arena_init(&a, mem, cap);
+        rc = marv_mission_parse(text, len, NULL, &a, &set, err, sizeof(err));
+        if (rc == 0) {
+            ck_assert_uint_eq(set.count, 2);
+            ck_assert(memcmp(set.cases, ref_cases, sizeof(ref_cases)) == 0);
+            ++n_ok;
+        } else {
+            ck_assert_int_eq(rc, MARV_MISSION_E_NOMEM);
+            snprintf(want, sizeof(want),
+                     "scenario error: too large: needs more than %lu bytes of parser memory",
+                     (unsigned long)cap);
+            ck_assert_str_eq(err, want);
+            ck_assert_ptr_null(set.cases);
+            ck_assert_uint_eq(set.count, 0);
+            ck_assert_uint_eq(a.used, 0);
+            ck_assert_uint_eq(a.top, 0);
+            ck_assert_uint_lt(cap, need + MARV_ARENA_ALIGN_MAX);
+        }
+        ck_assert_uint_le(a.high_water, cap);
+        free(mem);
+    }
+    ck_assert_uint_ge(n_ok, 64);
+}
+END_TEST
+
 static Suite *suite(void)
 {
     Suite *s = suite_create("mission_loader");
     TCase *tc = tcase_create("loader");
+    TCase *mem = tcase_create("memory");
     tcase_add_test(tc, test_loads_a_scenario_file);
     tcase_add_test(tc, test_simulator_keys_are_skipped);
     tcase_add_test(tc, test_mission_checks);
@@ -332,8 +529,14 @@ static Suite *suite(void)
     tcase_add_test(tc, test_to_params);
     tcase_add_test(tc, test_apply_method);
     tcase_add_test(tc, test_mission_json);
+    tcase_add_test(tc, test_mission_json_max);
     tcase_add_test(tc, test_core_check);
+    tcase_add_test(mem, test_thousand_cases_within_the_arena);
+    tcase_add_test(mem, test_arena_too_small);
+    tcase_add_test(mem, test_parse_in_every_arena_size);
+    tcase_set_timeout(mem, 120);
     suite_add_tcase(s, tc);
+    suite_add_tcase(s, mem);
     return s;
 }
 

@@ -1,11 +1,16 @@
 /* marv_mission_gen MISSION.json [--case NAME] [--method M] --out FILE.c [--name SYMBOL]
+ *                  [--no-ablation] [--memory]
  *
  * Parses and checks one mission (a mission or a scenario file; the simulator-only keys of a
  * scenario are skipped), runs the core's own checks on it, and writes a C99 source that
  * defines `const marv_mission_params SYMBOL = {...};` (designated initializers, every field,
  * floats printed so that they read back exactly) for a firmware build to compile.
- * Exit: 0 written; 2 bad usage or a bad mission ("scenario error: FILE: KEY: problem");
- * 1 the output cannot be written. */
+ * Exit: 0 written; 2 bad usage or a bad mission ("scenario error: FILE: KEY: problem", also
+ * a file too big for the loader's memory); 1 the output cannot be written.
+ *
+ * Memory: no heap. The loader works in an arena over a static buffer of
+ * MARV_MISSION_ARENA_BYTES (marv_mission/mission.h) owned by main(); --memory prints how much
+ * of it the file needed (its high-water mark) on stderr. */
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -17,6 +22,7 @@
 static const char usage[] =
     "usage: marv_mission_gen MISSION.json [--case NAME] [--method M] --out FILE.c [--name SYMBOL]\n"
     "                        [--no-ablation]  (refuse best_no_<part>: a build without them)\n"
+    "                        [--memory]  (print the loader's memory high-water mark on stderr)\n"
     "Writes FILE.c defining `const marv_mission_params SYMBOL` (default SYMBOL:\n"
     "marv_mission_data) from one case of a mission or scenario file (default: the first).\n"
     "exit: 0 written, 1 cannot write FILE.c, 2 bad usage or bad mission\n";
@@ -285,7 +291,9 @@ int main(int argc, char **argv)
 {
     const char *file = NULL, *case_name = NULL, *out = NULL, *symbol = "marv_mission_data";
     const char *method = NULL;
-    int no_ablation = 0;
+    int no_ablation = 0, memory = 0;
+    static unsigned char arena_buf[MARV_MISSION_ARENA_BYTES]; /* the loader's only memory */
+    marv_arena arena;
     static marv_mission m;
     marv_mission_params p;
     char err[1024];
@@ -308,6 +316,8 @@ int main(int argc, char **argv)
             symbol = argv[++i];
         } else if (strcmp(a, "--no-ablation") == 0) {
             no_ablation = 1;
+        } else if (strcmp(a, "--memory") == 0) {
+            memory = 1;
         } else if (a[0] == '-' && a[1] != '\0') {
             fprintf(stderr, "marv_mission_gen: unknown option or missing value: %s\n%s", a, usage);
             return 2;
@@ -327,7 +337,12 @@ int main(int argc, char **argv)
         fprintf(stderr, "marv_mission_gen: --name: not a C identifier: '%s'\n", symbol);
         return 2;
     }
-    rc = marv_mission_load_file(file, case_name, &m, err, sizeof(err));
+    marv_arena_init(&arena, arena_buf, sizeof(arena_buf));
+    rc = marv_mission_load_file(file, case_name, &arena, &m, err, sizeof(err));
+    if (memory) {
+        fprintf(stderr, "marv_mission_gen: %s: loader memory: high-water %lu of %lu bytes\n",
+                file, (unsigned long)arena.high_water, (unsigned long)arena.cap);
+    }
     if (rc != 0) {
         fprintf(stderr, "%s\n", err);
         return 2;

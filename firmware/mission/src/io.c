@@ -1,4 +1,5 @@
-/* Key-path errors, typed getters, documents, files and the canonical writer. See io.h. */
+/* Key-path errors, typed getters, documents, files and the canonical writer; no heap (the
+ * caller's arena and buffers). See io.h. */
 #include "marv_mission/io.h"
 
 #include <errno.h>
@@ -6,7 +7,7 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
-#include <stdlib.h>
+#include <stdlib.h> /* strtod */
 #include <string.h>
 
 /* ------------------------------------------------------------------------------------------ */
@@ -318,8 +319,19 @@ int marv_mission_rd_number_array(marv_mission_reader *r, const marv_json_value *
 /* ------------------------------------------------------------------------------------------ */
 /* Documents                                                                                  */
 
+/* "scenario error: [<source>: ]too large: needs more than N bytes of parser memory" */
+static void too_large(char *err, size_t errlen, const char *source, const marv_arena *arena)
+{
+    if (err != NULL && errlen > 0) {
+        snprintf(err, errlen, "scenario error: %s%stoo large: needs more than %lu bytes of "
+                              "parser memory",
+                 source != NULL ? source : "", source != NULL ? ": " : "",
+                 (unsigned long)(arena != NULL ? arena->cap : 0u));
+    }
+}
+
 int marv_mission_parse_document(const char *text, size_t len, const char *source,
-                                size_t case_size, marv_mission_case_fn parse,
+                                marv_arena *arena, size_t case_size, marv_mission_case_fn parse,
                                 marv_mission_name_fn name_of, void **cases_out,
                                 size_t *count_out, char *err, size_t errlen)
 {
@@ -328,7 +340,7 @@ int marv_mission_parse_document(const char *text, size_t len, const char *source
     const marv_json_value *cases;
     marv_mission_reader c;
     unsigned char *out = NULL;
-    size_t count = 0, i, j;
+    size_t count = 0, i, j, mark;
     int rc = 0;
 
     marv_mission_rd_init(&c, source, NULL, err, errlen);
@@ -339,10 +351,11 @@ int marv_mission_parse_document(const char *text, size_t len, const char *source
     }
     *cases_out = NULL;
     *count_out = 0;
-    root = marv_json_parse(text, len, &jerr);
+    mark = marv_arena_mark(arena);
+    root = marv_json_parse(text, len, arena, &jerr);
     if (root == NULL) {
-        if (jerr.line == 0) {
-            marv_mission_rd_error(&c, "%s", jerr.message);
+        if (jerr.out_of_memory) {
+            too_large(err, errlen, source, arena);
             return MARV_MISSION_E_NOMEM;
         }
         if (err != NULL && errlen > 0) {
@@ -354,21 +367,12 @@ int marv_mission_parse_document(const char *text, size_t len, const char *source
     if (root->type != MARV_JSON_OBJECT) {
         marv_mission_rd_error(&c, "must be an object (a scenario or {\"cases\": [...]}), got %s",
                               tname(root));
-        marv_json_free(root);
+        marv_arena_release(arena, mark);
         return MARV_MISSION_E_INVALID;
     }
     cases = marv_json_get(root, "cases");
     if (cases == NULL) {
-        out = (unsigned char *)calloc(1, case_size);
-        if (out == NULL) {
-            marv_mission_rd_error(&c, "out of memory");
-            marv_json_free(root);
-            return MARV_MISSION_E_NOMEM;
-        }
         count = 1;
-        if (parse(&c, root, out) != 0) {
-            rc = MARV_MISSION_E_INVALID;
-        }
     } else {
         if (root->u.object.count != 1) {
             for (i = 0; i < root->u.object.count; ++i) {
@@ -380,24 +384,32 @@ int marv_mission_parse_document(const char *text, size_t len, const char *source
                     break;
                 }
             }
-            marv_json_free(root);
+            marv_arena_release(arena, mark);
             return MARV_MISSION_E_INVALID;
         }
-        marv_mission_rd_push_key(&c, "cases");
         if (cases->type != MARV_JSON_ARRAY || cases->u.array.count == 0) {
+            marv_mission_rd_push_key(&c, "cases");
             marv_mission_rd_error(&c, "must be a non-empty array of scenarios (got %s%s)",
                                   tname(cases), cases->type == MARV_JSON_ARRAY ? ", empty" : "");
-            marv_json_free(root);
+            marv_arena_release(arena, mark);
             return MARV_MISSION_E_INVALID;
         }
-        marv_mission_rd_pop(&c, 0);
-        out = (unsigned char *)calloc(cases->u.array.count, case_size);
-        if (out == NULL) {
-            marv_mission_rd_error(&c, "out of memory");
-            marv_json_free(root);
-            return MARV_MISSION_E_NOMEM;
-        }
         count = cases->u.array.count;
+    }
+    /* count * case_size cannot overflow when it fits in the arena: check before multiplying */
+    if (count > marv_arena_room(arena) / case_size ||
+        (out = (unsigned char *)marv_arena_alloc(arena, count * case_size,
+                                                 MARV_ARENA_ALIGN_MAX)) == NULL) {
+        too_large(err, errlen, source, arena);
+        marv_arena_release(arena, mark);
+        return MARV_MISSION_E_NOMEM;
+    }
+    memset(out, 0, count * case_size);
+    if (cases == NULL) {
+        if (parse(&c, root, out) != 0) {
+            rc = MARV_MISSION_E_INVALID;
+        }
+    } else {
         for (i = 0; i < count && rc == 0; ++i) {
             char pre[48];
             snprintf(pre, sizeof(pre), "cases[%lu]", (unsigned long)i);
@@ -420,9 +432,8 @@ int marv_mission_parse_document(const char *text, size_t len, const char *source
             }
         }
     }
-    marv_json_free(root);
     if (rc != 0) {
-        free(out);
+        marv_arena_release(arena, mark);
         return rc;
     }
     *cases_out = out;
@@ -430,12 +441,13 @@ int marv_mission_parse_document(const char *text, size_t len, const char *source
     return 0;
 }
 
-int marv_mission_read_file(const char *filename, char **text, size_t *len_out, char *err,
-                           size_t errlen)
+int marv_mission_read_file(const char *filename, marv_arena *arena, char **text,
+                           size_t *len_out, char *err, size_t errlen)
 {
     FILE *f;
-    char *buf = NULL;
-    size_t len = 0, cap = 0;
+    char *room, *buf;
+    size_t len, most = 0;
+    int over;
     if (text != NULL) {
         *text = NULL;
     }
@@ -456,47 +468,33 @@ int marv_mission_read_file(const char *filename, char **text, size_t *len_out, c
         }
         return MARV_MISSION_E_IO;
     }
-    for (;;) {
-        size_t got;
-        if (len == cap) {
-            size_t nc = cap != 0 ? cap * 2 : 4096;
-            char *nb;
-            if (nc > MARV_MISSION_FILE_MAX_BYTES) {
-                if (err != NULL && errlen > 0) {
-                    snprintf(err, errlen, "scenario error: %s: file larger than %u bytes",
-                             filename, MARV_MISSION_FILE_MAX_BYTES);
-                }
-                free(buf);
-                fclose(f);
-                return MARV_MISSION_E_IO;
-            }
-            nb = (char *)realloc(buf, nc);
-            if (nb == NULL) {
-                free(buf);
-                fclose(f);
-                if (err != NULL && errlen > 0) {
-                    snprintf(err, errlen, "scenario error: %s: out of memory", filename);
-                }
-                return MARV_MISSION_E_NOMEM;
-            }
-            buf = nb;
-            cap = nc;
-        }
-        got = fread(buf + len, 1, cap - len, f);
-        len += got;
-        if (got == 0) {
-            break;
-        }
-    }
+    /* into the free room (the largest file that fits: the room less the NUL), then taken as
+     * one block of exactly the file and its NUL */
+    room = (char *)marv_arena_free_space(arena, &most);
+    most = most > 0u ? most - 1u : 0u;
+    len = room != NULL ? fread(room, 1, most, f) : 0u;
+    /* full: one more byte means the file is bigger */
+    over = room == NULL || (len == most && !ferror(f) && fgetc(f) != EOF);
     if (ferror(f)) {
         if (err != NULL && errlen > 0) {
             snprintf(err, errlen, "scenario error: %s: read error", filename);
         }
-        free(buf);
         fclose(f);
         return MARV_MISSION_E_IO;
     }
     fclose(f);
+    if (over) {
+        if (err != NULL && errlen > 0) {
+            snprintf(err, errlen, "scenario error: %s: file too large (> %lu bytes)", filename,
+                     (unsigned long)most);
+        }
+        return MARV_MISSION_E_NOMEM;
+    }
+    buf = (char *)marv_arena_alloc(arena, len + 1u, 1u); /* == room: it fits */
+    if (buf == NULL) {
+        return MARV_MISSION_E_NOMEM; /* cannot happen: len + 1 <= the room */
+    }
+    buf[len] = '\0';
     *text = buf;
     *len_out = len;
     return 0;
@@ -505,41 +503,35 @@ int marv_mission_read_file(const char *filename, char **text, size_t *len_out, c
 /* ------------------------------------------------------------------------------------------ */
 /* Canonical JSON writer                                                                      */
 
+void marv_mission_wr_init(marv_mission_writer *w, char *buf, size_t cap)
+{
+    w->buf = buf;
+    w->len = 0;
+    w->cap = buf != NULL ? cap : 0u;
+    w->overflow = w->cap == 0u;
+    if (w->cap > 0u) {
+        buf[0] = '\0';
+    }
+}
+
 void marv_mission_wr_put(marv_mission_writer *w, const char *fmt, ...)
 {
     va_list ap;
     int n;
-    if (w->oom) {
+    size_t room;
+    if (w->overflow) {
         return;
     }
-    for (;;) {
-        size_t room = w->cap - w->len;
-        va_start(ap, fmt);
-        n = vsnprintf(w->buf != NULL ? w->buf + w->len : NULL, room, fmt, ap);
-        va_end(ap);
-        if (n < 0) {
-            w->oom = 1;
-            return;
-        }
-        if ((size_t)n < room) {
-            w->len += (size_t)n;
-            return;
-        }
-        {
-            size_t nc = w->cap != 0 ? w->cap : 1024;
-            char *nb;
-            while (nc < w->len + (size_t)n + 1) {
-                nc *= 2;
-            }
-            nb = (char *)realloc(w->buf, nc);
-            if (nb == NULL) {
-                w->oom = 1;
-                return;
-            }
-            w->buf = nb;
-            w->cap = nc;
-        }
+    room = w->cap - w->len; /* >= 1: the NUL always fits */
+    va_start(ap, fmt);
+    n = vsnprintf(w->buf + w->len, room, fmt, ap);
+    va_end(ap);
+    if (n < 0 || (size_t)n >= room) {
+        w->overflow = 1;
+        w->buf[w->len] = '\0'; /* keep the text whole up to the last complete put */
+        return;
     }
+    w->len += (size_t)n;
 }
 
 void marv_mission_wr_num(marv_mission_writer *w, double v)

@@ -1,11 +1,12 @@
-/* Strict RFC 8259 JSON parser: recursive descent, malloc'ed tree. See marv_mission/json.h. */
+/* Strict RFC 8259 JSON parser: recursive descent, the tree in the caller's arena (no heap).
+ * See marv_mission/json.h. */
 #include "marv_mission/json.h"
 
 #include <locale.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
-#include <stdlib.h>
+#include <stdlib.h> /* strtod */
 #include <string.h>
 
 typedef struct {
@@ -16,11 +17,31 @@ typedef struct {
     int depth;
     marv_json_error *err;
     int failed;
+    marv_arena *a;
 } parser;
 
+/* The alignments of what the parser allocates (C99 has no alignof). */
+typedef struct {
+    char c;
+    marv_json_value *p;
+} align_ptr;
+typedef struct {
+    char c;
+    marv_json_value v;
+} align_value;
+typedef struct {
+    char c;
+    marv_json_member m;
+} align_member;
+#define ALIGN_PTR offsetof(align_ptr, p)
+#define ALIGN_VALUE offsetof(align_value, v)
+#define ALIGN_MEMBER offsetof(align_member, m)
+
+/* A string being decoded: the last bottom block of the arena, grown in place (len bytes and
+ * a NUL). Nothing else is allocated at the bottom while it grows. */
 typedef struct {
     char *buf;
-    size_t len, cap;
+    size_t len;
 } sbuf;
 
 static void fail_at(parser *p, int line, int col, size_t offset, const char *fmt, ...)
@@ -44,7 +65,14 @@ static void fail_at(parser *p, int line, int col, size_t offset, const char *fmt
 
 static void oom(parser *p)
 {
-    fail_at(p, 0, 0, p->pos, "out of memory");
+    if (p->failed) {
+        return;
+    }
+    fail_at(p, 0, 0, p->pos, "too large: needs more than %lu bytes of parser memory",
+            (unsigned long)(p->a != NULL ? p->a->cap : 0u));
+    if (p->err != NULL) {
+        p->err->out_of_memory = 1;
+    }
 }
 
 static int at_end(const parser *p) { return p->pos >= p->len; }
@@ -103,20 +131,22 @@ static void fail_unexpected(parser *p, const char *expected)
     }
 }
 
-static int sbuf_put(sbuf *b, const char *data, size_t n)
+/* Starts an empty string (its NUL) as the last bottom block. */
+static int sbuf_start(parser *p, sbuf *b)
 {
-    if (b->len + n + 1 > b->cap) {
-        size_t cap = b->cap != 0 ? b->cap : 16;
-        char *nb;
-        while (cap < b->len + n + 1) {
-            cap *= 2;
-        }
-        nb = (char *)realloc(b->buf, cap);
-        if (nb == NULL) {
-            return -1;
-        }
-        b->buf = nb;
-        b->cap = cap;
+    b->buf = (char *)marv_arena_alloc(p->a, 1u, 1u);
+    b->len = 0u;
+    if (b->buf == NULL) {
+        return -1;
+    }
+    b->buf[0] = '\0';
+    return 0;
+}
+
+static int sbuf_put(parser *p, sbuf *b, const char *data, size_t n)
+{
+    if (marv_arena_resize_last(p->a, b->buf, b->len + 1u, b->len + n + 1u) != 0) {
+        return -1;
     }
     memcpy(b->buf + b->len, data, n);
     b->len += n;
@@ -124,7 +154,7 @@ static int sbuf_put(sbuf *b, const char *data, size_t n)
     return 0;
 }
 
-static int put_utf8(sbuf *b, unsigned long cp)
+static int put_utf8(parser *p, sbuf *b, unsigned long cp)
 {
     char out[4];
     size_t n;
@@ -147,7 +177,7 @@ static int put_utf8(sbuf *b, unsigned long cp)
         out[3] = (char)(0x80ul | (cp & 0x3Ful));
         n = 4;
     }
-    return sbuf_put(b, out, n);
+    return sbuf_put(p, b, out, n);
 }
 
 static int hexval(int c)
@@ -222,14 +252,15 @@ static size_t utf8_seq(const parser *p)
     return n;
 }
 
-/* Parses a string starting at '"'; returns malloc'ed decoded text (len in *out_len). */
+/* Parses a string starting at '"' into the arena; returns the decoded text (len in *out_len),
+ * or NULL with the error set (a syntax error, or out of memory). */
 static char *parse_string_raw(parser *p, size_t *out_len)
 {
-    sbuf b = {NULL, 0, 0};
+    sbuf b;
     int sline = p->line, scol = p->col;
     size_t spos = p->pos;
     advance(p); /* opening quote */
-    if (sbuf_put(&b, "", 0) != 0) {
+    if (sbuf_start(p, &b) != 0) {
         oom(p);
         return NULL;
     }
@@ -237,7 +268,6 @@ static char *parse_string_raw(parser *p, size_t *out_len)
         int c = peek(p);
         if (c < 0) {
             fail_at(p, sline, scol, spos, "unterminated string");
-            free(b.buf);
             return NULL;
         }
         if (c == '"') {
@@ -246,7 +276,6 @@ static char *parse_string_raw(parser *p, size_t *out_len)
         }
         if (c < 0x20) {
             FAIL(p, "control character 0x%02X in string (must be escaped)", (unsigned)c);
-            free(b.buf);
             return NULL;
         }
         if (c == '\\') {
@@ -271,13 +300,11 @@ static char *parse_string_raw(parser *p, size_t *out_len)
                 advance(p);
                 cu = read_hex4(p);
                 if (cu < 0) {
-                    free(b.buf);
                     return NULL;
                 }
                 if (cu >= 0xDC00 && cu <= 0xDFFF) {
                     fail_at(p, esc_line, esc_col, esc_pos,
                             "invalid \\u escape: unpaired low surrogate");
-                    free(b.buf);
                     return NULL;
                 }
                 if (cu >= 0xD800 && cu <= 0xDBFF) {
@@ -285,20 +312,17 @@ static char *parse_string_raw(parser *p, size_t *out_len)
                         p->s[p->pos + 1] != 'u') {
                         fail_at(p, esc_line, esc_col, esc_pos,
                                 "invalid \\u escape: unpaired high surrogate");
-                        free(b.buf);
                         return NULL;
                     }
                     advance(p);
                     advance(p);
                     lo = read_hex4(p);
                     if (lo < 0) {
-                        free(b.buf);
                         return NULL;
                     }
                     if (lo < 0xDC00 || lo > 0xDFFF) {
                         fail_at(p, esc_line, esc_col, esc_pos,
                                 "invalid \\u escape: unpaired high surrogate");
-                        free(b.buf);
                         return NULL;
                     }
                     cp = 0x10000ul + (((unsigned long)cu - 0xD800ul) << 10) +
@@ -306,9 +330,8 @@ static char *parse_string_raw(parser *p, size_t *out_len)
                 } else {
                     cp = (unsigned long)cu;
                 }
-                if (put_utf8(&b, cp) != 0) {
+                if (put_utf8(p, &b, cp) != 0) {
                     oom(p);
-                    free(b.buf);
                     return NULL;
                 }
                 continue;
@@ -319,35 +342,35 @@ static char *parse_string_raw(parser *p, size_t *out_len)
                 } else {
                     fail_at(p, esc_line, esc_col, esc_pos, "invalid escape sequence");
                 }
-                free(b.buf);
                 return NULL;
             }
             advance(p);
-            if (sbuf_put(&b, &ch, 1) != 0) {
+            if (sbuf_put(p, &b, &ch, 1) != 0) {
                 oom(p);
-                free(b.buf);
                 return NULL;
             }
             continue;
         }
         if (c < 0x80) {
-            char ch = (char)c;
-            advance(p);
-            if (sbuf_put(&b, &ch, 1) != 0) {
+            /* a run of plain characters at once */
+            size_t start = p->pos, n;
+            while (!at_end(p) && p->s[p->pos] >= 0x20u && p->s[p->pos] < 0x80u &&
+                   p->s[p->pos] != '"' && p->s[p->pos] != '\\') {
+                advance(p);
+            }
+            n = p->pos - start;
+            if (sbuf_put(p, &b, (const char *)(p->s + start), n) != 0) {
                 oom(p);
-                free(b.buf);
                 return NULL;
             }
         } else {
             size_t n = utf8_seq(p), i;
             if (n == 0) {
                 FAIL(p, "invalid UTF-8 in string");
-                free(b.buf);
                 return NULL;
             }
-            if (sbuf_put(&b, (const char *)(p->s + p->pos), n) != 0) {
+            if (sbuf_put(p, &b, (const char *)(p->s + p->pos), n) != 0) {
                 oom(p);
-                free(b.buf);
                 return NULL;
             }
             for (i = 0; i < n; ++i) {
@@ -363,11 +386,12 @@ static int is_digit(int c) { return c >= '0' && c <= '9'; }
 
 static marv_json_value *new_value(parser *p, marv_json_type t, int line, int col)
 {
-    marv_json_value *v = (marv_json_value *)calloc(1, sizeof(*v));
+    marv_json_value *v = (marv_json_value *)marv_arena_alloc(p->a, sizeof(*v), ALIGN_VALUE);
     if (v == NULL) {
         oom(p);
         return NULL;
     }
+    memset(v, 0, sizeof(*v));
     v->type = t;
     v->line = line;
     v->col = col;
@@ -377,7 +401,7 @@ static marv_json_value *new_value(parser *p, marv_json_type t, int line, int col
 static marv_json_value *parse_number(parser *p)
 {
     int line = p->line, col = p->col;
-    size_t start = p->pos, n;
+    size_t start = p->pos, n, top = marv_arena_top_mark(p->a);
     char small[64];
     char *buf;
     double d;
@@ -427,7 +451,8 @@ static marv_json_value *parse_number(parser *p)
     if (n < sizeof(small)) {
         buf = small;
     } else {
-        buf = (char *)malloc(n + 1);
+        /* a long number: a NUL-terminated copy for strtod on the top stack, given back below */
+        buf = (char *)marv_arena_alloc_top(p->a, n + 1u, 1u);
         if (buf == NULL) {
             oom(p);
             return NULL;
@@ -446,9 +471,7 @@ static marv_json_value *parse_number(parser *p)
             d = strtod(buf, &end);
         }
     }
-    if (buf != small) {
-        free(buf);
-    }
+    marv_arena_release_top(p->a, top);
     if (!isfinite(d)) {
         fail_at(p, line, col, start, "number out of range");
         return NULL;
@@ -463,30 +486,78 @@ static marv_json_value *parse_number(parser *p)
 
 static marv_json_value *parse_value(parser *p);
 
-static int push_item(parser *p, marv_json_value *arr, marv_json_value *item, size_t *cap)
+/* The elements of an array or object being parsed wait on the arena's top stack, one slot per
+ * element, the first at the highest address: a nested container pushes above them and gives
+ * its slots back before the next element, so an open container's slots stay contiguous. When
+ * the container ends, its slots are copied to one bottom block in document order. */
+typedef struct {
+    size_t mark;          /* the top stack's mark before the first slot */
+    unsigned char *first; /* the first slot (NULL until there is one) */
+    size_t size;          /* slot size */
+    size_t align;
+    size_t count;
+} pending;
+
+static void pending_init(pending *q, const parser *p, size_t size, size_t align)
 {
-    if (arr->u.array.count == *cap) {
-        size_t nc = *cap != 0 ? *cap * 2 : 4;
-        marv_json_value **ni =
-            (marv_json_value **)realloc(arr->u.array.items, nc * sizeof(*ni));
-        if (ni == NULL) {
+    q->mark = marv_arena_top_mark(p->a);
+    q->first = NULL;
+    q->size = size;
+    q->align = align;
+    q->count = 0u;
+}
+
+/* Slot i (0 = the first element). */
+static void *pending_slot(const pending *q, size_t i) { return q->first - i * q->size; }
+
+/* A new slot for the next element, or NULL (error set). */
+static void *pending_push(parser *p, pending *q)
+{
+    unsigned char *s = (unsigned char *)marv_arena_alloc_top(p->a, q->size, q->align);
+    if (s == NULL) {
+        oom(p);
+        return NULL;
+    }
+    if (q->first == NULL) {
+        q->first = s;
+    } else if (s > q->first || (size_t)(q->first - s) != q->count * q->size) {
+        FAIL(p, "internal: parser scratch not contiguous");
+        return NULL;
+    }
+    q->count++;
+    return s;
+}
+
+/* Copies the slots to a bottom block in document order (NULL when empty), gives them back. */
+static int pending_finish(parser *p, pending *q, void **out)
+{
+    unsigned char *dst;
+    size_t i;
+    *out = NULL;
+    if (q->count > 0u) {
+        dst = (unsigned char *)marv_arena_alloc(p->a, q->count * q->size, q->align);
+        if (dst == NULL) {
             oom(p);
             return -1;
         }
-        arr->u.array.items = ni;
-        *cap = nc;
+        for (i = 0; i < q->count; ++i) {
+            memcpy(dst + i * q->size, pending_slot(q, i), q->size);
+        }
+        *out = dst;
     }
-    arr->u.array.items[arr->u.array.count++] = item;
+    marv_arena_release_top(p->a, q->mark);
     return 0;
 }
 
 static marv_json_value *parse_array(parser *p)
 {
     marv_json_value *arr = new_value(p, MARV_JSON_ARRAY, p->line, p->col);
-    size_t cap = 0;
+    pending q;
+    void *items = NULL;
     if (arr == NULL) {
         return NULL;
     }
+    pending_init(&q, p, sizeof(marv_json_value *), ALIGN_PTR);
     advance(p); /* [ */
     skip_ws(p);
     if (peek(p) == ']') {
@@ -495,22 +566,21 @@ static marv_json_value *parse_array(parser *p)
     }
     for (;;) {
         marv_json_value *item;
+        marv_json_value **slot;
         skip_ws(p);
         if (peek(p) == ']') {
             FAIL(p, "trailing comma before ']'");
-            marv_json_free(arr);
             return NULL;
         }
         item = parse_value(p);
         if (item == NULL) {
-            marv_json_free(arr);
             return NULL;
         }
-        if (push_item(p, arr, item, &cap) != 0) {
-            marv_json_free(item);
-            marv_json_free(arr);
+        slot = (marv_json_value **)pending_push(p, &q);
+        if (slot == NULL) {
             return NULL;
         }
+        *slot = item;
         skip_ws(p);
         if (peek(p) == ',') {
             advance(p);
@@ -518,10 +588,14 @@ static marv_json_value *parse_array(parser *p)
         }
         if (peek(p) == ']') {
             advance(p);
+            if (pending_finish(p, &q, &items) != 0) {
+                return NULL;
+            }
+            arr->u.array.items = (marv_json_value **)items;
+            arr->u.array.count = q.count;
             return arr;
         }
         fail_unexpected(p, "',' or ']'");
-        marv_json_free(arr);
         return NULL;
     }
 }
@@ -529,10 +603,12 @@ static marv_json_value *parse_array(parser *p)
 static marv_json_value *parse_object(parser *p)
 {
     marv_json_value *obj = new_value(p, MARV_JSON_OBJECT, p->line, p->col);
-    size_t cap = 0;
+    pending q;
+    void *members = NULL;
     if (obj == NULL) {
         return NULL;
     }
+    pending_init(&q, p, sizeof(marv_json_member), ALIGN_MEMBER);
     advance(p); /* { */
     skip_ws(p);
     if (peek(p) == '}') {
@@ -541,16 +617,15 @@ static marv_json_value *parse_object(parser *p)
     }
     for (;;) {
         marv_json_member m;
+        marv_json_member *slot;
         size_t i;
         skip_ws(p);
         if (peek(p) == '}') {
             FAIL(p, "trailing comma before '}'");
-            marv_json_free(obj);
             return NULL;
         }
         if (peek(p) != '"') {
             fail_unexpected(p, "a string key");
-            marv_json_free(obj);
             return NULL;
         }
         m.line = p->line;
@@ -560,15 +635,12 @@ static marv_json_value *parse_object(parser *p)
             size_t kpos = p->pos;
             m.key = parse_string_raw(p, &m.key_len);
             if (m.key == NULL) {
-                marv_json_free(obj);
                 return NULL;
             }
-            for (i = 0; i < obj->u.object.count; ++i) {
-                const marv_json_member *o = &obj->u.object.members[i];
+            for (i = 0; i < q.count; ++i) {
+                const marv_json_member *o = (const marv_json_member *)pending_slot(&q, i);
                 if (o->key_len == m.key_len && memcmp(o->key, m.key, m.key_len) == 0) {
                     fail_at(p, m.line, m.col, kpos, "duplicate key \"%.60s\"", m.key);
-                    free(m.key);
-                    marv_json_free(obj);
                     return NULL;
                 }
             }
@@ -576,33 +648,19 @@ static marv_json_value *parse_object(parser *p)
         skip_ws(p);
         if (peek(p) != ':') {
             fail_unexpected(p, "':' after object key");
-            free(m.key);
-            marv_json_free(obj);
             return NULL;
         }
         advance(p);
         skip_ws(p);
         m.value = parse_value(p);
         if (m.value == NULL) {
-            free(m.key);
-            marv_json_free(obj);
             return NULL;
         }
-        if (obj->u.object.count == cap) {
-            size_t nc = cap != 0 ? cap * 2 : 4;
-            marv_json_member *nm =
-                (marv_json_member *)realloc(obj->u.object.members, nc * sizeof(*nm));
-            if (nm == NULL) {
-                oom(p);
-                free(m.key);
-                marv_json_free(m.value);
-                marv_json_free(obj);
-                return NULL;
-            }
-            obj->u.object.members = nm;
-            cap = nc;
+        slot = (marv_json_member *)pending_push(p, &q);
+        if (slot == NULL) {
+            return NULL;
         }
-        obj->u.object.members[obj->u.object.count++] = m;
+        *slot = m;
         skip_ws(p);
         if (peek(p) == ',') {
             advance(p);
@@ -610,10 +668,14 @@ static marv_json_value *parse_object(parser *p)
         }
         if (peek(p) == '}') {
             advance(p);
+            if (pending_finish(p, &q, &members) != 0) {
+                return NULL;
+            }
+            obj->u.object.members = (marv_json_member *)members;
+            obj->u.object.count = q.count;
             return obj;
         }
         fail_unexpected(p, "',' or '}'");
-        marv_json_free(obj);
         return NULL;
     }
 }
@@ -663,7 +725,6 @@ static marv_json_value *parse_value(parser *p)
         }
         v = new_value(p, MARV_JSON_STRING, line, col);
         if (v == NULL) {
-            free(s);
             return NULL;
         }
         v->u.string.s = s;
@@ -686,70 +747,62 @@ static marv_json_value *parse_value(parser *p)
     return NULL;
 }
 
-marv_json_value *marv_json_parse(const char *text, size_t len, marv_json_error *err)
+static marv_json_value *parse_document(parser *p)
+{
+    marv_json_value *root;
+    if (p->len >= 3 && p->s[0] == 0xEFu && p->s[1] == 0xBBu && p->s[2] == 0xBFu) {
+        FAIL(p, "byte order mark is not allowed");
+        return NULL;
+    }
+    skip_ws(p);
+    if (at_end(p)) {
+        FAIL(p, "empty input, expected a JSON value");
+        return NULL;
+    }
+    root = parse_value(p);
+    if (root == NULL) {
+        return NULL;
+    }
+    skip_ws(p);
+    if (!at_end(p)) {
+        char d[32];
+        describe(p, d, sizeof(d));
+        FAIL(p, "unexpected %s after the JSON value", d);
+        return NULL;
+    }
+    return root;
+}
+
+marv_json_value *marv_json_parse(const char *text, size_t len, marv_arena *arena,
+                                 marv_json_error *err)
 {
     parser p;
+    marv_arena none;
     marv_json_value *root;
+    size_t mark, top;
     memset(&p, 0, sizeof(p));
     p.s = (const unsigned char *)text;
     p.len = text != NULL ? len : 0;
     p.line = 1;
     p.col = 1;
     p.err = err;
+    if (arena == NULL) {
+        marv_arena_init(&none, NULL, 0u); /* every allocation fails: out of memory */
+        arena = &none;
+    }
+    p.a = arena;
     if (err != NULL) {
         memset(err, 0, sizeof(*err));
     }
-    if (p.len >= 3 && p.s[0] == 0xEFu && p.s[1] == 0xBBu && p.s[2] == 0xBFu) {
-        FAIL(&p, "byte order mark is not allowed");
-        return NULL;
-    }
-    skip_ws(&p);
-    if (at_end(&p)) {
-        FAIL(&p, "empty input, expected a JSON value");
-        return NULL;
-    }
-    root = parse_value(&p);
+    mark = marv_arena_mark(arena);
+    top = marv_arena_top_mark(arena);
+    root = parse_document(&p);
+    /* the top stack is empty again after a success; after a failure all is given back */
+    marv_arena_release_top(arena, top);
     if (root == NULL) {
-        return NULL;
-    }
-    skip_ws(&p);
-    if (!at_end(&p)) {
-        char d[32];
-        describe(&p, d, sizeof(d));
-        FAIL(&p, "unexpected %s after the JSON value", d);
-        marv_json_free(root);
-        return NULL;
+        marv_arena_release(arena, mark);
     }
     return root;
-}
-
-void marv_json_free(marv_json_value *v)
-{
-    size_t i;
-    if (v == NULL) {
-        return;
-    }
-    switch (v->type) {
-    case MARV_JSON_STRING:
-        free(v->u.string.s);
-        break;
-    case MARV_JSON_ARRAY:
-        for (i = 0; i < v->u.array.count; ++i) {
-            marv_json_free(v->u.array.items[i]);
-        }
-        free(v->u.array.items);
-        break;
-    case MARV_JSON_OBJECT:
-        for (i = 0; i < v->u.object.count; ++i) {
-            free(v->u.object.members[i].key);
-            marv_json_free(v->u.object.members[i].value);
-        }
-        free(v->u.object.members);
-        break;
-    default:
-        break;
-    }
-    free(v);
 }
 
 const marv_json_value *marv_json_get(const marv_json_value *obj, const char *key)

@@ -2,9 +2,9 @@
  * See marv_mission/mission.h. */
 #include "marv_mission/mission.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #define HITCH_RES_MAX 16777216.0 /* 2^24 */
@@ -987,16 +987,6 @@ int marv_mission_validate_spec(const marv_mission *m, const char *prefix, char *
 /* ------------------------------------------------------------------------------------------ */
 /* Documents and files                                                                        */
 
-void marv_mission_set_free(marv_mission_set *set)
-{
-    if (set == NULL) {
-        return;
-    }
-    free(set->cases);
-    set->cases = NULL;
-    set->count = 0;
-}
-
 static int parse_and_check(marv_mission_reader *r, const marv_json_value *v, void *out)
 {
     marv_mission *m = (marv_mission *)out;
@@ -1008,8 +998,8 @@ static int parse_and_check(marv_mission_reader *r, const marv_json_value *v, voi
 
 static const char *name_of(const void *p) { return ((const marv_mission *)p)->name; }
 
-int marv_mission_parse(const char *text, size_t len, const char *source, marv_mission_set *out,
-                       char *err, size_t errlen)
+int marv_mission_parse(const char *text, size_t len, const char *source, marv_arena *arena,
+                       marv_mission_set *out, char *err, size_t errlen)
 {
     void *cases = NULL;
     size_t count = 0;
@@ -1020,19 +1010,19 @@ int marv_mission_parse(const char *text, size_t len, const char *source, marv_mi
         }
         return MARV_MISSION_E_INVALID;
     }
-    rc = marv_mission_parse_document(text, len, source, sizeof(marv_mission), parse_and_check,
-                                     name_of, &cases, &count, err, errlen);
+    rc = marv_mission_parse_document(text, len, source, arena, sizeof(marv_mission),
+                                     parse_and_check, name_of, &cases, &count, err, errlen);
     out->cases = (marv_mission *)cases;
     out->count = count;
     return rc;
 }
 
-int marv_mission_load_file(const char *filename, const char *case_name, marv_mission *out,
-                           char *err, size_t errlen)
+int marv_mission_load_file(const char *filename, const char *case_name, marv_arena *arena,
+                           marv_mission *out, char *err, size_t errlen)
 {
     marv_mission_set set;
     char *text = NULL;
-    size_t len = 0, i;
+    size_t len = 0, i, mark;
     int rc;
     if (out == NULL) {
         if (err != NULL && errlen > 0) {
@@ -1041,19 +1031,20 @@ int marv_mission_load_file(const char *filename, const char *case_name, marv_mis
         return MARV_MISSION_E_INVALID;
     }
     marv_mission_default(out);
-    rc = marv_mission_read_file(filename, &text, &len, err, errlen);
+    mark = marv_arena_mark(arena);
+    rc = marv_mission_read_file(filename, arena, &text, &len, err, errlen);
     if (rc != 0) {
         return rc;
     }
-    rc = marv_mission_parse(text, len, filename, &set, err, errlen);
-    free(text);
+    rc = marv_mission_parse(text, len, filename, arena, &set, err, errlen);
     if (rc != 0) {
+        marv_arena_release(arena, mark);
         return rc;
     }
     for (i = 0; i < set.count; ++i) {
         if (case_name == NULL || strcmp(set.cases[i].name, case_name) == 0) {
             *out = set.cases[i];
-            marv_mission_set_free(&set);
+            marv_arena_release(arena, mark);
             return 0;
         }
     }
@@ -1072,7 +1063,7 @@ int marv_mission_load_file(const char *filename, const char *case_name, marv_mis
             snprintf(err + used, errlen - used, ")");
         }
     }
-    marv_mission_set_free(&set);
+    marv_arena_release(arena, mark);
     return MARV_MISSION_E_NO_CASE;
 }
 
@@ -1279,14 +1270,16 @@ static int theta_is_eq13(const double *t)
     return 1;
 }
 
-char *marv_mission_to_json(const marv_mission *m, const marv_mission_json_options *opts)
+int marv_mission_to_json(const marv_mission *m, const marv_mission_json_options *opts,
+                         char *buf, size_t cap)
 {
-    marv_mission_writer w = {NULL, 0, 0, 0};
+    marv_mission_writer w;
     const marv_mission_method_info *mi;
     int i, n;
-    double implied_jk = opts != NULL ? opts->implied_jackknife_deg : NAN;
+    double implied_jk = opts != NULL ? opts->implied_jackknife_deg : (double)NAN;
+    marv_mission_wr_init(&w, buf, cap);
     if (m == NULL) {
-        return NULL;
+        return -1;
     }
     n = m->vehicle.n_trailers;
     if (n < 1) {
@@ -1409,11 +1402,10 @@ char *marv_mission_to_json(const marv_mission *m, const marv_mission_json_option
         marv_mission_wr_put(&w, "]");
     }
     marv_mission_wr_put(&w, "}}");
-    if (w.oom) {
-        free(w.buf);
-        return NULL;
+    if (w.overflow || w.len > (size_t)INT_MAX) {
+        return -1;
     }
-    return w.buf;
+    return (int)w.len;
 }
 
 int marv_mission_describe(const marv_mission *m, char *buf, size_t n)

@@ -216,6 +216,9 @@ int main(int argc, char **argv)
 {
     options o;
     static marv_mission mission; /* a few kB of parsed document */
+    /* the mission loader's only memory (no heap in firmware/): file, JSON tree and cases */
+    static unsigned char loader_mem[MARV_MISSION_ARENA_BYTES];
+    marv_arena loader_arena;
     marv_mission_params mp;
     marv_node_config ncfg;
     program p;
@@ -234,7 +237,9 @@ int main(int argc, char **argv)
         return rc == 1 ? 0 : rc;
     }
     /* the mission: a mission file, or a scenario file (its simulator-only keys are skipped) */
-    rc = marv_mission_load_file(o.scenario, o.case_name, &mission, err, sizeof(err));
+    marv_arena_init(&loader_arena, loader_mem, sizeof(loader_mem));
+    rc = marv_mission_load_file(o.scenario, o.case_name, &loader_arena, &mission, err,
+                                sizeof(err));
     if (rc == MARV_MISSION_E_NO_CASE) {
         fprintf(stderr, "marv_controller: no case '%s' in %s\n", o.case_name, o.scenario);
         return 2;

@@ -12,12 +12,16 @@
  *
  * Getters return 1 (value read), 0 (key absent, output untouched) or -1 (error reported).
  * Only the first error of a context is kept.
+ *
+ * No heap: documents and files go into the caller's arena (arena.h), the writer into the
+ * caller's buffer.
  */
 #ifndef MARV_MISSION_IO_H
 #define MARV_MISSION_IO_H
 
 #include <stddef.h>
 
+#include "marv_mission/arena.h"
 #include "marv_mission/json.h"
 
 #ifdef __cplusplus
@@ -28,11 +32,8 @@ extern "C" {
 #define MARV_MISSION_E_IO (-1101)      /**< file cannot be opened/read */
 #define MARV_MISSION_E_SYNTAX (-1102)  /**< not valid JSON */
 #define MARV_MISSION_E_INVALID (-1103) /**< valid JSON, invalid mission/scenario */
-#define MARV_MISSION_E_NOMEM (-1104)   /**< out of memory */
+#define MARV_MISSION_E_NOMEM (-1104)   /**< the caller's arena is too small */
 #define MARV_MISSION_E_NO_CASE (-1105) /**< the case asked for is not in the file */
-
-/** Largest file read, bytes. */
-#define MARV_MISSION_FILE_MAX_BYTES (64u * 1024u * 1024u)
 
 /** Key-path error context (caller-owned). */
 typedef struct {
@@ -109,30 +110,43 @@ typedef const char *(*marv_mission_name_fn)(const void *case_in);
 
 /**
  * Parses a document: one case object or {"cases": [...]} ("cases" the only key, a non-empty
- * array, names unique). On success *cases_out is a calloc'ed array of *count_out cases of
- * case_size bytes (free()); on failure it is NULL and *count_out 0.
- * @return 0, MARV_MISSION_E_SYNTAX, MARV_MISSION_E_INVALID or MARV_MISSION_E_NOMEM.
+ * array, names unique). The JSON tree and the cases come from arena: on success *cases_out
+ * is an array of *count_out zeroed-then-parsed cases of case_size bytes (aligned to
+ * MARV_ARENA_ALIGN_MAX) after the tree, both valid while the arena keeps its blocks (release
+ * it to the mark taken before the call when done); on failure *cases_out is NULL, *count_out 0
+ * and the arena as before the call.
+ * @return 0, MARV_MISSION_E_SYNTAX, MARV_MISSION_E_INVALID or MARV_MISSION_E_NOMEM (the arena
+ *         is too small: "scenario error: [<source>: ]too large: needs more than N bytes of
+ *         parser memory", N = the arena's cap).
  */
 int marv_mission_parse_document(const char *text, size_t len, const char *source,
-                                size_t case_size, marv_mission_case_fn parse,
+                                marv_arena *arena, size_t case_size, marv_mission_case_fn parse,
                                 marv_mission_name_fn name_of, void **cases_out,
                                 size_t *count_out, char *err, size_t errlen);
 
 /**
- * Reads a whole file (at most MARV_MISSION_FILE_MAX_BYTES) into a malloc'ed buffer.
- * @return 0, MARV_MISSION_E_IO ("scenario error: FILE: cannot open: <why>") or
- *         MARV_MISSION_E_NOMEM.
+ * Reads a whole file into arena (a bottom block of the file's size + 1, NUL-terminated; the
+ * file may hold NUL bytes, *len counts them). One pass into the arena's free room, also for a
+ * pipe; on failure the arena is as before the call.
+ * @return 0; MARV_MISSION_E_IO ("scenario error: FILE: cannot open: <why>", "... read error");
+ *         MARV_MISSION_E_NOMEM ("scenario error: FILE: file too large (> N bytes)", N = the
+ *         largest file the arena's free room takes).
  */
-int marv_mission_read_file(const char *filename, char **text, size_t *len, char *err,
-                           size_t errlen);
+int marv_mission_read_file(const char *filename, marv_arena *arena, char **text, size_t *len,
+                           char *err, size_t errlen);
 
-/** Canonical JSON writer: a growing buffer; oom latches on the first failed allocation. */
+/**
+ * Canonical JSON writer into a caller-owned buffer: buf always holds a NUL-terminated prefix
+ * of the text; overflow latches when the text did not fit (what was written stays).
+ */
 typedef struct {
     char *buf;
     size_t len, cap;
-    int oom;
+    int overflow;
 } marv_mission_writer;
 
+/** Starts writing into buf (cap bytes; cap 0 or buf NULL: every put overflows). */
+void marv_mission_wr_init(marv_mission_writer *w, char *buf, size_t cap);
 void marv_mission_wr_put(marv_mission_writer *w, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 2, 3)))

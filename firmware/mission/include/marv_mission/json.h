@@ -1,7 +1,7 @@
 /**
  * @file json.h
- * @brief Small strict RFC 8259 JSON parser (host code; uses malloc, no global state), used by
- *        the mission loader and the simulator's scenario parser.
+ * @brief Small strict RFC 8259 JSON parser (no heap, no global state: the tree is built in
+ *        the caller's arena), used by the mission loader and the simulator's scenario parser.
  *
  * Strictness: exactly the RFC grammar. No comments, no trailing commas, no single quotes,
  * no NaN/Infinity, no leading zeros / '+' / bare '.', no control characters in strings,
@@ -11,11 +11,28 @@
  * (space, tab, LF, CR) around it.
  *
  * Positions are 1-based; the column counts characters (UTF-8 sequences count as one).
+ *
+ * Memory: every node, string, key and array of the tree is a block of the caller's arena
+ * (arena.h); nothing else is allocated and there is nothing to free: the tree lives until the
+ * caller releases the arena (marv_arena_release() to the mark it took before the call, or
+ * marv_arena_reset()). Arrays and objects are collected on the arena's top stack while they
+ * are parsed (bounded by the document: one slot per pending element) and copied to the bottom
+ * once their size is known, strings grow in place as the last bottom block: one pass, linear
+ * in the input. A failed parse gives back everything it took (the arena is as before the call,
+ * its high-water mark aside).
+ *
+ * How much (x86-64): a value is 32 bytes, an object member 32 + its key (a bottom block,
+ * padded to the next value's alignment), an array item a pointer, and an open container's
+ * pending elements a slot each (a member or a pointer) until it closes. The densest document,
+ * "[0,0,0,...]", needs 24 bytes per byte of text (unit test); the project's scenario files
+ * about 5 (docs/mission.md, "Memory").
  */
 #ifndef MARV_MISSION_JSON_H
 #define MARV_MISSION_JSON_H
 
 #include <stddef.h>
+
+#include "marv_mission/arena.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -63,19 +80,21 @@ struct marv_json_value {
 };
 
 typedef struct {
-    int line, col;        /**< where the error was detected (0:0 for out of memory) */
+    int line, col;        /**< where the error was detected (0:0 when out of memory) */
     size_t offset;        /**< byte offset */
-    char message[128];
+    int out_of_memory;    /**< 1: the arena was too small (the document may be valid) */
+    char message[128];    /**< e.g. "unterminated string"; out of memory: "too large: needs
+                               more than N bytes of parser memory" (N = the arena's cap) */
 } marv_json_error;
 
 /**
- * Parse len bytes of text (need not be NUL-terminated). Returns the root value (free with
- * marv_json_free()) or NULL with *err filled (err may be NULL).
+ * Parse len bytes of text (need not be NUL-terminated) into a tree in arena. Returns the root
+ * value (valid while the arena keeps its blocks) or NULL with *err filled (err may be NULL):
+ * a syntax error with its position, or out_of_memory = 1 when the arena ran out (a NULL arena
+ * counts as one of 0 bytes). On failure the arena is as before the call.
  */
-marv_json_value *marv_json_parse(const char *text, size_t len, marv_json_error *err);
-
-/** Free a tree returned by marv_json_parse() (NULL is fine). */
-void marv_json_free(marv_json_value *v);
+marv_json_value *marv_json_parse(const char *text, size_t len, marv_arena *arena,
+                                 marv_json_error *err);
 
 /** Member value of an object by key (NUL-terminated key), or NULL (also if v is no object). */
 const marv_json_value *marv_json_get(const marv_json_value *obj, const char *key);

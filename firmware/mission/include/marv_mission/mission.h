@@ -1,7 +1,8 @@
 /**
  * @file mission.h
- * @brief The robot-side mission loader (host code, C99, malloc/stdio): mission files (JSON)
- *        -> marv_mission (file units, double) -> the core's marv_mission_params.
+ * @brief The robot-side mission loader (host code, C99, stdio, no heap: the caller's arena):
+ *        mission files (JSON) -> marv_mission (file units, double) -> the core's
+ *        marv_mission_params.
  *
  * A mission is what the robot needs to follow a path (docs/mission.md); a scenario
  * (sim_host, docs/simulator.md) is a mission plus what only the simulator needs. Both are one
@@ -70,6 +71,7 @@
 #include "marv/marv_mission.h"
 #include "marv/marv_path.h"
 #include "marv/marv_supervisor.h"
+#include "marv_mission/arena.h"
 #include "marv_mission/io.h"
 
 #ifdef __cplusplus
@@ -216,20 +218,44 @@ int marv_mission_check(marv_mission_reader *r, const marv_mission *m);
 int marv_mission_validate_spec(const marv_mission *m, const char *prefix, char *err,
                                size_t errlen);
 
-/** Parses len bytes of a mission or scenario document (every case, checked). On success
- *  out->cases is malloc'ed (marv_mission_set_free()); on failure out is empty. */
-int marv_mission_parse(const char *text, size_t len, const char *source, marv_mission_set *out,
-                       char *err, size_t errlen);
-void marv_mission_set_free(marv_mission_set *set);
+/** Parses len bytes of a mission or scenario document (every case, checked) into arena (the
+ *  JSON tree, then out->cases: valid while the arena keeps its blocks; see
+ *  marv_mission_parse_document()). On failure out is empty and the arena as before. */
+int marv_mission_parse(const char *text, size_t len, const char *source, marv_arena *arena,
+                       marv_mission_set *out, char *err, size_t errlen);
+
+/**
+ * The memory the robot's programs (marv_controller, marv_mission_gen) give
+ * marv_mission_load_file(): a buffer of static storage duration of this many bytes, defined in
+ * their main(). It holds, during the load, the file, its JSON tree and every case of the file
+ * (sizeof(marv_mission), 1,088 bytes on x86-64, each). High-water marks
+ * (`marv_mission_gen FILE --out F.c --memory`) of the biggest files the project ships or
+ * generates:
+ *   the files in scenarios/ (312..578 bytes)                        2,816..4,512 bytes
+ *   tools/marv cases --set any --n 1000 --seed 1 (324,580 bytes)     2,948,688 bytes
+ *     the same with --trailers 4 --sensors encoders --hitch-noise 1
+ *     (447,580 bytes, the largest per case)                          3,639,696 bytes
+ * (the sweeps run 1000 cases per file, tools/marv results; the ablation 500). 8 MiB is 2.3
+ * times the largest. A bigger file fails cleanly, exit 2: "scenario error: FILE: file too
+ * large (> 8388607 bytes)" or "scenario error: FILE: too large: needs more than 8388608 bytes
+ * of parser memory". The buffer is .bss: it costs no RAM until touched, except in a program
+ * that locks its memory (marv_controller --rt-priority: mlockall), where all of it becomes
+ * resident.
+ */
+#define MARV_MISSION_ARENA_BYTES (8u * 1024u * 1024u)
 
 /**
  * The robot's loader: reads a mission or scenario file and gives one case: the one named
- * case_name, or the first when case_name is NULL.
- * @return 0; MARV_MISSION_E_IO / _SYNTAX / _INVALID / _NOMEM (message in err);
+ * case_name, or the first when case_name is NULL. The file, its tree and its cases are held in
+ * arena only during the call (it is given back before returning, its high-water mark shows
+ * what the file needed).
+ * @return 0; MARV_MISSION_E_IO / _SYNTAX / _INVALID (message in err); MARV_MISSION_E_NOMEM
+ *         (the arena is too small: "scenario error: FILE: file too large (> N bytes)" or
+ *         "scenario error: FILE: too large: needs more than N bytes of parser memory");
  *         MARV_MISSION_E_NO_CASE ("scenario error: FILE: no case 'NAME' (cases: a, b)").
  */
-int marv_mission_load_file(const char *filename, const char *case_name, marv_mission *out,
-                           char *err, size_t errlen);
+int marv_mission_load_file(const char *filename, const char *case_name, marv_arena *arena,
+                           marv_mission *out, char *err, size_t errlen);
 
 /**
  * Converts to the core's params (double -> marv_real, degrees -> radians, control_dt_s ->
@@ -273,15 +299,23 @@ typedef struct {
     double implied_jackknife_deg;
 } marv_mission_json_options;
 
+/** A buffer this big always holds marv_mission_to_json()'s text, with the scenario's hooks
+ *  (the longest possible mission text is 3,732 bytes: every number 24 characters, 32
+ *  polyline points, 4 trailers, a name of 63 escaped control characters; the scenario's keys
+ *  add under 400; unit.mission_loader checks it). */
+#define MARV_MISSION_JSON_MAX 8192u
+
 /**
- * Canonical JSON of one mission: one line, fixed key order, shortest round-trip numbers,
- * every key present except the optional keys at what their absence means: "drive" when AUTO,
- * limits.jackknife_deg when it equals opts->implied_jackknife_deg, encoders.hitch_sign when
- * all +1 and vehicle.model_theta when eq. (13). Parsing it gives back an identical struct.
- * opts may be NULL (no hooks, limits.jackknife_deg always written). Returns a malloc'ed
- * string or NULL when out of memory.
+ * Canonical JSON of one mission into buf (cap bytes, NUL-terminated): one line, fixed key
+ * order, shortest round-trip numbers, every key present except the optional keys at what
+ * their absence means: "drive" when AUTO, limits.jackknife_deg when it equals
+ * opts->implied_jackknife_deg, encoders.hitch_sign when all +1 and vehicle.model_theta when
+ * eq. (13). Parsing it gives back an identical struct. opts may be NULL (no hooks,
+ * limits.jackknife_deg always written). Returns the text's length, or -1 when m is NULL or the
+ * text does not fit (MARV_MISSION_JSON_MAX always does).
  */
-char *marv_mission_to_json(const marv_mission *m, const marv_mission_json_options *opts);
+int marv_mission_to_json(const marv_mission *m, const marv_mission_json_options *opts,
+                         char *buf, size_t cap);
 
 /** One-line summary, e.g. "paper_a (lemniscate a=2.00 m, speed -0.35 m/s, 90.0 s, method
  *  paper)"; a drive given in the file is added after the speed. Returns snprintf's value. */
