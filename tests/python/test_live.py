@@ -415,7 +415,7 @@ def test_controller_takes_a_mission_file_and_checks_its_options(tmp_path: Path) 
     mission = ROOT / "scenarios" / "mission_polyline_reverse.json"
     r = subprocess.run([str(CTL), "--serial", str(tmp_path / "no-such-tty"), "--scenario",
                         str(mission)], capture_output=True, text=True, timeout=30)
-    assert r.returncode == 1 and "no serial device" in r.stderr, r.stderr
+    assert r.returncode == 2 and "no serial device" in r.stderr, r.stderr
     r = subprocess.run([str(CTL), "--serial", "/dev/null", "--scenario", str(mission),
                         "--method", "bogus"], capture_output=True, text=True, timeout=30)
     assert r.returncode == 2 and "unknown method 'bogus'" in r.stderr, r.stderr

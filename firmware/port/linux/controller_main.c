@@ -69,7 +69,8 @@ static const char usage[] =
     "  --rt-priority N  run as a real-time task: SCHED_FIFO priority N (1..99) and memory\n"
     "                   locked (mlockall); needs root or CAP_SYS_NICE + CAP_IPC_LOCK; if it\n"
     "                   cannot be had the program says why and exits 1 (default: off)\n"
-    "exit: 0 ok or stopped by a signal, 1 a bus or controller failure, 2 bad usage/scenario\n";
+    "exit: 0 ok or stopped by a signal, 1 a bus or controller failure during the run,\n"
+    "      2 bad usage/scenario, or a bus that cannot be opened (missing, down, not CAN)\n";
 
 typedef struct {
     const char *can, *serial, *scenario, *case_name, *method, *timing;
@@ -316,7 +317,9 @@ int main(int argc, char **argv)
             fprintf(stderr, "marv_controller: hint: `tools/marv run --bus uml` runs the closed "
                             "loop in a Linux guest that has vcan; `--serial DEV` uses SLCAN\n");
         }
-        return 1;
+        /* the bus named cannot be had (missing, down, not CAN, no CAN in the kernel,
+         * refused): a usage problem, found before anything moved */
+        return 2;
     }
     if (o.timing != NULL && (timing = fopen(o.timing, "w")) == NULL) {
         fprintf(stderr, "marv_controller: cannot write %s: %s\n", o.timing, strerror(errno));
