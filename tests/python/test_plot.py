@@ -211,3 +211,100 @@ def test_reversing_from_the_drive_key_else_the_speed_sign():
     # "drive" wins over the speed's sign: a polyline backed from its first waypoint
     assert plot.is_reversing(run({"speed_mps": 0.35, "drive": "reverse"}))
     assert not plot.is_reversing(run({"speed_mps": -0.35, "drive": "forward"}))
+
+
+# --- time labels of the snapshots: each one readable -------------------------------------------
+
+def _label_boxes(fig, dpi=None):
+    """Window extents (from the figure's renderer) of the snapshot time labels, and the axes'."""
+    if dpi is not None:
+        fig.set_dpi(dpi)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    ax = fig.axes[0]
+    labels = [t for t in ax.texts if t.get_gid() == plot.TIME_LABEL_GID]
+    return labels, [t.get_window_extent(renderer) for t in labels], ax.get_window_extent(renderer)
+
+
+def _overlapping(boxes):
+    return [(i, j) for i in range(len(boxes)) for j in range(i + 1, len(boxes))
+            if boxes[i].overlaps(boxes[j])]
+
+
+def _old_placement(fig, d):
+    """The placement before issue 14: every label 4 points up-right of its tractor axle."""
+    ax = fig.axes[0]
+    for t in [t for t in ax.texts if t.get_gid() in (plot.TIME_LABEL_GID, plot.TIME_LEADER_GID)]:
+        t.remove()
+    for snap in d["snapshots"]:
+        x0, y0 = snap["shapes"].axle_points[0]
+        ax.annotate(f"{snap['t']:.0f} s", (x0, y0), xytext=(4, 4), textcoords="offset points",
+                    fontsize=7, color="0.2", gid=plot.TIME_LABEL_GID)
+
+
+@pytest.fixture(scope="module")
+def paper_b_perp(tmp_path_factory):
+    """paper_b_perp under paper (90 s, three laps: snapshots 30 s apart sit at the same places)."""
+    from marvtools import ROOT, simrun
+
+    try:
+        simrun.sim_binary()
+    except simrun.SimError as exc:
+        pytest.skip(str(exc))
+    log = tmp_path_factory.mktemp("bperp") / "paper_b_perp_paper.lcmlog"
+    simrun.run_case(str(ROOT / "scenarios" / "paper_b_perp.json"), 0, "paper", log=str(log))
+    return read_log(log)
+
+
+def test_time_labels_of_paper_b_perp_do_not_overlap(paper_b_perp):
+    d = plot.trajectory_data(paper_b_perp)
+    assert len(d["snapshots"]) == 10                  # 0, 10, ..., 90 s
+    fig = plot.draw_trajectory(d)
+    labels, boxes, axes_box = _label_boxes(fig)
+    assert [t.get_text() for t in labels] == [f"{s['t']:.0f} s" for s in d["snapshots"]]
+    assert _overlapping(boxes) == []
+    for b in boxes:                                    # inside the axes, off its edges
+        assert axes_box.x0 <= b.x0 and b.x1 <= axes_box.x1
+        assert axes_box.y0 <= b.y0 and b.y1 <= axes_box.y1
+    # the legend stays where it was, off the labels
+    renderer = fig.canvas.get_renderer()
+    legend = fig.axes[0].get_legend().get_window_extent(renderer)
+    assert not any(legend.overlaps(b) for b in boxes)
+    # at the resolution the files are written with too
+    _, boxes120, _ = _label_boxes(fig, dpi=120)
+    assert _overlapping(boxes120) == []
+    # the old placement overlapped here (e.g. 40 s and 70 s, 20 s, 50 s and 80 s)
+    fig_old = plot.draw_trajectory(d)
+    _old_placement(fig_old, d)
+    _, old_boxes, _ = _label_boxes(fig_old)
+    assert len(_overlapping(old_boxes)) >= 3
+
+
+def test_labels_at_one_place_are_spread_out():
+    """Eight labels anchored at the same point (the worst case) all get boxes of their own,
+    inside the axes, and each moved label has a leader line to the point."""
+    fig = plot.new_figure(5, 4)
+    ax = fig.add_subplot()
+    ax.set_xlim(-1, 1)
+    ax.set_ylim(-1, 1)
+    line = np.column_stack([np.linspace(-1, 1, 50), np.zeros(50)])
+    ax.plot(line[:, 0], line[:, 1])
+    labels = plot.place_time_labels(fig, ax, [(f"{k} s", (0.9, 0.0)) for k in range(8)],
+                                    avoid_path=line)
+    assert len(labels) == 8
+    _, boxes, axes_box = _label_boxes(fig)
+    assert _overlapping(boxes) == []
+    assert all(axes_box.x0 <= b.x0 and b.x1 <= axes_box.x1 for b in boxes)
+    # none of them crosses the path line when there is room off it
+    from matplotlib.path import Path as MplPath
+
+    path_disp = MplPath(ax.transData.transform(line))
+    assert not any(path_disp.intersects_bbox(b, filled=False) for b in boxes)
+    # a leader line for each label whose box ends more than 6 points from the point
+    px, py = ax.transData.transform((0.9, 0.0))
+    to_pt = 72.0 / fig.dpi
+    far = [b for b in boxes
+           if math.hypot(min(max(px, b.x0), b.x1) - px, min(max(py, b.y0), b.y1) - py) * to_pt
+           > 9.0]
+    leaders = [t for t in ax.texts if t.get_gid() == plot.TIME_LEADER_GID]
+    assert len(far) >= 5 and len(far) <= len(leaders) <= 8

@@ -6,7 +6,10 @@ implementation yet are listed as planned, with their issue, and the demo runs th
 
 Adding a stage: write `def stage_x(ctx: Context) -> str` (returns a one-line result, raises
 StageFailed on failure; files go under ctx.out) and put `Stage("name", stage_x)` into STAGES
-in place of the planned entry.
+(in place of the planned entry, or at the place in the order it needs: the stages run one after
+the other, each may use the files of those before it). On a terminal each stage shows a line
+with its elapsed time while it runs (marvtools.progress), nothing otherwise; the one line per
+stage that the demo prints is the same either way.
 """
 from __future__ import annotations
 
@@ -18,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from marvtools import OUT, ROOT, build_dir
+from marvtools import OUT, ROOT, build_dir, progress
 
 
 class StageFailed(RuntimeError):
@@ -32,6 +35,7 @@ class Context:
     bus: str = "auto"
     live_duration: float = 30.0
     files: list[Path] = field(default_factory=list)   # files the stages wrote (for the summary)
+    reports: list[Path] = field(default_factory=list)  # the HTML reports written, in order
 
     def rel(self, p: Path) -> str:
         try:
@@ -183,6 +187,52 @@ def stage_paper_live(ctx: Context) -> str:
             f"logs in {ctx.rel(out / 'logs')}/")
 
 
+# the sweep stage: generated starts under every method (its own report in OUT/sweep/)
+SWEEP_SET = "any"          # heading uniform over 360 deg, <= 1 m off the path (tools/marv cases)
+SWEEP_N = 100
+SWEEP_SEED = 14
+SWEEP_METHODS = ("fixed", "paper", "best")
+SWEEP_DIR = "sweep"
+
+
+def stage_sweep(ctx: Context) -> str:
+    """SWEEP_N seeded starts of the set `any` (tools/marv cases) under every method, in
+    parallel (tools/marv sweep), and the sweep's report with its figures: out/demo/sweep/."""
+    from marvtools import cases, report, simrun
+
+    out = ctx.out / SWEEP_DIR
+    out.mkdir(parents=True, exist_ok=True)
+    cases_file = out / "cases.json"
+    cases_file.write_text(cases.dumps(cases.case_set(SWEEP_SET, SWEEP_N, SWEEP_SEED)))
+    t0 = time.monotonic()
+    try:
+        results = simrun.run_sweep(str(cases_file), SWEEP_METHODS)
+    except simrun.SimError as e:
+        raise StageFailed(str(e)) from e
+    wall = time.monotonic() - t0
+    summary = simrun.summarise(results)
+    sweep_file = out / "sweep.json"
+    sweep_file.write_text(json.dumps({"cases": results, "summary": summary}, indent=1) + "\n")
+    (out / "sweep.txt").write_text(simrun.format_table(summary) + "\n")
+    try:
+        page = report.write_report(out, title=f"marv demo: {SWEEP_N} generated starts "
+                                              f"(set {SWEEP_SET}, seed {SWEEP_SEED}) x "
+                                              f"{', '.join(SWEEP_METHODS)}")
+    except report.ReportError as exc:
+        raise StageFailed(str(exc)) from None
+    figures = sorted((out / report.SWEEP_FIGURE_DIR).glob("sweep_*.png"))
+    if len(figures) != len(report.sweepplot.SWEEP_FIGURES):
+        raise StageFailed(f"the sweep report has {len(figures)} figures, expected "
+                          f"{len(report.sweepplot.SWEEP_FIGURES)}")
+    ctx.files += [sweep_file, page]
+    ctx.reports.append(page)
+    rates = ", ".join(f"{m} {100 * s['completed_rate']:.0f} %" for m, s in summary.items()
+                      if s.get("completed_rate") is not None)
+    return (f"{len(results)} runs ({SWEEP_N} starts of the set {SWEEP_SET} x "
+            f"{', '.join(SWEEP_METHODS)}) in {wall:.1f} s: completed {rates}; "
+            f"{len(figures)} figures; report {ctx.rel(page)}")
+
+
 def stage_report(ctx: Context) -> str:
     """Figures of every run (paths, hitch angles with the +-90 deg bounds, gains, tracking,
     wheel commands) and the HTML/Markdown report with the summary table."""
@@ -200,12 +250,19 @@ def stage_report(ctx: Context) -> str:
             n += len(plot.plot_log(log, out / "figures" / log.stem))
         except logread.LogReadError as exc:
             raise StageFailed(str(exc)) from None
+    links = []
+    sweep_page = ctx.out / SWEEP_DIR / report.REPORT_HTML
+    if sweep_page.exists():
+        links.append((f"the sweep of {SWEEP_N} generated starts under "
+                      f"{', '.join(SWEEP_METHODS)}", sweep_page))
     try:
-        page = report.write_report(out)
-    except logread.LogReadError as exc:
+        page = report.write_report(out, links=links)
+    except (logread.LogReadError, report.ReportError) as exc:
         raise StageFailed(str(exc)) from None
     ctx.files.append(page)
-    return f"{n} figures of {len(logs)} runs; report {ctx.rel(page)}"
+    ctx.reports.append(page)
+    linked = f", linked to {ctx.rel(sweep_page)}" if links else ""
+    return f"{n} figures of {len(logs)} runs; report {ctx.rel(page)}{linked}"
 
 
 STAGES: tuple[Stage, ...] = (
@@ -213,6 +270,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("lcm types", stage_lcm),
     Stage("paper scenarios, batch", stage_paper_batch),
     Stage("paper scenarios, live on the CAN bus", stage_paper_live),
+    Stage("sweep of generated starts", stage_sweep),
     Stage("plots, summary table, report", stage_report),
 )
 
@@ -231,14 +289,18 @@ def main(args: argparse.Namespace) -> int:
             print(f"[demo] {stage.name}: planned (issue {stage.issue}): {stage.planned}")
             continue
         t0 = time.monotonic()
-        try:
-            result = stage.run(ctx)
-        except StageFailed as exc:
+        error = None
+        with progress.stage(f"demo: {stage.name}"):
+            try:
+                result = stage.run(ctx)
+            except StageFailed as exc:
+                error = exc
+        if error is not None:
             failed += 1
-            print(f"[demo] {stage.name}: FAILED: {exc}")
+            print(f"[demo] {stage.name}: FAILED: {error}", flush=True)
             continue
         done += 1
-        print(f"[demo] {stage.name}: {result} ({time.monotonic() - t0:.1f} s)")
+        print(f"[demo] {stage.name}: {result} ({time.monotonic() - t0:.1f} s)", flush=True)
     issues = ", ".join(str(s.issue) for s in planned)
     print(f"demo: {done} stage(s) ran, {failed} failed, {len(planned)} planned"
           + (f" (issues {issues})" if planned else ""))

@@ -2,7 +2,8 @@
 
 Five figures (file names LOGSTEM_<key>.<format>, written next to the log or into --out):
   trajectory    the path, the control point's and the tractor's trajectories, snapshots of the
-                chain drawn to scale every few seconds (the paper's Fig. 3)
+                chain drawn to scale every few seconds (the paper's Fig. 3), each labelled with
+                its time where the label can be read (`place_time_labels`)
   hitch_angles  every hitch angle against time, the jackknife bounds dashed (Fig. 4)
   gains         K1, ku, kw against time (Fig. 5)
   tracking      cross-track error; commanded against actual u0 and omega0
@@ -216,9 +217,6 @@ def draw_trajectory(d: dict[str, Any]) -> Any:
     ax.plot(*d["control"][0], "s", color="#ff7f0e", mec="black", ms=6, label="start")
     for snap in d["snapshots"]:
         draw_chain(ax, snap["shapes"], alpha=0.9)
-        x0, y0 = snap["shapes"].axle_points[0]
-        ax.annotate(f"{snap['t']:.0f} s", (x0, y0), xytext=(4, 4), textcoords="offset points",
-                    fontsize=7, color="0.2")
     if d["jackknife"] is not None:
         ax.plot(*d["jackknife"]["control"], "X", color="red", ms=10, mec="black",
                 label=f"jackknife at {d['jackknife']['t']:.1f} s")
@@ -231,7 +229,182 @@ def draw_trajectory(d: dict[str, Any]) -> Any:
         note += f"; {d['path_note']}"
     ax.set_title(f"{d['title']}\n{note}", fontsize=10)
     ax.legend(loc="best", fontsize=8)
+    # the drawings are clipped to the axes: the layout need not measure each of them
+    for artist in ax.lines + ax.patches:
+        if artist.get_clip_on():
+            artist.set_in_layout(False)
+    place_time_labels(fig, ax, [(f"{snap['t']:.0f} s", snap["shapes"].axle_points[0])
+                                for snap in d["snapshots"]],
+                      avoid_lines=[d["control"], d["tractor"]],
+                      avoid_path=d["path"],
+                      avoid_shapes=[b for snap in d["snapshots"] for b in snap["shapes"].bodies])
     return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Time labels of the chain snapshots: greedy placement that keeps every label readable
+# ---------------------------------------------------------------------------------------------
+
+TIME_LABEL_GID = "snapshot-time"          # the labels (tests find them by this gid)
+TIME_LEADER_GID = "snapshot-time-leader"  # the thin line from a moved label to its snapshot
+LABEL_FONTSIZE = 7
+LABEL_PAD = 0.2                           # the label's white box, in font sizes
+# candidate offsets (points) from the snapshot's tractor axle: rings of growing radius, each
+# tried at 12 directions starting up-right (where the labels used to sit)
+LABEL_RADII_PT = (5.0, 10.0, 16.0, 24.0, 34.0, 46.0, 60.0, 76.0, 95.0, 120.0)
+LABEL_ANGLES_DEG = tuple(45.0 + 30.0 * k for k in range(12))
+# soft costs of a candidate: what it covers, against how far it moves from its snapshot
+COST_PATH = 60.0          # crossing the reference path line
+COST_LINE = 20.0          # crossing the control point's or the tractor's trajectory
+COST_SHAPE = 6.0          # covering a chain drawing (per body)
+COST_PER_PT = 0.5         # per point of distance from the snapshot
+
+
+def _alignment(angle_deg: float) -> tuple[str, str, float, float]:
+    """ha, va and the fractions (of width, height) of the box left of / below the point."""
+    c, s = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    ha, fx = ("left", 0.0) if c > 0.3 else ("right", 1.0) if c < -0.3 else ("center", 0.5)
+    va, fy = ("bottom", 0.0) if s > 0.3 else ("top", 1.0) if s < -0.3 else ("center", 0.5)
+    return ha, va, fx, fy
+
+
+def _boxes_overlap(a: tuple[float, float, float, float],
+                   b: tuple[float, float, float, float]) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def _segments_near(line: np.ndarray, region: tuple[float, float, float, float]) -> Any:
+    """The segments of a polyline (display coordinates) whose bounding boxes meet `region`, as
+    one matplotlib Path of separate segments; None when there are none."""
+    from matplotlib.path import Path as MplPath
+
+    a, b = line[:-1], line[1:]
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    keep = ((lo[:, 0] <= region[2]) & (hi[:, 0] >= region[0]) & (lo[:, 1] <= region[3])
+            & (hi[:, 1] >= region[1]))
+    n = int(keep.sum())
+    if not n:
+        return None
+    verts = np.empty((2 * n, 2))
+    verts[0::2], verts[1::2] = a[keep], b[keep]
+    return MplPath(verts, np.tile([MplPath.MOVETO, MplPath.LINETO], n))
+
+
+def place_time_labels(fig: Any, ax: Any, labels: list[tuple[str, Any]],
+                      avoid_lines: list[np.ndarray] = (), avoid_path: np.ndarray | None = None,
+                      avoid_shapes: list[np.ndarray] = ()) -> list[Any]:
+    """Put each (text, anchor in data coordinates) label near its anchor where it can be read.
+
+    Greedy, in the given order: for each label, every candidate offset (LABEL_RADII_PT x
+    LABEL_ANGLES_DEG) gets the text's real extent from the renderer (after the figure's layout
+    is done, so the axes' position and limits are final). A candidate is allowed when its box
+    lies inside the axes, off the legend, and overlaps no label placed before it; of those, the
+    one with the smallest cost wins (crossing the path, a trajectory or a chain drawing, and
+    the distance moved). Should no candidate be allowed, the least-overlapping one is taken.
+    A label moved away from its snapshot gets a thin leader line to it.
+    Returns the label artists (gid TIME_LABEL_GID)."""
+    from matplotlib.path import Path as MplPath
+    from matplotlib.transforms import Bbox
+
+    if not labels:
+        return []
+    # the layout (constrained) and the equal aspect as drawing would make them, then kept so:
+    # the labels are placed for them (and saving need not lay the figure out again)
+    renderer = fig.canvas.get_renderer()
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
+    for a in fig.axes:
+        a.apply_aspect()
+    fig.set_layout_engine("none")
+    legend = ax.get_legend()
+    legend_box = None
+    if legend is not None:
+        # freeze the legend where "best" put it: the labels must not make it move onto them
+        lb = legend.get_window_extent(renderer)
+        x0, y0 = ax.transAxes.inverted().transform((lb.x0, lb.y0))
+        legend.set_loc((float(x0), float(y0)))
+        legend_box = (lb.x0, lb.y0, lb.x1, lb.y1)
+    to_px = fig.dpi / 72.0
+    pad_px = LABEL_PAD * LABEL_FONTSIZE * to_px + 1.0
+    axes_box = ax.get_window_extent(renderer)
+    trans = ax.transData
+    path_px = (trans.transform(np.asarray(avoid_path, float))
+               if avoid_path is not None and len(avoid_path) > 1 else None)
+    lines_px = [trans.transform(np.asarray(line, float))
+                for line in avoid_lines if line is not None and len(line) > 1]
+    shapes_px = [trans.transform(np.asarray(poly, float)) for poly in avoid_shapes]
+    placed: list[tuple[float, float, float, float]] = []
+    artists = []
+    for text, anchor in labels:
+        ann = ax.annotate(text, xy=(float(anchor[0]), float(anchor[1])), xytext=(0.0, 0.0),
+                          textcoords="offset points", fontsize=LABEL_FONTSIZE, color="0.15",
+                          ha="left", va="bottom", zorder=10, gid=TIME_LABEL_GID,
+                          annotation_clip=False,
+                          bbox=dict(boxstyle=f"round,pad={LABEL_PAD}", fc="white", ec="0.6",
+                                    lw=0.5, alpha=0.85))
+        ann.set_in_layout(False)
+        ext = ann.get_window_extent(renderer)
+        w, h = ext.width, ext.height
+        ax_px, ay_px = trans.transform((float(anchor[0]), float(anchor[1])))
+        # only what lies within reach of this label's candidates matters
+        reach = LABEL_RADII_PT[-1] * to_px + w + h + 2 * pad_px
+        region = (ax_px - reach, ay_px - reach, ax_px + reach, ay_px + reach)
+        path_disp = _segments_near(path_px, region) if path_px is not None else None
+        lines_disp = [q for q in (_segments_near(line, region) for line in lines_px)
+                      if q is not None]
+        shapes_disp = [(MplPath(poly, closed=True), (*poly.min(axis=0), *poly.max(axis=0)))
+                       for poly in shapes_px]
+        shapes_disp = [(sh, sb) for sh, sb in shapes_disp if _boxes_overlap(sb, region)]
+        best = None
+        for r in LABEL_RADII_PT:
+            # the costs only grow with the radius: a free spot on this ring is the best
+            if best is not None and best[0] == (0, COST_PER_PT * best[6]):
+                break
+            for angle in LABEL_ANGLES_DEG:
+                dx = r * math.cos(math.radians(angle))
+                dy = r * math.sin(math.radians(angle))
+                ha, va, fx, fy = _alignment(angle)
+                x0 = ax_px + dx * to_px - fx * w
+                y0 = ay_px + dy * to_px - fy * h
+                box = (x0 - pad_px, y0 - pad_px, x0 + w + pad_px, y0 + h + pad_px)
+                hard = sum(_boxes_overlap(box, p) for p in placed)
+                inside = (box[0] >= axes_box.x0 and box[2] <= axes_box.x1
+                          and box[1] >= axes_box.y0 and box[3] <= axes_box.y1)
+                hard += 0 if inside else 1
+                if legend_box is not None and _boxes_overlap(box, legend_box):
+                    hard += 1
+                bb = Bbox.from_extents(*box)
+                cost = COST_PER_PT * r
+                if path_disp is not None and path_disp.intersects_bbox(bb, filled=False):
+                    cost += COST_PATH
+                cost += COST_LINE * sum(line.intersects_bbox(bb, filled=False)
+                                        for line in lines_disp)
+                cost += COST_SHAPE * sum(sh.intersects_bbox(bb, filled=True)
+                                         for sh, sb in shapes_disp if _boxes_overlap(sb, box))
+                key = (hard, cost)
+                if best is None or key < best[0]:
+                    best = (key, dx, dy, ha, va, box, r)
+        assert best is not None
+        _, dx, dy, ha, va, box, _ = best
+        ann.xyann = (dx, dy)
+        ann.set_ha(ha)
+        ann.set_va(va)
+        placed.append(box)
+        artists.append(ann)
+        # a leader line when the box sits clearly away from its snapshot
+        nx = min(max(ax_px, box[0]), box[2])
+        ny = min(max(ay_px, box[1]), box[3])
+        gap_pt = math.hypot(nx - ax_px, ny - ay_px) / to_px
+        if gap_pt > 6.0:
+            lead = ax.annotate("", xy=(float(anchor[0]), float(anchor[1])),
+                               xytext=((nx - ax_px) / to_px, (ny - ay_px) / to_px),
+                               textcoords="offset points", zorder=9.5, gid=TIME_LEADER_GID,
+                               annotation_clip=False,
+                               arrowprops=dict(arrowstyle="-", color="0.35", lw=0.6,
+                                               shrinkA=0.0, shrinkB=1.5))
+            lead.set_in_layout(False)
+    return artists
 
 
 def draw_hitch(d: dict[str, Any]) -> Any:

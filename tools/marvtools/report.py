@@ -12,6 +12,13 @@ Inputs, all in DIR itself:
              DIR/figures/<run>/), grouped by run (the file name up to the last "_<figure>");
              a run's figures are shown under its row of the table, the others after it.
 
+A sweep output (`tools/marv sweep CASES --json DIR/X.json`: {"cases": [...], "summary": {...}})
+gets a section of its own: its summary table and its figures (marvtools.sweepplot: outcome map
+of the starts, completed share per start bin, max|gamma| histograms), drawn into
+DIR/figures/sweep/X_<figure>.png. The starts come from the cases file the sweep ran, found
+among DIR/*.json (matched by index and name). A sweep output that does not parse or whose
+results lack what the figures need is an error (ReportError: exit 2), not a skipped file.
+
     from marvtools.report import write_report
     page = write_report(Path("out/paper"))       # -> out/paper/report.html
 """
@@ -22,12 +29,14 @@ import datetime as _dt
 import html
 import json
 import math
+import os
 import statistics
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
+from marvtools import sweepplot
 from marvtools.plot import FIGURES
 
 REPORT_HTML = "report.html"
@@ -41,10 +50,21 @@ HEADERS = {"name": "case", "method": "method", "jackknife": "jackknife",
 RESULT_MARKERS = ("rms_cross_track_m", "max_abs_gamma_deg", "jackknife", "final_cross_track_m")
 FIGURE_EXTS = (".png", ".svg", ".gif")
 FIGURE_ORDER = {key: i for i, key in enumerate(FIGURES)}
+SWEEP_FIGURE_DIR = Path("figures") / "sweep"
+LONG_TABLE = 60            # a results table longer than this is folded (<details>)
 
 
 class ReportError(Exception):
-    """DIR cannot be reported on (missing, not a folder)."""
+    """DIR cannot be reported on (missing, not a folder, a malformed sweep output)."""
+
+
+@dataclass
+class SweepSection:
+    file: Path                                     # DIR/X.json
+    doc: dict[str, Any]                            # its content (checked)
+    figures: list[Path] = field(default_factory=list)
+    cases_file: Path | None = None                 # where its starts came from
+    notes: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -53,6 +73,8 @@ class ReportInputs:
     summaries: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
     figures: dict[str, list[Path]] = field(default_factory=dict)  # run -> files
     notes: list[str] = field(default_factory=list)                # skipped inputs and why
+    sweeps: list[SweepSection] = field(default_factory=list)
+    skipped: dict[str, str] = field(default_factory=dict)         # file name -> note
 
 
 def is_result(obj: Any) -> bool:
@@ -75,13 +97,26 @@ def results_of(obj: Any) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
 def load_results(folder: Path, inputs: ReportInputs) -> None:
     for f in sorted(folder.glob("*.json")):
         try:
-            obj = json.loads(f.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            text = f.read_text()
+            obj = json.loads(text)
+        except (OSError, UnicodeDecodeError) as exc:
             inputs.notes.append(f"{f.name}: skipped, not readable JSON ({exc})")
             continue
+        except json.JSONDecodeError as exc:
+            if sweepplot.looks_like_sweep_text(text):
+                raise ReportError(f"{f.name}: a sweep output that is not valid JSON "
+                                  f"(line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+            inputs.notes.append(f"{f.name}: skipped, not readable JSON ({exc})")
+            continue
+        if sweepplot.is_sweep(obj):
+            try:
+                sweepplot.validate_sweep(obj, f.name)
+            except sweepplot.SweepError as exc:
+                raise ReportError(f"malformed sweep output: {exc}") from None
+            inputs.sweeps.append(SweepSection(file=f, doc=obj))
         rows, summary = results_of(obj)
         if not rows:
-            inputs.notes.append(f"{f.name}: skipped, no run results in it")
+            inputs.skipped[f.name] = f"{f.name}: skipped, no run results in it"
             continue
         for r in rows:
             inputs.rows.append({"_file": f.name, **r})
@@ -98,12 +133,13 @@ def figure_group(path: Path) -> tuple[str, int]:
     return stem, 99
 
 
-def find_figures(folder: Path) -> dict[str, list[Path]]:
-    """The figures in `folder` and below it, per run (hidden folders are skipped)."""
+def find_figures(folder: Path, exclude: frozenset[Path] = frozenset()) -> dict[str, list[Path]]:
+    """The figures in `folder` and below it, per run (hidden folders and `exclude`, the
+    sweeps' figures, are skipped)."""
     groups: dict[str, list[tuple[int, Path]]] = {}
     for f in sorted(folder.rglob("*")):
         rel = f.relative_to(folder).parts
-        if any(part.startswith(".") for part in rel):
+        if any(part.startswith(".") for part in rel) or f in exclude:
             continue
         if f.suffix.lower() in FIGURE_EXTS and f.is_file():
             run, order = figure_group(f)
@@ -128,12 +164,46 @@ def make_missing_figures(folder: Path, inputs: ReportInputs) -> None:
             inputs.notes.append(f"{log.name}: no figures ({exc})")
 
 
+def sweep_figure_files(folder: Path, sw: SweepSection) -> list[Path]:
+    """Where the figures of a sweep go (whether they exist or not)."""
+    return [folder / SWEEP_FIGURE_DIR / f"{sw.file.stem}_{key}.png"
+            for key in sweepplot.SWEEP_FIGURES]
+
+
+def sweep_figures(folder: Path, inputs: ReportInputs, generate: bool) -> None:
+    """Each sweep's figures (drawn anew when `generate`, else those already there) and the
+    cases file its starts came from."""
+    candidates = sorted(folder.glob("*.json"))
+    out = folder / SWEEP_FIGURE_DIR
+    for sw in inputs.sweeps:
+        if generate:
+            try:
+                made = sweepplot.plot_sweep(sw.file, out, candidates, doc=sw.doc)
+            except sweepplot.SweepError as exc:
+                raise ReportError(f"malformed sweep output: {exc}") from None
+            sw.figures, sw.cases_file, sw.notes = made.files, made.cases_file, made.notes
+            for stale in sweep_figure_files(folder, sw):
+                if stale not in sw.figures:    # e.g. an outcome map from before the cases
+                    stale.unlink(missing_ok=True)  # file went away
+        else:
+            sw.cases_file, _ = sweepplot.find_cases(sw.file, sw.doc, candidates)
+            sw.figures = [f for f in sweep_figure_files(folder, sw) if f.is_file()]
+        if sw.cases_file is not None and sw.cases_file.parent == folder:
+            inputs.skipped[sw.cases_file.name] = (f"{sw.cases_file.name}: no run results; the "
+                                                  f"start poses of {sw.file.name}'s cases")
+
+
 def collect(folder: Path, generate: bool = True) -> ReportInputs:
     inputs = ReportInputs()
     load_results(folder, inputs)
+    sweep_figures(folder, inputs, generate)
+    inputs.notes += list(inputs.skipped.values())
+    for sw in inputs.sweeps:
+        inputs.notes += sw.notes
     if generate:
         make_missing_figures(folder, inputs)
-    inputs.figures = find_figures(folder)
+    inputs.figures = find_figures(folder, frozenset(f for sw in inputs.sweeps
+                                                    for f in sweep_figure_files(folder, sw)))
     return inputs
 
 
@@ -214,6 +284,8 @@ tr.figs td { text-align: left; background: #fafafa; }
 tr.figs figure img { max-width: 360px; }
 figcaption { font-size: 0.85em; color: #555; }
 .notes { color: #666; font-size: 0.85em; }
+section.sweep figure img { max-width: 100%; }
+section.sweep figure { display: block; }
 """
 
 
@@ -227,7 +299,51 @@ def figures_html(folder: Path, files: list[Path]) -> str:
     return "".join(out)
 
 
-def render_html(folder: Path, inputs: ReportInputs, title: str) -> str:
+def _rel_link(folder: Path, target: Path) -> str:
+    return Path(os.path.relpath(Path(target).resolve(), folder)).as_posix()
+
+
+def sweep_intro(folder: Path, sw: SweepSection) -> str:
+    """One sentence: how many cases under which methods, and where the starts came from."""
+    results = sw.doc["cases"]
+    methods = sweepplot.methods_of(results)
+    n_cases = len({(r.get("index"), r["name"]) for r in results})
+    text = (f"{len(results)} runs: {n_cases} cases under {len(methods)} method"
+            f"{'s' if len(methods) != 1 else ''} ({', '.join(methods)}).")
+    if sw.cases_file is not None:
+        text += f" Start poses from {_rel_link(folder, sw.cases_file)}."
+    else:
+        text += " No cases file with the start poses was found in this folder."
+    return text
+
+
+def sweep_html(folder: Path, sw: SweepSection) -> list[str]:
+    e = html.escape
+    name = sw.file.name
+    parts = [f"<section class=\"sweep\" data-sweep=\"{e(name)}\">",
+             f"<h2>Sweep {e(name)}</h2>", f"<p>{e(sweep_intro(folder, sw))}</p>",
+             f"<h3>Summary of {e(name)}</h3>",
+             "<table class=\"sweep-summary\"><tr>"
+             + "".join(f"<th>{e(h)}</th>" for h in sweepplot.SUMMARY_HEADERS) + "</tr>"]
+    for row in sweepplot.summary_rows(sw.doc["summary"]):
+        parts.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
+    parts.append("</table>")
+    parts.append("<p class=\"notes\">Completed: no jackknife, not stopped by the supervisor, "
+                 "and at least 70 % of |speed| x duration travelled along the path; the rest "
+                 "of the runs without a jackknife are short of progress. Heading: the chain's "
+                 "(the way the tractor faces) against the reversing direction along the path at "
+                 "the start's path point; offset: the start's distance from that point (as "
+                 "<code>tools/marv cases</code> draws them).</p>")
+    if sw.figures:
+        parts.append("<div class=\"figs\">" + figures_html(folder, sw.figures) + "</div>")
+    else:
+        parts.append("<p>No figures of this sweep (run the report without --no-plots).</p>")
+    parts.append("</section>")
+    return parts
+
+
+def render_html(folder: Path, inputs: ReportInputs, title: str,
+                links: Sequence[tuple[str, Path]] = ()) -> str:
     e = html.escape
     now = _dt.datetime.now().strftime("%Y-%m-%d %H:%M")
     parts = [f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
@@ -235,6 +351,10 @@ def render_html(folder: Path, inputs: ReportInputs, title: str) -> str:
              f"<h1>{e(title)}</h1>",
              f"<p>Folder <code>{e(str(folder))}</code>, written {now} by "
              "<code>tools/marv report</code>.</p>"]
+    if links:
+        parts.append("<p class=\"links\">See also: " + ", ".join(
+            f"<a href=\"{e(_rel_link(folder, target))}\">{e(text)}</a>"
+            for text, target in links) + ".</p>")
     parts.append("<h2>Results</h2>")
     if inputs.rows:
         if len({r.get("method") for r in inputs.rows}) > 1 or len(inputs.rows) > 10:
@@ -243,6 +363,9 @@ def render_html(folder: Path, inputs: ReportInputs, title: str) -> str:
             for row in method_summary(inputs.rows):
                 parts.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
             parts.append("</table>")
+        folded = len(inputs.rows) > LONG_TABLE
+        if folded:
+            parts.append(f"<details><summary>every run ({len(inputs.rows)} rows)</summary>")
         parts.append("<table><tr>" + "".join(f"<th>{e(HEADERS[k])}</th>" for k in COLUMNS)
                      + "</tr>")
         shown: set[str] = set()
@@ -255,18 +378,22 @@ def render_html(folder: Path, inputs: ReportInputs, title: str) -> str:
                 parts.append(f"<tr class=\"figs\" data-run=\"{e(key)}\"><td colspan=\"{len(COLUMNS)}\">"
                              + figures_html(folder, inputs.figures[key]) + "</td></tr>")
         parts.append("</table>")
+        if folded:
+            parts.append("</details>")
         files = sorted({r["_file"] for r in inputs.rows})
         parts.append(f"<p class=\"notes\">From {', '.join(e(f) for f in files)}. Jackknife: "
                      "some |\u03b3<sub>i</sub>| reached the limit (the run stops there); RMS "
                      "cross-track over the second half of the run.</p>")
     else:
         parts.append("<p>No run results (*.json) in this folder.</p>")
-    for name, summary in inputs.summaries:
-        parts.append(f"<h3>Summary of {e(name)}</h3><pre>{e(json.dumps(summary, indent=2))}</pre>")
+    for sw in inputs.sweeps:
+        parts += sweep_html(folder, sw)
     shown_runs = {run_key(r, inputs.figures) for r in inputs.rows}
     rest = {run: files for run, files in inputs.figures.items() if run not in shown_runs}
     parts.append("<h2>Figures</h2>")
-    if not inputs.figures:
+    if not inputs.figures and any(sw.figures for sw in inputs.sweeps):
+        parts.append("<p>No figures of single runs; the sweep's are in its section.</p>")
+    elif not inputs.figures:
         parts.append("<p>No figures in this folder.</p>")
     elif not rest:
         parts.append("<p>Every run's figures are under its row of the table.</p>")
@@ -284,9 +411,28 @@ def _md_escape(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def render_markdown(folder: Path, inputs: ReportInputs, title: str) -> str:
-    lines = [f"# {title}", "", f"Folder `{folder}`, written by `tools/marv report`.", "",
-             "## Results", ""]
+def sweep_markdown(folder: Path, sw: SweepSection) -> list[str]:
+    lines = [f"## Sweep {sw.file.name}", "", sweep_intro(folder, sw), "",
+             f"### Summary of {sw.file.name}", "",
+             "| " + " | ".join(_md_escape(h) for h in sweepplot.SUMMARY_HEADERS) + " |",
+             "|" + "---|" * len(sweepplot.SUMMARY_HEADERS)]
+    lines += ["| " + " | ".join(_md_escape(c) for c in row) + " |"
+              for row in sweepplot.summary_rows(sw.doc["summary"])]
+    lines.append("")
+    lines += [f"![{f.stem}]({f.relative_to(folder).as_posix()})" for f in sw.figures]
+    if not sw.figures:
+        lines.append("No figures of this sweep (run the report without --no-plots).")
+    lines.append("")
+    return lines
+
+
+def render_markdown(folder: Path, inputs: ReportInputs, title: str,
+                    links: Sequence[tuple[str, Path]] = ()) -> str:
+    lines = [f"# {title}", "", f"Folder `{folder}`, written by `tools/marv report`.", ""]
+    if links:
+        lines += ["See also: " + ", ".join(f"[{text}]({_rel_link(folder, target)})"
+                                           for text, target in links) + ".", ""]
+    lines += ["## Results", ""]
     if inputs.rows:
         if len({r.get("method") for r in inputs.rows}) > 1 or len(inputs.rows) > 10:
             lines += ["| " + " | ".join(_md_escape(h) for h in SUMMARY_HEADERS) + " |",
@@ -300,8 +446,13 @@ def render_markdown(folder: Path, inputs: ReportInputs, title: str) -> str:
                   for cells in table_rows(inputs.rows)]
     else:
         lines.append("No run results (*.json) in this folder.")
-    lines += ["", "## Figures", ""]
-    if not inputs.figures:
+    lines.append("")
+    for sw in inputs.sweeps:
+        lines += sweep_markdown(folder, sw)
+    lines += ["## Figures", ""]
+    if not inputs.figures and any(sw.figures for sw in inputs.sweeps):
+        lines.append("No figures of single runs; the sweep's are in its section.")
+    elif not inputs.figures:
         lines.append("No figures in this folder.")
     # in the table's order first, then the runs without a row
     order = [k for k in dict.fromkeys(run_key(r, inputs.figures) for r in inputs.rows) if k]
@@ -316,10 +467,12 @@ def render_markdown(folder: Path, inputs: ReportInputs, title: str) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-def write_report(folder: str | Path, generate: bool = True, title: str | None = None) -> Path:
+def write_report(folder: str | Path, generate: bool = True, title: str | None = None,
+                 links: Sequence[tuple[str, str | Path]] = ()) -> Path:
     """Write DIR/report.html and DIR/report.md; returns the HTML page's path.
 
-    generate: make the figures of DIR/*.lcmlog that DIR has none of yet."""
+    generate: make the figures of DIR/*.lcmlog that DIR has none of yet, and draw the sweeps'.
+    links: (text, file) pairs the page links to near its top (e.g. another report)."""
     d = Path(folder)
     if not d.exists():
         raise ReportError(f"{d}: no such folder")
@@ -329,8 +482,9 @@ def write_report(folder: str | Path, generate: bool = True, title: str | None = 
     inputs = collect(d, generate=generate)
     page_title = title or f"marv runs: {d.name}"
     page = d / REPORT_HTML
-    page.write_text(render_html(d, inputs, page_title), encoding="utf-8")
-    (d / REPORT_MD).write_text(render_markdown(d, inputs, page_title), encoding="utf-8")
+    ls = [(text, Path(target)) for text, target in links]
+    page.write_text(render_html(d, inputs, page_title, ls), encoding="utf-8")
+    (d / REPORT_MD).write_text(render_markdown(d, inputs, page_title, ls), encoding="utf-8")
     return page
 
 
