@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import pytest
 
@@ -16,6 +17,8 @@ def test_stage_list_is_well_formed():
         assert (s.run is None) == (s.issue is not None)
     # the sweep comes before the report stage, which links to the sweep's report
     assert names.index("sweep of generated starts") < names.index("plots, summary table, report")
+    # the browser opens the reports once they are all written
+    assert names[-1] == "reports in a browser"
 
 
 def _two_stages(calls):
@@ -109,3 +112,23 @@ def test_demo_runs_and_writes_its_log(tmp_path, capsys):
     # the main report links to it
     assert '<a href="../sweep/report.html">' in page
     assert "linked to" in out.split("[demo] plots, summary table, report:")[1].splitlines()[0]
+    # and a person sees them: both reports opened in headless Chromium, every image loaded
+    # (naturalWidth > 0), a screenshot kept next to each (README: out/demo/paper/report.png)
+    from marvtools import browser
+
+    if browser.find_chromium() is None:
+        assert "[demo] reports in a browser: FAILED: no Chromium here" in out
+        return
+    line = [ln for ln in out.splitlines() if ln.startswith("[demo] reports in a browser: ")]
+    assert line, out
+    seen = {Path(folder).name: (int(a), int(b)) for folder, a, b in re.findall(
+        r"(\S+)/report.html: (\d+)/(\d+) images loaded, screenshot \S+/report.png", line[0])}
+    assert seen == {"paper": (len(srcs), len(srcs)), "sweep": (3, 3)}, line[0]
+    from PIL import Image
+
+    shot = Image.open(tmp_path / "paper" / "report.png").convert("RGB")
+    assert shot.size == (1280, 1600)
+    # not a blank page: the table and figures put many non-white pixels on it
+    hist = shot.convert("L").histogram()
+    assert sum(hist[:200]) > 0.02 * 1280 * 1600, sum(hist[:200])
+    assert (tmp_path / "sweep" / "report.png").stat().st_size > 10_000

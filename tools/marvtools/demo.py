@@ -174,7 +174,7 @@ def stage_paper_live(ctx: Context) -> str:
         if r.returncode != 0:
             raise StageFailed(f"{name} [{method}]: {(r.stderr or r.stdout).strip()[-300:]}")
         summary = [ln for ln in r.stdout.splitlines() if ln.startswith(name)]
-        print(f"  live: {summary[-1] if summary else name}")
+        progress.echo(f"  live: {summary[-1] if summary else name}")
         res = json.loads((run_out / "result.json").read_text())
         res["name"] = f"{name}_{method}_live"
         (out / f"{name}_{method}_live.json").write_text(json.dumps(res, indent=1) + "\n")
@@ -265,6 +265,32 @@ def stage_report(ctx: Context) -> str:
     return f"{n} figures of {len(logs)} runs; report {ctx.rel(page)}{linked}"
 
 
+def stage_browser(ctx: Context) -> str:
+    """Each report the demo wrote, opened in headless Chromium as a person would: every image
+    must load (naturalWidth > 0); a screenshot of each page's top is kept next to it
+    (report.png)."""
+    from marvtools import browser
+
+    if not ctx.reports:
+        raise StageFailed("no report was written")
+    if browser.find_chromium() is None:
+        raise StageFailed("no Chromium here (Debian package `chromium`; `tools/marv setup` "
+                          "installs it)")
+    parts = []
+    for page in ctx.reports:
+        shot = page.with_suffix(".png")
+        try:
+            check = browser.check_page(page, shot)
+        except browser.BrowserError as exc:
+            raise StageFailed(f"{ctx.rel(page)}: {exc}") from None
+        if check.broken or not check.images:
+            raise StageFailed(f"{ctx.rel(page)}: {check.summary()}")
+        ctx.files.append(shot)
+        parts.append(f"{ctx.rel(page)}: {check.loaded}/{len(check.images)} images loaded, "
+                     f"screenshot {ctx.rel(shot)}")
+    return "; ".join(parts)
+
+
 STAGES: tuple[Stage, ...] = (
     Stage("build", stage_build),
     Stage("lcm types", stage_lcm),
@@ -272,6 +298,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("paper scenarios, live on the CAN bus", stage_paper_live),
     Stage("sweep of generated starts", stage_sweep),
     Stage("plots, summary table, report", stage_report),
+    Stage("reports in a browser", stage_browser),
 )
 
 
