@@ -185,6 +185,8 @@ def test_sweep_shards_merge_to_the_full_sweep(tmp_path: Path) -> None:
     r = marv("sweep", "--merge", *shards, "--json", str(merged))
     assert r.returncode == 0, r.stderr
     a, b = json.loads(full.read_text()), json.loads(merged.read_text())
+    # the output names its cases file, relative to itself (tools/marv report reads it)
+    assert a["cases_file"] == "cases.json" and (full.parent / a["cases_file"]).samefile(f)
     assert len(a["cases"]) == 36
     assert {c["method"] for c in a["cases"]} == {"fixed", "paper", "best"}
     key = lambda r: (r["index"], r["method"])  # noqa: E731

@@ -618,7 +618,13 @@ def sweep_main(args: argparse.Namespace) -> int:
     print(format_table(summary))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"cases": results, "summary": summary}, indent=1) + "\n")
+        doc: dict[str, Any] = {"cases": results, "summary": summary}
+        if args.cases:
+            # where the starts came from (relative to the output, as `tools/marv report`
+            # resolves it), for the sweep's outcome map
+            doc["cases_file"] = os.path.relpath(os.path.abspath(args.cases),
+                                                os.path.dirname(os.path.abspath(args.json)))
+        Path(args.json).write_text(json.dumps(doc, indent=1) + "\n")
         print(f"[sweep] wrote {args.json}")
     return 0
 
