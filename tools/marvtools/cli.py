@@ -202,6 +202,12 @@ COMMANDS: tuple[Command, ...] = (
             "Build the Java jar of marv's LCM types if needed, put it on CLASSPATH and start\n"
             "lcm-spy (and lcm-logplayer-gui with --log). --check: headless self-test.",
             handler="marvtools.spy:main", needs_env=True, add_arguments=inspect_args.args_spy),
+    Command("soak", "a long live run, watched: frames lost, memory growth, timing",
+            "One live run of --minutes N on a bus of this host (default the pty pair), with\n"
+            "the resident memory of marv_sim, marv_controller and lcm-logger sampled while it\n"
+            "runs: frames lost, memory growth per process, timing percentiles (DIR/soak.json).",
+            handler="marvtools.soak:main", needs_env=True,
+            add_arguments=lambda p: _module_args(p, "marvtools.soak")),
     Command("bench", "performance figures: speed, step cost, timing",
             "Measure and print (and with --json write) the performance figures: batch real-time\n"
             "factor at 1 kHz RK4, controller step cost, a 1,000-case sweep's wall time and the\n"
