@@ -66,6 +66,12 @@ def test_command_exit_codes(tmp_path):
     r = run_tool("browse", str(tmp_path / "absent.html"))
     assert r.returncode == 2
     assert "absent.html: no such file" in r.stderr and "Traceback" not in r.stderr
+    for args, words in ((["--screenshot", str(tmp_path)], "is a folder"),
+                        (["--screenshot", "/proc/no/such/x.png"], "cannot make its folder"),
+                        (["--timeout", "0"], "must be > 0")):
+        r = run_tool("browse", str(tmp_path / "good.html"), *args)
+        assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
+
 
 
 def test_no_browser_is_a_clear_error(tmp_path, monkeypatch):

@@ -253,6 +253,46 @@ def test_no_scheduler_at_the_address_is_one_message_exit_2(tmp_path: Path) -> No
     assert "not a Dask scheduler address" in one_message(r)
 
 
+def test_a_port_that_accepts_but_is_no_scheduler_is_one_message_exit_2(tmp_path: Path) -> None:
+    """A server that takes the connection and never answers (as the dashboard's port would
+    not answer Dask's handshake): the overall deadline, not a hang."""
+    import socket
+    import threading
+
+    cases = tmp_path / "c.json"
+    cases.write_text(json.dumps(simrun.random_cases(2, seed=1, duration=2.0)))
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    conns = []
+    stop = threading.Event()
+
+    def accept() -> None:
+        srv.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                conns.append(srv.accept()[0])      # held open, never written to
+            except OSError:
+                pass
+
+    th = threading.Thread(target=accept, daemon=True)
+    th.start()
+    try:
+        t0 = time.monotonic()
+        r = marv("sweep", str(cases), "--dask", f"tcp://127.0.0.1:{srv.getsockname()[1]}",
+                 "--dask-timeout", "2")
+        took = time.monotonic() - t0
+    finally:
+        stop.set()
+        th.join()
+        for c in conns:
+            c.close()
+        srv.close()
+    err = one_message(r)
+    assert "did not answer as a Dask scheduler within 2 s" in err, err
+    assert took < 20, took
+
+
 @needs_sim
 @needs_cluster
 def test_a_cluster_that_cannot_run_marv_is_one_message_exit_2(tmp_path: Path, procs,

@@ -113,7 +113,7 @@ def test_demo_runs_and_writes_its_log(tmp_path, capsys):
     assert '<a href="../sweep/report.html">' in page
     assert "linked to" in out.split("[demo] plots, summary table, report:")[1].splitlines()[0]
     # and a person sees them: both reports opened in headless Chromium, every image loaded
-    # (naturalWidth > 0), a screenshot kept next to each (README: out/demo/paper/report.png)
+    # (naturalWidth > 0), a screenshot kept next to each (README: out/demo/paper/report.screenshot.png)
     from marvtools import browser
 
     if browser.find_chromium() is None:
@@ -122,13 +122,20 @@ def test_demo_runs_and_writes_its_log(tmp_path, capsys):
     line = [ln for ln in out.splitlines() if ln.startswith("[demo] reports in a browser: ")]
     assert line, out
     seen = {Path(folder).name: (int(a), int(b)) for folder, a, b in re.findall(
-        r"(\S+)/report.html: (\d+)/(\d+) images loaded, screenshot \S+/report.png", line[0])}
+        r"(\S+)/report.html: (\d+)/(\d+) images loaded, screenshot \S+/report.screenshot.png", line[0])}
     assert seen == {"paper": (len(srcs), len(srcs)), "sweep": (3, 3)}, line[0]
     from PIL import Image
 
-    shot = Image.open(tmp_path / "paper" / "report.png").convert("RGB")
+    shot = Image.open(tmp_path / "paper" / "report.screenshot.png").convert("RGB")
     assert shot.size == (1280, 1600)
     # not a blank page: the table and figures put many non-white pixels on it
     hist = shot.convert("L").histogram()
     assert sum(hist[:200]) > 0.02 * 1280 * 1600, sum(hist[:200])
-    assert (tmp_path / "sweep" / "report.png").stat().st_size > 10_000
+    assert (tmp_path / "sweep" / "report.screenshot.png").stat().st_size > 10_000
+    # a second report of the same folder takes neither the screenshot nor the figures in
+    # figures/<run>/ twice
+    from marvtools import report
+
+    report.write_report(tmp_path / "paper", links=[("sweep", tmp_path / "sweep" / "report.html")])
+    again = re.findall(r'<img src="([^"]+)"', (tmp_path / "paper" / "report.html").read_text())
+    assert sorted(again) == sorted(srcs)

@@ -6,6 +6,7 @@ import io
 import json
 import os
 import pty
+import re
 import select
 import subprocess
 import sys
@@ -106,3 +107,14 @@ def test_a_live_run_shows_a_bar_on_a_terminal_only(tmp_path: Path):
     assert "%|" not in r.stderr and "/3 s" not in r.stderr, r.stderr
     assert json.loads((tmp_path / "pipe" / "result.json").read_text())["sim_time_s"] == \
         pytest.approx(3.0, abs=0.05)
+
+
+def test_a_stage_line_moves_while_the_stage_runs(monkeypatch):
+    monkeypatch.delenv("MARV_PROGRESS", raising=False)
+    s = _Tty()
+    with progress.stage("demo: x", stream=s, interval_s=0.1):
+        time.sleep(2.3)
+    frames = [f for f in s.getvalue().replace("\n", "\r").split("\r") if "demo: x" in f]
+    # refreshed while it ran: the elapsed time went past 00:01 before the stage ended
+    assert any("00:02" in f for f in frames), frames
+    assert re.search(r"demo: x \(2\.\d s\)", s.getvalue()), frames

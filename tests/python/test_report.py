@@ -490,3 +490,20 @@ def test_report_of_a_real_sweep(tmp_path):
     t = _page(tmp_path / "report.html")
     assert [s for s in t.imgs if "sweep_" in s] == [
         f"figures/sweep/sweep_{k}.png" for k in ("outcome_map", "completion_bins", "max_gamma")]
+
+
+@pytest.mark.skipif(not lcmtypes.available(), reason="build tree missing: run tools/marv build")
+def test_figures_in_a_sub_folder_are_not_drawn_again_and_screenshots_are_no_figures(tmp_path):
+    from logfactory import circle_log
+    from marvtools.plot import FIGURES, plot_log
+    from marvtools.report import SCREENSHOT_SUFFIX
+
+    circle_log(tmp_path / "runA.lcmlog", duration_s=3.0)
+    (tmp_path / "runA.json").write_text(json.dumps({**PAPER_A, "name": "runA"}))
+    plot_log(tmp_path / "runA.lcmlog", tmp_path / "figures" / "runA")
+    (tmp_path / f"report{SCREENSHOT_SUFFIX}").write_bytes(
+        (tmp_path / "figures" / "runA" / "runA_trajectory.png").read_bytes())
+    t = _page(write_report(tmp_path))
+    assert len(t.imgs) == len(FIGURES), t.imgs          # once each, from figures/runA/
+    assert all(src.startswith("figures/runA/") for src in t.imgs), t.imgs
+    assert not list(tmp_path.glob("runA_*.png"))        # nothing drawn again at the top

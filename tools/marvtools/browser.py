@@ -22,6 +22,7 @@ import json
 import os
 import select
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -105,16 +106,22 @@ class _Cdp:
             b = fcntl.fcntl(from_browser_w, fcntl.F_DUPFD, 10)
             os.dup2(a, 3)
             os.dup2(b, 4)
+            os.close(a)
+            os.close(b)
 
         cmd = [exe, "--headless=new", "--remote-debugging-pipe", "--no-sandbox",
                "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run",
                "--no-default-browser-check", "--disable-extensions", "--mute-audio",
                "--hide-scrollbars", "--allow-file-access-from-files",
                f"--user-data-dir={self.profile.name}", "about:blank"]
+        # the browser's messages go to a file (never read, a pipe would fill and block it)
+        self.errlog = Path(self.profile.name) / "chromium-stderr.txt"
         try:
-            self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL,
-                                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                         preexec_fn=child_fds, close_fds=False)
+            with open(self.errlog, "wb") as err:
+                self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL,
+                                             stdout=subprocess.DEVNULL, stderr=err,
+                                             preexec_fn=child_fds, close_fds=False,
+                                             start_new_session=True)
         except OSError as exc:
             os.close(to_browser_r)
             os.close(from_browser_w)
@@ -123,9 +130,10 @@ class _Cdp:
             raise BrowserError(f"cannot start {exe}: {exc.strerror}") from None
         os.close(to_browser_r)
         os.close(from_browser_w)
-        self._buf = b""
+        self._buf = bytearray()
         self._next_id = 0
         self.events: list[dict[str, Any]] = []
+        self.step = "starting"
 
     def _close_pipes(self) -> None:
         for fd in (self._w, self._r):
@@ -148,21 +156,26 @@ class _Cdp:
                     self.proc.wait()
         finally:
             self._close_pipes()
-            if self.proc.stderr:
-                self.proc.stderr.close()
+            try:                               # its helper processes too
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except OSError:
+                pass
             self.profile.cleanup()
 
     def _stderr_tail(self) -> str:
-        if self.proc.poll() is None or self.proc.stderr is None:
+        try:
+            text = self.errlog.read_text(errors="replace").strip().splitlines()
+        except OSError:
             return ""
-        text = self.proc.stderr.read().decode(errors="replace").strip().splitlines()
         return "; ".join(text[-3:])
 
     def _read_message(self, deadline: float) -> dict[str, Any]:
-        while b"\0" not in self._buf:
+        start = 0
+        while (end := self._buf.find(b"\0", start)) < 0:
+            start = len(self._buf)              # search only what arrives next
             left = deadline - time.monotonic()
             if left <= 0:
-                raise BrowserError(f"Chromium did not answer within {self.timeout:g} s")
+                raise BrowserError(f"no answer within {self.timeout:g} s while {self.step}")
             ready, _, _ = select.select([self._r], [], [], left)
             if not ready:
                 continue
@@ -172,11 +185,13 @@ class _Cdp:
                 raise BrowserError("Chromium closed its DevTools pipe"
                                    + (f" ({tail})" if tail else ""))
             self._buf += chunk
-        raw, self._buf = self._buf.split(b"\0", 1)
+        raw = bytes(self._buf[:end])
+        del self._buf[:end + 1]
         return json.loads(raw)
 
     def send(self, method: str, params: dict[str, Any] | None = None,
              session: str | None = None, wait: bool = True) -> dict[str, Any]:
+        self.step = f"waiting for {method}"
         self._next_id += 1
         msg: dict[str, Any] = {"id": self._next_id, "method": method, "params": params or {}}
         if session:
@@ -202,6 +217,7 @@ class _Cdp:
                 self.events.append(reply)
 
     def wait_event(self, method: str, session: str | None = None) -> dict[str, Any]:
+        self.step = f"waiting for {method} (the page loading)"
         def match(ev: dict[str, Any]) -> bool:
             return ev.get("method") == method and (session is None
                                                    or ev.get("sessionId") == session)
@@ -241,6 +257,17 @@ def check_page(page: str | Path, screenshot: str | Path | None = None, *, width:
                height: int = 1600, timeout: float = 60.0,
                exe: str | None = None) -> PageCheck:
     """Open `page` (a file path or a URL) in headless Chromium; see the module's doc."""
+    if not timeout > 0:
+        raise BrowserError(f"the timeout must be > 0 s, not {timeout:g}")
+    if screenshot is not None:
+        out = Path(screenshot)
+        if out.is_dir():
+            raise BrowserError(f"--screenshot {out}: is a folder, give a file name (.png)")
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BrowserError(f"--screenshot {out}: cannot make its folder: "
+                               f"{exc.strerror}") from None
     exe = exe or find_chromium()
     if exe is None:
         raise BrowserError("no Chromium here (Debian package `chromium`; `tools/marv setup` "
@@ -283,8 +310,10 @@ def check_page(page: str | Path, screenshot: str | Path | None = None, *, width:
                                                        "height": height, "scale": 1}},
                             session=session)
             out = Path(screenshot)
-            out.parent.mkdir(parents=True, exist_ok=True)
-            out.write_bytes(base64.b64decode(shot["data"]))
+            try:
+                out.write_bytes(base64.b64decode(shot["data"]))
+            except OSError as exc:
+                raise BrowserError(f"--screenshot {out}: cannot write: {exc.strerror}") from None
             check.screenshot = out
         return check
     finally:
@@ -293,6 +322,10 @@ def check_page(page: str | Path, screenshot: str | Path | None = None, *, width:
 
 def main(args: argparse.Namespace) -> int:
     """`tools/marv browse PAGE.html [--screenshot PNG]`."""
+    def on_term(signum: int, _frame: Any) -> None:
+        raise SystemExit(128 + signum)      # through check_page's finally: browser closed,
+                                            # its profile folder removed
+    signal.signal(signal.SIGTERM, on_term)
     try:
         check = check_page(args.page, args.screenshot, width=args.width, height=args.height,
                            timeout=args.timeout)

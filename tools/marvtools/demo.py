@@ -268,7 +268,7 @@ def stage_report(ctx: Context) -> str:
 def stage_browser(ctx: Context) -> str:
     """Each report the demo wrote, opened in headless Chromium as a person would: every image
     must load (naturalWidth > 0); a screenshot of each page's top is kept next to it
-    (report.png)."""
+    (report.screenshot.png, which a later report does not take for a figure)."""
     from marvtools import browser
 
     if not ctx.reports:
@@ -278,7 +278,9 @@ def stage_browser(ctx: Context) -> str:
                           "installs it)")
     parts = []
     for page in ctx.reports:
-        shot = page.with_suffix(".png")
+        from marvtools.report import SCREENSHOT_SUFFIX
+
+        shot = page.with_name(page.stem + SCREENSHOT_SUFFIX)
         try:
             check = browser.check_page(page, shot)
         except browser.BrowserError as exc:

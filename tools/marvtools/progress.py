@@ -100,18 +100,31 @@ def echo(text: str, stream: TextIO | None = None) -> None:
 
 
 @contextlib.contextmanager
-def stage(label: str, stream: TextIO | None = None) -> Iterator[None]:
-    """A stage of long work: a spinner-less tqdm line with its elapsed time, on a terminal."""
+def stage(label: str, stream: TextIO | None = None, interval_s: float = 1.0) -> Iterator[None]:
+    """A stage of long work: a line with its elapsed time, kept moving by a background thread,
+    on a terminal; nothing otherwise."""
     s = stream if stream is not None else sys.stderr
     if not enabled(s):
         yield
         return
+    import threading
+
     b = bar(total=None, desc=label, unit="", stream=s,
             bar_format="{desc} ... {elapsed}")
     t0 = time.monotonic()
+    stop = threading.Event()
+
+    def tick() -> None:
+        while not stop.wait(interval_s):
+            b.refresh()
+
+    th = threading.Thread(target=tick, name="marv-stage", daemon=True)
+    th.start()
     try:
         yield
     finally:
+        stop.set()
+        th.join()
         b.set_description_str(f"{label} ({time.monotonic() - t0:.1f} s)")
         b.close()
 

@@ -133,13 +133,18 @@ def figure_group(path: Path) -> tuple[str, int]:
     return stem, 99
 
 
+#: Screenshots of a page (tools/marv browse, the demo) end so: never a figure of a run.
+SCREENSHOT_SUFFIX = ".screenshot.png"
+
+
 def find_figures(folder: Path, exclude: frozenset[Path] = frozenset()) -> dict[str, list[Path]]:
     """The figures in `folder` and below it, per run (hidden folders and `exclude`, the
     sweeps' figures, are skipped)."""
     groups: dict[str, list[tuple[int, Path]]] = {}
     for f in sorted(folder.rglob("*")):
         rel = f.relative_to(folder).parts
-        if any(part.startswith(".") for part in rel) or f in exclude:
+        if any(part.startswith(".") for part in rel) or f in exclude or \
+                f.name.endswith(SCREENSHOT_SUFFIX):
             continue
         if f.suffix.lower() in FIGURE_EXTS and f.is_file():
             run, order = figure_group(f)
@@ -155,8 +160,11 @@ def make_missing_figures(folder: Path, inputs: ReportInputs) -> None:
     from marvtools.plot import plot_log
 
     for log in sorted(folder.glob("*.lcmlog")):
-        if any((folder / f"{log.stem}_{key}{ext}").exists()
-               for key in FIGURES for ext in FIGURE_EXTS + (".pdf",)):
+        names = {f"{log.stem}_{key}{ext}" for key in FIGURES for ext in FIGURE_EXTS + (".pdf",)}
+        # its figures may sit in DIR or in a sub-folder (DIR/figures/<run>/, as the demo
+        # writes them): drawn once, wherever they are
+        if any(f.name in names for fs in find_figures(folder).values() for f in fs) or \
+                any((folder / n).exists() for n in names):
             continue
         try:
             plot_log(log, folder, "png", notes=inputs.notes)
@@ -494,6 +502,10 @@ def main(args: argparse.Namespace) -> int:
         page = write_report(args.dir, generate=not args.no_plots, title=args.title)
     except ReportError as exc:
         print(f"tools/marv report: error: {exc}", file=sys.stderr)
+        return 2
+    except PermissionError as exc:
+        print(f"tools/marv report: error: {args.dir}: cannot write the report or its figures "
+              f"there ({exc.filename}: {exc.strerror})", file=sys.stderr)
         return 2
     inputs_md = page.with_name(REPORT_MD)
     print(page)

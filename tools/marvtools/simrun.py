@@ -506,6 +506,31 @@ def _dask_preflight(client: Any, address: str, methods: Sequence[str]) -> None:
                        + "\n  ".join(problems) + f"\n(what each host needs: {DASK_DOC})", 2)
 
 
+def _connect(client_cls: Any, address: str, timeout: float) -> Any:
+    """Client(address) within one overall deadline. Dask's own timeout covers the TCP connect
+    but not a peer that accepts and never speaks its protocol (the dashboard's port, printed
+    next to the scheduler's, or any other server): there the handshake would wait for ever."""
+    import threading
+
+    box: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            box["client"] = client_cls(address, timeout=timeout)
+        except BaseException as e:          # handed to the caller's thread
+            box["error"] = e
+
+    th = threading.Thread(target=connect, name="marv-dask-connect", daemon=True)
+    th.start()
+    th.join(timeout + 2.0)
+    if th.is_alive():
+        raise TimeoutError(f"the peer accepted the connection but did not answer as a Dask "
+                           f"scheduler within {timeout:g} s (a dashboard or other port?)")
+    if "error" in box:
+        raise box["error"]
+    return box["client"]
+
+
 def _sweep_on_dask(address: str, file: str, jobs: list[tuple[int, str]], methods: Sequence[str],
                    speed: float | None, new_bar: Any, timeout: float,
                    runs_per_worker: dict[str, int] | None) -> list[dict[str, Any]]:
@@ -517,7 +542,7 @@ def _sweep_on_dask(address: str, file: str, jobs: list[tuple[int, str]], methods
                        "`tools/marv setup`", 2) from None
     texts = case_texts(file)
     try:
-        client = Client(address, timeout=timeout)
+        client = _connect(Client, address, timeout)
     except (ValueError, TypeError) as e:
         raise SimError(f"--dask {address}: not a Dask scheduler address ({_remote_error(e)}); "
                        "expected tcp://HOST:PORT, as `dask scheduler` prints it", 2) from None
