@@ -123,7 +123,11 @@ def test_live_over_pty_matches_batch(tmp_path: Path) -> None:
 
 
 def test_killing_the_controller_stops_the_drive_within_300_ms(tmp_path: Path) -> None:
-    logger = VENV / "bin" / "lcm-logger"
+    from marvtools.liverun import _lcm_logger
+
+    logger = _lcm_logger()       # the program itself: it stops cleanly on SIGINT (the .venv
+    # wrapper's subprocess.call would kill it, and take longer than the wait below on a
+    # loaded machine: seen on a fresh machine)
     scen = tmp_path / "circle.json"
     scen.write_text(json.dumps({**CIRCLE, "duration_s": 6}))
     url = private_lcm_url()
@@ -150,7 +154,7 @@ def test_killing_the_controller_stops_the_drive_within_300_ms(tmp_path: Path) ->
                 p.kill()
         time.sleep(0.3)
         lg.send_signal(signal.SIGINT)
-        lg.wait(timeout=5)
+        lg.wait(timeout=20)
     data = read_log(log)
     t_last_cmd = data["MARV_WHEEL_CMD"][-1][0]
     moving_before = [s for t, s in data["MARV_STATE"] if t < t_last_cmd]
