@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from marvtools import ROOT, VENV, build_dir, simrun
+from marvtools import ROOT, build_dir, simrun
 
 SIM = build_dir() / "sim_host" / "marv_sim"
 CTL = build_dir() / "firmware" / "port" / "linux" / "marv_controller"
