@@ -4,6 +4,7 @@
 # mission loader (firmware/mission) and only the simulator-only keys itself.
 add_library(marv_sim STATIC
   src/errors.c
+  src/faults.c
   src/plant.c
   src/rng.c
   src/scenario.c

@@ -215,6 +215,13 @@ void marv_controller_request_stop(marv_controller *c)
     }
 }
 
+void marv_controller_trip(marv_controller *c, uint32_t faults)
+{
+    if (c != NULL && c->ready) {
+        marv_supervisor_trip(&c->sup, faults);
+    }
+}
+
 /* Step 1: feed the estimator. Returns MARV_OK or the estimator's code. */
 static int update_estimate(marv_controller *c, uint32_t now_ms, const marv_controller_inputs *in)
 {
@@ -265,6 +272,54 @@ static int update_estimate(marv_controller *c, uint32_t now_ms, const marv_contr
     return rc;
 }
 
+#define RESIDUAL_TAU_S MARV_R(1.0)   /* forgetting time constant of the hitch residuals */
+#define RESIDUAL_GAP_MS 500u         /* a longer gap between hitch samples restarts them */
+
+/* Step 2a: the hitch residuals with the newest hitch sample (marv_controller.h). */
+static void update_residuals(marv_controller *c, const marv_est_state *st, int ideal)
+{
+    const int n = c->cfg.chain.n_trailers;
+    marv_real gm[MARV_MAX_TRAILERS + 1], dg[MARV_MAX_TRAILERS + 1], dt, keep;
+    marv_chain_vel v;
+    uint32_t el;
+    int i;
+    if (ideal || !c->have_hitch || !c->have_wheel) {
+        return; /* the exact state has no encoder to check (and instant, not mean, speeds) */
+    }
+    if (c->res_have && c->hitch_time_ms == c->res_ms) {
+        return; /* no new hitch sample */
+    }
+    el = marv_elapsed_ms(c->hitch_time_ms, c->res_ms);
+    if (!c->res_have || el == 0u || el > RESIDUAL_GAP_MS) {
+        for (i = 0; i <= MARV_MAX_TRAILERS; ++i) {
+            c->res_gamma[i] = i <= n ? st->gamma[i] : MARV_R(0.0);
+            c->res[i] = MARV_R(0.0);
+        }
+        c->res_ms = c->hitch_time_ms;
+        c->res_have = 1;
+        return;
+    }
+    dt = (marv_real)el * MARV_R(0.001);
+    gm[0] = dg[0] = MARV_R(0.0);
+    for (i = 1; i <= n; ++i) {
+        dg[i] = marv_wrap_angle(st->gamma[i] - c->res_gamma[i]);
+        gm[i] = c->res_gamma[i] + MARV_R(0.5) * dg[i];
+    }
+    keep = MARV_R(1.0) - dt / RESIDUAL_TAU_S;
+    if (keep < MARV_R(0.0)) {
+        keep = MARV_R(0.0);
+    }
+    if (marv_chain_vel_forward(&c->cfg.chain, gm, st->u0, st->omega0, &v) == MARV_OK) {
+        for (i = 1; i <= n; ++i) {
+            c->res[i] = keep * c->res[i] + dg[i] - (v.w[i - 1] - v.w[i]) * dt;
+        }
+    }
+    for (i = 1; i <= n; ++i) {
+        c->res_gamma[i] = st->gamma[i];
+    }
+    c->res_ms = c->hitch_time_ms;
+}
+
 int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_controller_inputs *in,
                          marv_controller_outputs *out)
 {
@@ -305,11 +360,16 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
     st = marv_estimator_state(&c->est);
 
     /* 2. supervise */
+    update_residuals(c, st, in->ideal);
     si.n_trailers = n;
-    si.gamma[0] = si.gamma_dot[0] = MARV_R(0.0);
+    si.gamma[0] = si.gamma_dot[0] = si.hitch_residual[0] = MARV_R(0.0);
     for (i = 1; i <= n; ++i) {
         si.gamma[i] = st->gamma[i];
         si.gamma_dot[i] = st->psi_dot[i - 1] - st->psi_dot[i];
+        si.hitch_residual[i] = c->res[i];
+    }
+    for (i = n + 1; i <= MARV_MAX_TRAILERS; ++i) {
+        si.gamma[i] = si.gamma_dot[i] = si.hitch_residual[i] = MARV_R(0.0);
     }
     si.u0 = st->u0;
     si.w0 = st->omega0;

@@ -13,6 +13,7 @@
 #define STOP_SOURCE_ESTOP 2u
 #define STOP_SOURCE_DRIVE_FAULT 3u
 #define MAX_PHASE_STEP_US 2000u /* the schedule follows the sensors' phase by at most this a step */
+#define MAX_HOLDOFF_US 10000000u
 
 
 int marv_node_fit_sync(marv_node_config *cfg)
@@ -179,6 +180,9 @@ static int check_config(const marv_node_config *cfg)
     if (cfg->stop_frames < 1u || cfg->stop_frames > MARV_NODE_MAX_STOP_FRAMES) {
         return MARV_NODE_E_STOP_FRAMES;
     }
+    if (cfg->start_holdoff_us > MAX_HOLDOFF_US) {
+        return MARV_NODE_E_HOLDOFF;
+    }
     return MARV_OK;
 }
 
@@ -327,8 +331,27 @@ static int take_odom(marv_node *n, const marv_can_frame *f, uint64_t rx)
     if (od.drive_fault) {
         latch_stop(n, STOP_SOURCE_DRIVE_FAULT);
     }
-    if (od.cmd_timeout && n->st.state == MARV_NODE_RUNNING) {
-        n->st.drive_timeouts++;
+    if (n->st.state == MARV_NODE_WAITING || n->st.state == MARV_NODE_LOCKING) {
+        if (od.cmd_timeout) {
+            n->st.drive_timeout_before_start = 1u; /* someone else's run ended without a stop */
+        }
+    } else if (n->st.state == MARV_NODE_RUNNING) {
+        if (od.cmd_timeout) {
+            n->st.drive_timeouts++;
+        }
+        if (od.cmd_timeout && n->out.enable) {
+            /* commanded, and stopped on its own: for how long? */
+            if (!n->dt_active) {
+                n->dt_active = 1u;
+                n->dt_since_us = rx;
+            } else if (rx - n->dt_since_us >= MARV_NODE_DRIVE_TIMEOUT_US &&
+                       !n->st.drive_timeout_latched) {
+                n->st.drive_timeout_latched = 1u;
+                n->trip |= MARV_FAULT_DRIVE_TIMEOUT;
+            }
+        } else {
+            n->dt_active = 0u;
+        }
     }
     return MARV_OK;
 }
@@ -396,7 +419,8 @@ int marv_node_on_frame(marv_node *node, const marv_can_frame *frame, uint64_t rx
         return MARV_NODE_IGNORED;
     }
     if (rc == MARV_OK && node->st.state == MARV_NODE_WAITING && node->have_odom &&
-        node->have_hitch && node->cfg.sync_window_us > 0u) {
+        node->have_hitch && node->cfg.sync_window_us > 0u &&
+        rx_us - node->boot_us >= node->cfg.start_holdoff_us) {
         /* the first pair: the counters the estimator starts from; now one more fresh pair */
         node->st.state = MARV_NODE_LOCKING;
         node->lock_until_us = rx_us + node->cfg.lock_timeout_us;
@@ -435,6 +459,11 @@ static void start_clock(marv_node *n, uint64_t now_us)
     if (rc == MARV_OK) {
         rc = marv_controller_start(&n->ctrl);
     }
+    if (rc == MARV_OK && n->st.drive_timeout_before_start && !n->cfg.ack_interrupted) {
+        /* a restart after a controller died mid-run: locked on the sensors, but stopped */
+        marv_controller_trip(&n->ctrl, MARV_FAULT_INTERRUPTED);
+        n->st.start_refused = 1u;
+    }
     if (rc != MARV_OK) {
         /* validated at init, so only an impossible counter state gets here: end safely */
         n->st.ctrl_rc = rc;
@@ -451,6 +480,10 @@ static void run_step(marv_node *n, uint64_t now_us, uint64_t deadline_us)
     int i;
     if (n->st.stop_latched) {
         marv_controller_request_stop(&n->ctrl);
+    }
+    if (n->trip != 0u) {
+        marv_controller_trip(&n->ctrl, n->trip);
+        n->trip = 0u;
     }
     memset(&in, 0, sizeof(in));
     in.have_wheel = n->new_odom;
@@ -524,9 +557,17 @@ static uint64_t advance(marv_node *n, uint64_t now_us)
     }
     switch (n->st.state) {
     case MARV_NODE_WAITING:
-        if (n->have_odom && n->have_hitch) { /* free-running: no lock */
-            start_clock(n, now_us);
-            break;
+        if (n->have_odom && n->have_hitch) {
+            /* free-running: no lock; else the next frame after the hold-off starts it */
+            const uint64_t earliest = n->boot_us + n->cfg.start_holdoff_us;
+            if (now_us < earliest) {
+                return earliest;
+            }
+            if (n->cfg.sync_window_us == 0u) {
+                start_clock(n, now_us);
+                break;
+            }
+            return UINT64_MAX;
         }
         if (!n->st.startup_timeout) {
             const uint64_t limit = n->boot_us + n->cfg.startup_timeout_us;

@@ -21,6 +21,7 @@ void marv_supervisor_default_params(marv_supervisor_params *p)
     p->w_plausible_rps = MARV_R(6.0);
     p->u_standstill_mps = MARV_R(0.01);
     p->w_standstill_rps = MARV_R(0.02);
+    p->hitch_residual_rad = MARV_R(0.15);
 }
 
 static int positive(marv_real x) { return marv_isfinite(x) && x > MARV_R(0.0); }
@@ -56,6 +57,9 @@ int marv_supervisor_init(marv_supervisor *s, const marv_supervisor_params *p)
     }
     if (!positive(p->u_standstill_mps) || !positive(p->w_standstill_rps)) {
         return MARV_SUP_E_STANDSTILL;
+    }
+    if (!marv_isfinite(p->hitch_residual_rad) || p->hitch_residual_rad < MARV_R(0.0)) {
+        return MARV_SUP_E_RESIDUAL;
     }
     s->p = *p;
     s->mode = MARV_MODE_IDLE;
@@ -139,6 +143,14 @@ static uint32_t check_inputs(const marv_supervisor *s, uint32_t now_ms, const ma
             f |= MARV_FAULT_JACKKNIFE;
         } else if (marv_fabs(g + gd * s->p.predict_horizon_s) >= s->p.jackknife_limit_rad) {
             f |= MARV_FAULT_JACKKNIFE_PREDICTED;
+        }
+        if (s->p.hitch_residual_rad > MARV_R(0.0)) {
+            const marv_real r = in->hitch_residual[i];
+            if (!marv_isfinite(r)) {
+                f |= MARV_FAULT_NONFINITE;
+            } else if (marv_fabs(r) >= s->p.hitch_residual_rad) {
+                f |= MARV_FAULT_HITCH_IMPLAUSIBLE;
+            }
         }
     }
     return f;

@@ -35,7 +35,24 @@ int marv_sim_mission_config(const marv_sim_scenario *sc, marv_mission_params *mp
     return MARV_OK;
 }
 
-static void fill_inputs(const marv_sim_measurement *m, const marv_sim_plant *pl, uint32_t now_ms,
+/* The plant-side faults of the scenario (docs/faults.md) on one sample: the hitch readings
+ * of the encoders (an invalid reading is no reading, as the node treats it on the bus), or
+ * the hitch-offset faults on an ideal sensor's angles. */
+static void fault_sample(const marv_sim_scenario *sc, marv_sim_hitch_faults *hf,
+                         const marv_sim_plant *pl, marv_sim_measurement *m, int *hitch_valid)
+{
+    unsigned valid = 0xFu;
+    *hitch_valid = 1;
+    if (sc->faults.n == 0 || m->mode == MARV_SIM_SENSORS_IDEAL) {
+        return;
+    }
+    marv_sim_hitch_faults_apply(hf, pl->t, pl->p.n_trailers, sc->mission.encoders.hitch_counts_per_rev,
+                                m->hitch_count, &valid);
+    *hitch_valid = (valid & ((1u << pl->p.n_trailers) - 1u)) == ((1u << pl->p.n_trailers) - 1u);
+}
+
+static void fill_inputs(const marv_sim_scenario *sc, const marv_sim_measurement *m,
+                        const marv_sim_plant *pl, uint32_t now_ms, int hitch_valid,
                         marv_controller_inputs *in)
 {
     int i;
@@ -48,7 +65,10 @@ static void fill_inputs(const marv_sim_measurement *m, const marv_sim_plant *pl,
         in->u0 = f(pl->s.u0);
         in->w0 = f(pl->s.w0);
         for (i = 1; i <= pl->p.n_trailers; ++i) {
-            in->gamma[i] = f(pl->s.gamma[i]);
+            /* an encoder whose zero is off reads the angle that far off (counting direction
+             * as mounted) */
+            in->gamma[i] = f(pl->s.gamma[i] + (double)sc->mission.encoders.hitch_sign[i] *
+                                                  marv_sim_faults_hitch_offset(&sc->faults, i));
         }
         return;
     }
@@ -56,7 +76,7 @@ static void fill_inputs(const marv_sim_measurement *m, const marv_sim_plant *pl,
     in->wheel_time_ms = now_ms;
     in->left_ticks = m->wheel_ticks[0];
     in->right_ticks = m->wheel_ticks[1];
-    in->have_hitch = 1;
+    in->have_hitch = hitch_valid;
     in->hitch_time_ms = now_ms;
     for (i = 1; i <= pl->p.n_trailers; ++i) {
         in->hitch_counts[i] = m->hitch_count[i];
@@ -79,15 +99,16 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
     marv_controller_outputs out;
     marv_controller_inputs in;
     marv_sim_metrics met;
+    marv_sim_hitch_faults hfaults;
     marv_pose tractor;
     float gamma0[MARV_MAX_TRAILERS + 1];
     uint32_t ticks0[2], hitch0[MARV_MAX_TRAILERS + 1];
     double state_period, next_state, rk4_dt, dt_c;
     long k, n_steps, sub, n_sub;
-    int rc, i, n, prev_forward = 0;
+    int rc, i, n, prev_forward = 0, hitch_valid = 1;
     double sum_scale = 0.0;
     long n_scale = 0;
-    char msg[200];
+    char msg[320];
 
     if (sc == NULL || res == NULL) {
         return fail(err, errlen, MARV_E_NULL, "internal: NULL argument");
@@ -103,15 +124,37 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
     if (rc != MARV_OK) {
         return rc;
     }
-    if (marv_sim_scenario_plant_params(sc, &pp) != MARV_SIM_OK || marv_sim_plant_init(&pl, &pp) != 0 ||
-        marv_sim_scenario_apply_initial(sc, &pl) != MARV_SIM_OK) {
+    if (marv_sim_faults_check(&sc->faults, 0, n, msg, sizeof(msg)) != 0) {
+        return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, msg);
+    }
+    if (sc->sensors == MARV_SIM_SENSORS_IDEAL) {
+        for (i = 0; i < sc->faults.n; ++i) {
+            if (sc->faults.f[i].kind == MARV_SIM_FK_HITCH || sc->faults.f[i].kind == MARV_SIM_FK_TICKS) {
+                char spec[MARV_SIM_FAULT_SPEC_MAX];
+                marv_sim_fault_format(&sc->faults.f[i], spec, sizeof(spec));
+                snprintf(msg, sizeof(msg), "fault '%s': needs \"sensors\": \"encoders\" (the "
+                                           "ideal sensor has no encoder counts)", spec);
+                return fail(err, errlen, MARV_SIM_BATCH_E_CONFIG, msg);
+            }
+        }
+    }
+    if (marv_sim_scenario_plant_params(sc, &pp) != MARV_SIM_OK) {
         return fail(err, errlen, MARV_SIM_BATCH_E_PLANT, "plant: initialisation failed");
     }
-    if (marv_sim_scenario_sensor_params(sc, &sp) != MARV_SIM_OK ||
-        marv_sim_sensors_init(&sens, &sp) != MARV_SIM_OK ||
+    marv_sim_faults_apply_plant(&sc->faults, &pp); /* a plant that differs from the model */
+    if (marv_sim_plant_init(&pl, &pp) != 0 || marv_sim_scenario_apply_initial(sc, &pl) != MARV_SIM_OK) {
+        return fail(err, errlen, MARV_SIM_BATCH_E_PLANT, "plant: initialisation failed");
+    }
+    marv_sim_hitch_faults_init(&hfaults, &sc->faults);
+    if (marv_sim_scenario_sensor_params(sc, &sp) != MARV_SIM_OK) {
+        return fail(err, errlen, MARV_SIM_BATCH_E_PLANT, "sensors: initialisation failed");
+    }
+    marv_sim_faults_apply_sensors(&sc->faults, &sp);
+    if (marv_sim_sensors_init(&sens, &sp) != MARV_SIM_OK ||
         marv_sim_sensors_sample(&sens, &pl, &meas) != MARV_SIM_OK) {
         return fail(err, errlen, MARV_SIM_BATCH_E_PLANT, "sensors: initialisation failed");
     }
+    fault_sample(sc, &hfaults, &pl, &meas, &hitch_valid);
 
     /* the controller starts from the mission's known start pose, which it computes itself
      * (the plant placed its chain on its own, in double precision) */
@@ -176,7 +219,8 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
         if (marv_sim_sensors_sample(&sens, &pl, &meas) != MARV_SIM_OK) {
             return fail(err, errlen, MARV_SIM_BATCH_E_PLANT, "sensors: sampling failed");
         }
-        fill_inputs(&meas, &pl, now_ms, &in);
+        fault_sample(sc, &hfaults, &pl, &meas, &hitch_valid);
+        fill_inputs(sc, &meas, &pl, now_ms, hitch_valid, &in);
         (void)marv_controller_step(&ctrl, now_ms, &in, &out);
         if (cfg.law == MARV_LAW_BEST && out.mode == MARV_MODE_FOLLOWING) {
             if (out.best_mode == (int)MARV_BEST_FORWARD) {

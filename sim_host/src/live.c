@@ -7,6 +7,12 @@
  * LCM: MARV_RUN_INFO (once, and every second), MARV_STATE at 50 Hz, MARV_WHEEL_CMD for every
  * accepted command, MARV_CTRL_STATUS from the controller's status frames, MARV_CAN for every
  * frame seen on the bus (rx) and sent (tx).
+ *
+ * Injected faults (marv_sim_scenario.faults, docs/faults.md): the sensor frames go to the bus
+ * through a faulty link (loss, bursts, delay, jitter, duplicates, bit flips, reordering), the
+ * received WHEEL_CMD frames reach the drive through another, senders fall silent, STOP frames
+ * are sent, hitch readings are altered or reported invalid. A pty whose controller went away
+ * is watched for the next one (a restarted controller opens the same line again).
  */
 #define _GNU_SOURCE
 #include "marv_sim/live.h"
@@ -91,26 +97,181 @@ typedef struct {
     uint32_t stalls, held_total;
 } held_frames;
 
-static void sensor_send(live_io *io, held_frames *h, int stalled, const marv_can_frame *f)
+/* What the injected faults did, and what the controller and the drive did about them, for
+ * --stats (docs/faults.md). Times in seconds of the run's clock (from the first command);
+ * -1: never. */
+#define DRIVE_STOPS_MAX 8
+typedef struct {
+    marv_sim_link sensor, cmd;      /* sensor frames to the bus, commands to the drive */
+    uint32_t silenced;              /* sensor frames a silent sender did not send */
+    uint32_t stops_sent;
+    double stop_sent_s;
+    double last_odom_s;             /* the last WHEEL_ODOM that went on the bus */
+    double first_fault_s;           /* the first CTRL_STATUS1 with Mode FAULT ... */
+    uint32_t first_fault_bits;      /* ... and its Fault bits */
+    double first_stopping_s;        /* the first in STOPPING or DONE */
+    double first_disabled_cmd_s;    /* the first accepted WHEEL_CMD with Enable 0 */
+    uint32_t enabled_after_fault;   /* accepted enabling commands after the first FAULT */
+    int last_mode;
+    uint32_t last_faults;
+    int n_stops;                    /* the drive's watchdog stops: the last command, the stop */
+    double stop_last_cmd_s[DRIVE_STOPS_MAX], stop_s[DRIVE_STOPS_MAX];
+    int line_closed_n, reopened_n;
+    double closed_s, reopen_s;
+    uint32_t cmds_after_reopen, enabled_after_reopen;
+    int mode_after_reopen;          /* Mode of the first status after the last reopening */
+    uint32_t faults_after_reopen;
+    double max_u_after_reopen;      /* max |u| the drive applied after it */
+} fault_report;
+
+static void sensor_send(held_frames *h, int stalled, const marv_can_frame *f,
+                        fault_report *fr, int64_t now_us, double t_s)
 {
     if (stalled && h->n < HELD_MAX) {
         h->f[h->n++] = *f;
         h->held_total++;
         return;
     }
-    bus_send(io, f);
+    marv_sim_link_push(&fr->sensor, f, now_us, t_s);
 }
 
-static void sensor_flush(live_io *io, held_frames *h)
+static void sensor_flush(held_frames *h, fault_report *fr, int64_t now_us, double t_s)
 {
     int i;
     for (i = 0; i < h->n; ++i) {
-        bus_send(io, &h->f[i]);
+        marv_sim_link_push(&fr->sensor, &h->f[i], now_us, t_s);
     }
     if (h->n > 0) {
         h->stalls++;
     }
     h->n = 0;
+}
+
+/* The sensor frames whose time has come go on the bus. */
+static void sensor_release(live_io *io, fault_report *fr, int64_t now_us, double t_s)
+{
+    marv_can_frame f;
+    while (marv_sim_link_pop(&fr->sensor, now_us, &f)) {
+        bus_send(io, &f);
+        if (f.id == MARV_PROTO_ID_WHEEL_ODOM && t_s >= 0.0) {
+            fr->last_odom_s = t_s;
+        }
+    }
+}
+
+/* The drive: its command checker and watchdog, what it applies, and its status bits.
+ * DriveEnabled: following enabling commands now. CmdTimeout: it was following enabling
+ * commands and they stopped coming, so it stopped the wheels on its own; latched until the
+ * next enabling command (a deliberate end, disabled commands, leaves it clear). EStop: a STOP
+ * frame, latched for the run (an operator resets a real drive). */
+typedef struct {
+    marv_proto_checker chk;
+    marv_cmd_watchdog wd;
+    double u_ref, w_ref;
+    int last_enable, timed_out, estop, started;
+    uint32_t accepted;
+    double last_cmd_s;
+} drive_state;
+
+static void drive_cmd(live_io *io, drive_state *d, fault_report *fr, const marv_can_frame *f,
+                      int64_t utime, int64_t now, int64_t t0, double track)
+{
+    marv_msg_wheel_cmd c;
+    const uint32_t now_ms = (uint32_t)((now - t0) / 1000);
+    const double t_s = (double)(now - t0) * 1e-6;
+    if (marv_proto_checker_check(&d->chk, f, now_ms) == MARV_OK &&
+        marv_proto_unpack_wheel_cmd(f, &c) == MARV_OK) {
+        const double vl = (double)c.left_mm_s * 1e-3, vr = (double)c.right_mm_s * 1e-3;
+        marv_wheel_cmd_t w;
+        marv_cmd_watchdog_feed(&d->wd, now_ms);
+        d->u_ref = c.enable ? 0.5 * (vl + vr) : 0.0;
+        d->w_ref = c.enable ? (vr - vl) / track : 0.0;
+        d->last_enable = c.enable ? 1 : 0;
+        if (c.enable) {
+            d->timed_out = 0;
+        }
+        d->accepted++;
+        d->last_cmd_s = t_s;
+        if (!c.enable && fr->first_disabled_cmd_s < 0.0 && d->started) {
+            fr->first_disabled_cmd_s = t_s;
+        }
+        if (c.enable && fr->first_fault_s >= 0.0) {
+            fr->enabled_after_fault++;
+        }
+        if (fr->reopened_n > 0) {
+            fr->cmds_after_reopen++;
+            if (c.enable) {
+                fr->enabled_after_reopen++;
+            }
+        }
+        d->started = 1;
+        w.utime = utime;
+        w.t_s = t_s;
+        w.left_mps = vl;
+        w.right_mps = vr;
+        w.enable = c.enable ? 1 : 0;
+        w.counter = (int16_t)c.counter;
+        marv_wheel_cmd_t_publish(io->lcm, MARV_CHANNEL_WHEEL_CMD, &w);
+    }
+}
+
+/* The commands whose time has come reach the drive. */
+static void cmd_release(live_io *io, drive_state *d, fault_report *fr, int64_t now, int64_t t0,
+                        double track)
+{
+    marv_can_frame f;
+    while (marv_sim_link_pop(&fr->cmd, now, &f)) {
+        drive_cmd(io, d, fr, &f, wall_us(), now, t0, track);
+    }
+}
+
+static void print_link(FILE *out, const char *name, const marv_sim_link_stats *s)
+{
+    fprintf(out,
+            "\"%s\": {\"frames\": %u, \"dropped\": %u, \"burst_dropped\": %u, "
+            "\"duplicated\": %u, \"corrupted\": %u, \"delayed\": %u, \"reordered\": %u, "
+            "\"overflow\": %u}",
+            name, s->frames, s->dropped, s->burst_dropped, s->duplicated, s->corrupted, s->delayed,
+            s->reordered, s->overflow);
+}
+
+/* The "faults" object of the --stats line. */
+static void print_fault_report(FILE *out, const marv_sim_fault_set *set, const fault_report *fr,
+                               uint32_t hitch_invalid, uint32_t hitch_altered)
+{
+    char spec[MARV_SIM_FAULT_SPEC_MAX];
+    int i;
+    fprintf(out, "\"faults\": {\"specs\": [");
+    for (i = 0; i < set->n; ++i) {
+        marv_sim_fault_format(&set->f[i], spec, sizeof(spec));
+        fprintf(out, "%s\"%s\"", i ? ", " : "", spec);
+    }
+    fprintf(out, "], \"seed\": %llu, ", (unsigned long long)set->seed);
+    print_link(out, "sensor", &fr->sensor.st);
+    fprintf(out, ", ");
+    print_link(out, "cmd", &fr->cmd.st);
+    fprintf(out,
+            ", \"silenced\": %u, \"stops_sent\": %u, \"stop_sent_s\": %.4f, "
+            "\"hitch_invalid_readings\": %u, \"hitch_altered_readings\": %u}, ",
+            fr->silenced, fr->stops_sent, fr->stop_sent_s, hitch_invalid, hitch_altered);
+    fprintf(out,
+            "\"events\": {\"last_odom_s\": %.4f, \"first_fault_s\": %.4f, "
+            "\"first_fault_bits\": %u, \"first_stopping_s\": %.4f, "
+            "\"first_disabled_cmd_s\": %.4f, \"enabled_after_fault\": %u, "
+            "\"last_mode\": %d, \"last_faults\": %u, \"drive_stops\": [",
+            fr->last_odom_s, fr->first_fault_s, fr->first_fault_bits, fr->first_stopping_s,
+            fr->first_disabled_cmd_s, fr->enabled_after_fault, fr->last_mode, fr->last_faults);
+    for (i = 0; i < fr->n_stops; ++i) {
+        fprintf(out, "%s[%.4f, %.4f]", i ? ", " : "", fr->stop_last_cmd_s[i], fr->stop_s[i]);
+    }
+    fprintf(out,
+            "], \"line_closed\": %d, \"closed_s\": %.4f, \"reopened\": %d, "
+            "\"reopen_s\": %.4f, \"cmds_after_reopen\": %u, \"enabled_after_reopen\": %u, "
+            "\"mode_after_reopen\": %d, \"faults_after_reopen\": %u, "
+            "\"max_u_after_reopen\": %.4f}",
+            fr->line_closed_n, fr->closed_s, fr->reopened_n, fr->reopen_s, fr->cmds_after_reopen,
+            fr->enabled_after_reopen, fr->mode_after_reopen, fr->faults_after_reopen,
+            fr->max_u_after_reopen);
 }
 
 static void publish_state(live_io *io, const marv_sim_plant *pl, double t_run)
@@ -187,25 +348,36 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     marv_sim_metrics met;
     marv_mission_params mp;
     marv_controller_config cfg;
-    marv_proto_checker chk_cmd, chk_st1, chk_st2;
-    marv_cmd_watchdog wd;
+    marv_proto_checker chk_st1, chk_st2;
+    drive_state drv;
     marv_ctrl_status_t st;
     marv_msg_ctrl_status1 s1;
-    int have_s1 = 0, rc, i, n, estop = 0, started = 0, line_closed = 0;
+    int have_s1 = 0, rc, i, n, line_closed = 0, status_after_reopen = 0;
     uint8_t c_odom = 0, c_hitch = 0, c_hb = 0;
-    double u_ref = 0.0, w_ref = 0.0, duration = sc->mission.duration_s;
+    double duration = sc->mission.duration_s;
     int64_t t0, t_wait0, next, next_sensor, next_state, next_info, next_hb, next_path;
     char *json = NULL;
     struct sigaction sa;
-    uint32_t cmds_accepted = 0;
     const int64_t tick_us = (int64_t)opt->tick_ms * 1000;
     held_frames held;
     int stalled = 0;
     int64_t next_pause = 0;
     uint32_t pauses = 0;
+    static fault_report fr; /* two links of 128 frames: not on the stack */
+    marv_sim_hitch_faults hfaults;
+    double next_stop;
 
     memset(&io, 0, sizeof(io));
     memset(&held, 0, sizeof(held));
+    memset(&drv, 0, sizeof(drv));
+    memset(&fr, 0, sizeof(fr));
+    fr.stop_sent_s = fr.last_odom_s = fr.first_fault_s = fr.first_stopping_s = -1.0;
+    fr.first_disabled_cmd_s = fr.closed_s = fr.reopen_s = -1.0;
+    fr.last_mode = fr.mode_after_reopen = -1;
+    marv_sim_link_init(&fr.sensor, &sc->faults, MARV_SIM_DIR_SENSOR);
+    marv_sim_link_init(&fr.cmd, &sc->faults, MARV_SIM_DIR_CMD);
+    marv_sim_hitch_faults_init(&hfaults, &sc->faults);
+    next_stop = marv_sim_faults_next_stop(&sc->faults, 0.0);
     if (opt->pause_ms < 0 || opt->pause_every_ms < 0 ||
         (opt->pause_ms > 0 && opt->pause_ms >= opt->pause_every_ms)) {
         snprintf(err, errlen, "process pause: %d ms every %d ms (needs 0 < pause < every)",
@@ -231,16 +403,24 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     if (rc != MARV_OK) {
         return rc;
     }
+    if (marv_sim_faults_check(&sc->faults, 1, sc->mission.vehicle.n_trailers, err, errlen) != 0) {
+        return MARV_SIM_BATCH_E_CONFIG;
+    }
     if (opt->duration_s > 0.0) {
         duration = opt->duration_s;
     }
-    if (marv_sim_scenario_plant_params(sc, &pp) != MARV_SIM_OK || marv_sim_plant_init(&pl, &pp) != 0 ||
-        marv_sim_scenario_apply_initial(sc, &pl) != MARV_SIM_OK ||
+    if (marv_sim_scenario_plant_params(sc, &pp) != MARV_SIM_OK) {
+        snprintf(err, errlen, "plant: initialisation failed");
+        return MARV_SIM_BATCH_E_PLANT;
+    }
+    marv_sim_faults_apply_plant(&sc->faults, &pp); /* a plant that differs from the model */
+    if (marv_sim_plant_init(&pl, &pp) != 0 || marv_sim_scenario_apply_initial(sc, &pl) != MARV_SIM_OK ||
         marv_sim_scenario_sensor_params(sc, &sp) != MARV_SIM_OK) {
         snprintf(err, errlen, "plant: initialisation failed");
         return MARV_SIM_BATCH_E_PLANT;
     }
     sp.mode = MARV_SIM_SENSORS_ENCODERS; /* on a bus the controller only gets encoder counts */
+    marv_sim_faults_apply_sensors(&sc->faults, &sp);
     if (marv_sim_sensors_init(&sens, &sp) != MARV_SIM_OK) {
         snprintf(err, errlen, "sensors: initialisation failed");
         return MARV_SIM_BATCH_E_PLANT;
@@ -269,10 +449,10 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
         marv_can_close(&bus);
         return MARV_SIM_LIVE_E_LCM;
     }
-    if (marv_proto_checker_init_default(&chk_cmd, MARV_PROTO_ID_WHEEL_CMD) != 0 ||
+    if (marv_proto_checker_init_default(&drv.chk, MARV_PROTO_ID_WHEEL_CMD) != 0 ||
         marv_proto_checker_init_default(&chk_st1, MARV_PROTO_ID_CTRL_STATUS1) != 0 ||
         marv_proto_checker_init_default(&chk_st2, MARV_PROTO_ID_CTRL_STATUS2) != 0 ||
-        marv_cmd_watchdog_init(&wd, MARV_PROTO_CMD_TIMEOUT_MS) != 0) {
+        marv_cmd_watchdog_init(&drv.wd, MARV_PROTO_CMD_TIMEOUT_MS) != 0) {
         snprintf(err, errlen, "internal: protocol checker initialisation failed");
         lcm_destroy(io.lcm);
         marv_can_close(&bus);
@@ -298,10 +478,14 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     next = t0;
     next_sensor = next_state = next_info = next_hb = next_path = t0;
     publish_run_info(&io, sc, json);
-    next_pause = t0 + (int64_t)opt->pause_every_ms * 1000;
+    next_pause = INT64_MAX; /* the pauses count from the run's start (the first command) */
     while (!g_stop) {
-        int64_t now;
+        int64_t now, wake;
         uint32_t now_ms;
+        double t_run;
+        if (opt->pause_ms > 0 && drv.started && next_pause == INT64_MAX) {
+            next_pause = mono_us() + (int64_t)opt->pause_every_ms * 1000;
+        }
         if (opt->pause_ms > 0 && mono_us() >= next_pause) {
             /* injected: this process is not scheduled for pause_ms */
             const int64_t until = mono_us() + (int64_t)opt->pause_ms * 1000;
@@ -317,23 +501,61 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
         }
         now = mono_us();
         now_ms = (uint32_t)((now - t0) / 1000);
-        /* 1. the bus until the next tick */
+        /* the run's clock of the bus faults: they act from the first command on */
+        t_run = drv.started ? (double)(now - t0) * 1e-6 : -1.0;
+        /* frames held on the faulty links whose time has come */
+        sensor_release(&io, &fr, now, t_run);
+        cmd_release(&io, &drv, &fr, now, t0, pl.p.track);
+        /* 1. the bus until the next tick (or the next frame due on a link) */
         if (now < next) {
             marv_can_msg m;
             int r;
-            if (line_closed) {
-                struct timespec ts = {0, (long)((next - now) * 1000)};
-                nanosleep(&ts, NULL);
+            wake = next;
+            if (marv_sim_link_next_us(&fr.sensor) < wake) {
+                wake = marv_sim_link_next_us(&fr.sensor);
+            }
+            if (marv_sim_link_next_us(&fr.cmd) < wake) {
+                wake = marv_sim_link_next_us(&fr.cmd);
+            }
+            if (wake <= now) {
                 continue;
             }
-            r = marv_can_recv_until(&bus, &m, next); /* to the microsecond of the tick */
+            if (line_closed) {
+                /* a hung-up pty: is there a new controller on it (a restart)? */
+                r = opt->pty_fd >= 0 ? marv_can_recv_until(&bus, &m, 0) : MARV_CAN_E_CLOSED;
+                if (r != MARV_CAN_E_CLOSED && r >= 0) {
+                    fprintf(stderr, "marv_sim: the serial line was opened again at %.2f s\n",
+                            (double)(now - t0) * 1e-6);
+                    line_closed = 0;
+                    io.closed = 0;
+                    fr.reopened_n++;
+                    fr.reopen_s = (double)(now - t0) * 1e-6;
+                    fr.cmds_after_reopen = fr.enabled_after_reopen = 0u;
+                    fr.max_u_after_reopen = 0.0;
+                    status_after_reopen = 0;
+                    if (r == 1) {
+                        publish_can(&io, &m.frame, 1, m.t_us);
+                    }
+                    continue;
+                }
+                {
+                    const int64_t left = (wake - now) < 5000 ? (wake - now) : 5000;
+                    struct timespec ts = {0, (long)(left * 1000)};
+                    nanosleep(&ts, NULL);
+                }
+                continue;
+            }
+            r = marv_can_recv_until(&bus, &m, wake); /* to the microsecond of the tick */
             if (r == MARV_CAN_E_CLOSED) {
                 /* the controller's end of the serial line went away: a lost link; the drive
-                 * stops the wheels through its command timeout and the run goes on */
+                 * stops the wheels through its command timeout and the run goes on (a new
+                 * controller may open the line again) */
                 fprintf(stderr, "marv_sim: the serial line was closed by the peer at %.2f s\n",
                         (double)(now - t0) * 1e-6);
                 line_closed = 1;
                 io.closed = 1;
+                fr.line_closed_n++;
+                fr.closed_s = (double)(now - t0) * 1e-6;
                 continue;
             }
             if (r < 0) {
@@ -347,35 +569,40 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
                 if (f->id == MARV_PROTO_ID_STOP) {
                     marv_msg_stop stop;
                     if (marv_proto_unpack_stop(f, &stop) == MARV_OK && stop.request) {
-                        if (!estop) {
+                        if (!drv.estop) {
                             fprintf(stderr, "marv_sim: STOP frame received at %.2f s: wheels stopped\n",
                                     (double)(now - t0) * 1e-6);
                         }
-                        estop = 1;
+                        drv.estop = 1;
                     }
                 } else if (f->id == MARV_PROTO_ID_WHEEL_CMD) {
-                    marv_msg_wheel_cmd c;
-                    if (marv_proto_checker_check(&chk_cmd, f, now_ms) == MARV_OK &&
-                        marv_proto_unpack_wheel_cmd(f, &c) == MARV_OK) {
-                        const double vl = (double)c.left_mm_s * 1e-3, vr = (double)c.right_mm_s * 1e-3;
-                        marv_wheel_cmd_t w;
-                        marv_cmd_watchdog_feed(&wd, now_ms);
-                        u_ref = c.enable ? 0.5 * (vl + vr) : 0.0;
-                        w_ref = c.enable ? (vr - vl) / pl.p.track : 0.0;
-                        cmds_accepted++;
-                        started = 1;
-                        w.utime = m.t_us;
-                        w.t_s = (double)(now - t0) * 1e-6;
-                        w.left_mps = vl;
-                        w.right_mps = vr;
-                        w.enable = c.enable ? 1 : 0;
-                        w.counter = (int16_t)c.counter;
-                        marv_wheel_cmd_t_publish(io.lcm, MARV_CHANNEL_WHEEL_CMD, &w);
+                    if (drv.started) {
+                        /* to the drive through the faulty link of the commands */
+                        marv_sim_link_push(&fr.cmd, f, now, t_run);
+                        cmd_release(&io, &drv, &fr, now, t0, pl.p.track);
+                    } else {
+                        drive_cmd(&io, &drv, &fr, f, m.t_us, now, t0, pl.p.track);
                     }
                 } else if (f->id == MARV_PROTO_ID_CTRL_STATUS1) {
                     if (marv_proto_checker_check(&chk_st1, f, now_ms) == MARV_OK &&
                         marv_proto_unpack_ctrl_status1(f, &s1) == MARV_OK) {
+                        const double ts = (double)(now - t0) * 1e-6;
                         have_s1 = 1;
+                        fr.last_mode = (int)s1.mode;
+                        fr.last_faults = s1.faults;
+                        if (s1.mode == MARV_MODE_FAULT && fr.first_fault_s < 0.0) {
+                            fr.first_fault_s = ts;
+                            fr.first_fault_bits = s1.faults;
+                        }
+                        if ((s1.mode == MARV_MODE_STOPPING || s1.mode == MARV_MODE_DONE) &&
+                            fr.first_stopping_s < 0.0) {
+                            fr.first_stopping_s = ts;
+                        }
+                        if (fr.reopened_n > 0 && !status_after_reopen) {
+                            status_after_reopen = 1;
+                            fr.mode_after_reopen = (int)s1.mode;
+                            fr.faults_after_reopen = s1.faults;
+                        }
                     }
                 } else if (f->id == MARV_PROTO_ID_CTRL_STATUS2) {
                     marv_msg_ctrl_status2 s2;
@@ -407,10 +634,27 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
              * not stall with this process, so while the plant catches up after a stall the
              * commands are judged at the instants being simulated, not at the wall clock */
             const uint32_t plant_ms = (uint32_t)((next - t0) / 1000);
-            const int stopped = estop || marv_cmd_watchdog_expired(&wd, plant_ms);
-            const double u = stopped ? 0.0 : u_ref, w = stopped ? 0.0 : w_ref;
+            const int expired = marv_cmd_watchdog_expired(&drv.wd, plant_ms);
+            int stopped;
+            double u, w;
+            if (expired && drv.last_enable) {
+                /* the commands it was following stopped coming: the drive stops on its own */
+                drv.timed_out = 1;
+                drv.last_enable = 0;
+                if (fr.n_stops < DRIVE_STOPS_MAX) {
+                    fr.stop_last_cmd_s[fr.n_stops] = drv.last_cmd_s;
+                    fr.stop_s[fr.n_stops] = (double)plant_ms * 1e-3;
+                    fr.n_stops++;
+                }
+            }
+            stopped = drv.estop || expired || !drv.last_enable;
+            u = stopped ? 0.0 : drv.u_ref;
+            w = stopped ? 0.0 : drv.w_ref;
             marv_sim_plant_saturate(&pl.p, u, w, &io.u_drive, &io.w_drive);
-            if (started || opt->startup_timeout_s <= 0.0) {
+            if (fr.reopened_n > 0 && fabs(io.u_drive) > fr.max_u_after_reopen) {
+                fr.max_u_after_reopen = fabs(io.u_drive);
+            }
+            if (drv.started || opt->startup_timeout_s <= 0.0) {
                 rc = marv_sim_plant_step(&pl, u, w, (double)opt->tick_ms * 1e-3);
                 if (rc != MARV_SIM_OK) {
                     snprintf(err, errlen, "plant: %s", marv_sim_strerror(rc));
@@ -432,12 +676,32 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
             }
         }
         next += tick_us;
+        /* an operator's STOP frame (injected): on the bus for the controller, and the drive
+         * on the same bus latches it */
+        if (t_run >= next_stop) {
+            marv_can_frame f;
+            marv_msg_stop stop;
+            stop.request = 1u;
+            if (marv_proto_pack_stop(&stop, &f) == MARV_OK) {
+                bus_send(&io, &f);
+            }
+            fr.stops_sent++;
+            if (fr.stop_sent_s < 0.0) {
+                fr.stop_sent_s = t_run;
+            }
+            if (!drv.estop) {
+                fprintf(stderr, "marv_sim: STOP frame sent (injected) at %.2f s: wheels stopped\n",
+                        t_run);
+            }
+            drv.estop = 1;
+            next_stop = marv_sim_faults_next_stop(&sc->faults, next_stop + 1e-9);
+        }
         /* 3. sensors at 50 Hz (held back during an injected stall, then sent in a burst) */
         if (opt->stall_ms > 0) {
             stalled = (int)(((now - t0) / 1000) % opt->stall_every_ms) >= opt->stall_every_ms -
                                                                             opt->stall_ms;
             if (!stalled) {
-                sensor_flush(&io, &held);
+                sensor_flush(&held, &fr, now, t_run);
             }
         }
         /* on the plant's time (next = the end of the tick just simulated), not the wall
@@ -449,31 +713,50 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
             marv_can_frame f;
             marv_msg_wheel_odom od;
             marv_msg_hitch h;
+            unsigned valid = 0u;
+            const uint32_t sample_ms = (uint32_t)((next - t0) / 1000);
+            const int expired = marv_cmd_watchdog_expired(&drv.wd, sample_ms);
             marv_sim_sensors_sample(&sens, &pl, &meas);
             memset(&od, 0, sizeof(od));
             od.left_ticks = meas.wheel_ticks[0] & MARV_PROTO_TICKS_MASK;
             od.right_ticks = meas.wheel_ticks[1] & MARV_PROTO_TICKS_MASK;
-            const uint32_t sample_ms = (uint32_t)((next - t0) / 1000);
-            od.drive_enabled = (uint8_t)(!estop && !marv_cmd_watchdog_expired(&wd, sample_ms));
-            od.cmd_timeout = (uint8_t)(started && marv_cmd_watchdog_expired(&wd, sample_ms));
-            od.estop = (uint8_t)estop;
+            od.drive_enabled = (uint8_t)(!drv.estop && !expired && drv.last_enable);
+            od.cmd_timeout = (uint8_t)(drv.timed_out || (drv.last_enable && expired));
+            od.estop = (uint8_t)drv.estop;
             od.counter = c_odom;
             c_odom = marv_proto_counter_next(c_odom);
-            if (marv_proto_pack_wheel_odom(&od, &f) == MARV_OK) {
-                sensor_send(&io, &held, stalled, &f);
+            if (marv_sim_faults_silent(&sc->faults, MARV_PROTO_ID_WHEEL_ODOM, t_run)) {
+                fr.silenced++; /* the drive stopped answering: its counter runs on */
+            } else if (marv_proto_pack_wheel_odom(&od, &f) == MARV_OK) {
+                sensor_send(&held, stalled, &f, &fr, now, t_run);
             }
             memset(&h, 0, sizeof(h));
             for (i = 1; i <= n && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
                 h.count[i - 1] = meas.hitch_count[i];
-                h.valid |= (uint8_t)(1u << (i - 1));
+                valid |= 1u << (i - 1);
             }
+            if (sc->faults.n > 0) {
+                uint32_t cnt[MARV_SIM_MAX_ELEMENTS];
+                for (i = 1; i <= n && i < MARV_SIM_MAX_ELEMENTS; ++i) {
+                    cnt[i] = meas.hitch_count[i];
+                }
+                marv_sim_hitch_faults_apply(&hfaults, pl.t, n, sp.hitch_counts_per_rev, cnt,
+                                            &valid);
+                for (i = 1; i <= n && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
+                    h.count[i - 1] = cnt[i];
+                }
+            }
+            h.valid = (uint8_t)valid;
             h.counter = c_hitch;
             c_hitch = marv_proto_counter_next(c_hitch);
-            if (marv_proto_pack_hitch(&h, &f) == MARV_OK) {
-                sensor_send(&io, &held, stalled, &f);
+            if (marv_sim_faults_silent(&sc->faults, MARV_PROTO_ID_HITCH, t_run)) {
+                fr.silenced++;
+            } else if (marv_proto_pack_hitch(&h, &f) == MARV_OK) {
+                sensor_send(&held, stalled, &f, &fr, now, t_run);
             }
             next_sensor += (int64_t)opt->sensor_period_ms * 1000;
         }
+        sensor_release(&io, &fr, now, t_run);
         if (next >= next_state) {
             publish_state(&io, &pl, pl.t);
             next_state += (int64_t)opt->state_period_ms * 1000;
@@ -486,7 +769,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
             marv_can_frame f;
             marv_msg_heartbeat hb;
             hb.node_id = MARV_PROTO_NODE_DRIVE;
-            hb.state = estop ? MARV_PROTO_STATE_STOPPED : MARV_PROTO_STATE_OPERATIONAL;
+            hb.state = drv.estop ? MARV_PROTO_STATE_STOPPED : MARV_PROTO_STATE_OPERATIONAL;
             hb.uptime_ms = now_ms;
             hb.counter = c_hb;
             c_hb = marv_proto_counter_next(c_hb);
@@ -509,22 +792,26 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
     }
     publish_state(&io, &pl, pl.t);
     marv_sim_metrics_finish(&met, &pl);
-    res->control_steps = cmds_accepted;
+    res->control_steps = drv.accepted;
     if (opt->stats_out != NULL) {
         const marv_can_stats *cs = marv_can_get_stats(&bus);
         fprintf(opt->stats_out,
                 "{\"wheel_cmd\": {\"accepted\": %u, \"bad_len\": %u, \"bad_crc\": %u, "
-                "\"repeated\": %u, \"stale\": %u, \"jump\": %u, \"missed\": %u}, "
+                "\"repeated\": %u, \"stale\": %u, \"jump\": %u, \"missed\": %u, "
+                "\"resyncs\": %u}, "
                 "\"can\": {\"tx\": %llu, "
                 "\"rx\": %llu, \"tx_dropped\": %llu, \"tx_errors\": %llu}, \"estop\": %d, "
                 "\"sensor_stalls\": {\"stalls\": %u, \"frames_held\": %u}, "
-                "\"pauses\": %u}\n",
-                chk_cmd.stats.accepted, chk_cmd.stats.bad_len, chk_cmd.stats.bad_crc,
-                chk_cmd.stats.repeated, chk_cmd.stats.stale, chk_cmd.stats.jump,
-                chk_cmd.stats.missed, (unsigned long long)cs->tx_frames,
+                "\"pauses\": %u, ",
+                drv.chk.stats.accepted, drv.chk.stats.bad_len, drv.chk.stats.bad_crc,
+                drv.chk.stats.repeated, drv.chk.stats.stale, drv.chk.stats.jump,
+                drv.chk.stats.missed, drv.chk.stats.resyncs, (unsigned long long)cs->tx_frames,
                 (unsigned long long)cs->rx_frames, (unsigned long long)cs->tx_dropped,
-                (unsigned long long)io.can_tx_errors, estop, held.stalls, held.held_total,
+                (unsigned long long)io.can_tx_errors, drv.estop, held.stalls, held.held_total,
                 pauses);
+        print_fault_report(opt->stats_out, &sc->faults, &fr, hfaults.invalid_readings,
+                           hfaults.altered_readings);
+        fprintf(opt->stats_out, "}\n");
     }
     /* On a pty the controller is the only peer: keep the line open (and the wheels stopped)
      * until it has stopped and closed its end, or 3 s, so it is not cut off mid-run. */

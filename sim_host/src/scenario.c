@@ -45,6 +45,120 @@ void marv_sim_scenario_default(marv_sim_scenario *sc)
     sc->rk4_dt_s = 0.001;
     sc->jackknife_deg = MARV_MISSION_JACKKNIFE_DEFAULT_DEG;
     sc->hitch_noise_counts_std = 0.0;
+    marv_sim_faults_default(&sc->faults);
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* "faults" (docs/faults.md): {"seed": N, "inject": [SPEC | {"kind": K, KEY: VALUE, ...}]}    */
+
+/* One entry of "inject" as the spec text of the command line. */
+static int fault_entry_spec(marv_mission_reader *c, const marv_json_value *e, char *spec,
+                            size_t n)
+{
+    size_t used = 0, k;
+    const marv_json_value *kind = NULL;
+    if (e->type == MARV_JSON_STRING) {
+        if (e->u.string.len >= n || strlen(e->u.string.s) != e->u.string.len) {
+            marv_mission_rd_error(c, "must be a fault spec of at most %zu characters", n - 1u);
+            return -1;
+        }
+        memcpy(spec, e->u.string.s, e->u.string.len + 1u);
+        return 0;
+    }
+    if (e->type != MARV_JSON_OBJECT) {
+        marv_mission_rd_error(c, "must be a fault spec string or an object with \"kind\" (got %s)",
+                              marv_json_type_name(e->type));
+        return -1;
+    }
+    if (marv_mission_rd_string(c, e, "kind", 1, &kind) < 0) {
+        return -1;
+    }
+    used = (size_t)snprintf(spec, n, "%s", kind->u.string.s);
+    for (k = 0; k < e->u.object.count && used < n; ++k) {
+        const marv_json_member *m = &e->u.object.members[k];
+        const marv_json_value *v = m->value;
+        int w;
+        if (strcmp(m->key, "kind") == 0) {
+            continue;
+        }
+        if (v->type == MARV_JSON_NUMBER) {
+            char num[32];
+            int prec;
+            for (prec = 15; prec <= 17; ++prec) {
+                snprintf(num, sizeof(num), "%.*g", prec, v->u.number);
+                if (strtod(num, NULL) == v->u.number) {
+                    break;
+                }
+            }
+            w = snprintf(spec + used, n - used, "%c%s=%s", used == strlen(kind->u.string.s) ? ':' : ',',
+                         m->key, num);
+        } else if (v->type == MARV_JSON_STRING && strpbrk(v->u.string.s, ",:=") == NULL &&
+                   strpbrk(m->key, ",:=") == NULL) {
+            w = snprintf(spec + used, n - used, "%c%s=%s", used == strlen(kind->u.string.s) ? ':' : ',',
+                         m->key, v->u.string.s);
+        } else {
+            size_t mark = marv_mission_rd_push_key(c, m->key);
+            marv_mission_rd_error(c, "must be a number or a word (got %s)",
+                                  marv_json_type_name(v->type));
+            marv_mission_rd_pop(c, mark);
+            return -1;
+        }
+        if (w < 0) {
+            break;
+        }
+        used += (size_t)w;
+    }
+    if (used >= n) {
+        marv_mission_rd_error(c, "too long for a fault spec");
+        return -1;
+    }
+    return 0;
+}
+
+static int parse_faults(marv_mission_reader *c, const marv_json_value *v, marv_sim_scenario *sc)
+{
+    static const char *const keys[] = {"seed", "inject"};
+    const marv_json_value *list = NULL;
+    size_t s, i;
+    double d = 0.0;
+    int rc;
+    if (marv_mission_rd_need_object(c, v) != 0 ||
+        marv_mission_rd_check_keys(c, v, keys, COUNT_OF(keys)) != 0) {
+        return -1;
+    }
+    rc = marv_mission_rd_integer(c, v, "seed", 0.0, SEED_MAX, &d);
+    if (rc < 0) {
+        return -1;
+    }
+    if (rc > 0) {
+        sc->faults.seed = (uint64_t)d;
+    }
+    rc = marv_mission_rd_member(c, v, "inject", 0, &list);
+    if (rc < 0) {
+        return -1;
+    }
+    if (rc == 0) {
+        return 0;
+    }
+    s = marv_mission_rd_push_key(c, "inject");
+    if (list->type != MARV_JSON_ARRAY) {
+        marv_mission_rd_error(c, "must be an array of faults (got %s)", marv_json_type_name(list->type));
+        return -1;
+    }
+    for (i = 0; i < list->u.array.count; ++i) {
+        char spec[512], ferr[400];
+        const size_t si = marv_mission_rd_push_index(c, i);
+        if (fault_entry_spec(c, list->u.array.items[i], spec, sizeof(spec)) != 0) {
+            return -1;
+        }
+        if (marv_sim_faults_add(&sc->faults, spec, ferr, sizeof(ferr)) != 0) {
+            marv_mission_rd_error(c, "%s", ferr);
+            return -1;
+        }
+        marv_mission_rd_pop(c, si);
+    }
+    marv_mission_rd_pop(c, s);
+    return 0;
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -167,6 +281,15 @@ static int validate_ctx(marv_mission_reader *c, const marv_sim_scenario *sc)
         return marv_mission_rd_fail(c, "noise.hitch_counts_std",
                                     "> 0 needs \"sensors\": \"encoders\"");
     }
+    if (sc->faults.n < 0 || sc->faults.n > MARV_SIM_FAULTS_MAX) {
+        return marv_mission_rd_fail(c, "faults.inject", "at most %d faults", MARV_SIM_FAULTS_MAX);
+    }
+    {
+        char ferr[400];
+        if (marv_sim_faults_check(&sc->faults, 1, m->vehicle.n_trailers, ferr, sizeof(ferr)) != 0) {
+            return marv_mission_rd_fail(c, "faults.inject", "%s", ferr);
+        }
+    }
     return 0;
 }
 
@@ -211,8 +334,48 @@ void marv_sim_scenario_set_free(marv_sim_scenario_set *set)
 static int parse_one(marv_mission_reader *c, const marv_json_value *v, void *out)
 {
     marv_sim_scenario *sc = (marv_sim_scenario *)out;
+    const marv_json_value *fv = NULL;
+    marv_json_value view;
+    marv_json_member *kept = NULL;
+    int rc;
     marv_sim_scenario_default(sc);
-    if (marv_mission_parse_case(c, v, &sc->mission) != 0 || parse_sim_keys(c, v, sc) != 0) {
+    view = *v;
+    if (v->type == MARV_JSON_OBJECT) {
+        /* "faults" is the simulator's: the mission parser sees the case without it (the
+         * robot's loader does not know the key: docs/faults.md) */
+        size_t k, n = 0;
+        for (k = 0; k < v->u.object.count; ++k) {
+            if (strcmp(v->u.object.members[k].key, "faults") == 0) {
+                fv = v->u.object.members[k].value;
+            }
+        }
+        if (fv != NULL) {
+            kept = (marv_json_member *)malloc(v->u.object.count * sizeof(*kept));
+            if (kept == NULL) {
+                marv_mission_rd_error(c, "out of memory");
+                return -1;
+            }
+            for (k = 0; k < v->u.object.count; ++k) {
+                if (v->u.object.members[k].value != fv) {
+                    kept[n++] = v->u.object.members[k];
+                }
+            }
+            view.u.object.members = kept;
+            view.u.object.count = n;
+        }
+    }
+    rc = marv_mission_parse_case(c, &view, &sc->mission) != 0 || parse_sim_keys(c, &view, sc) != 0
+             ? -1
+             : 0;
+    free(kept);
+    if (rc == 0 && fv != NULL) {
+        const size_t s = marv_mission_rd_push_key(c, "faults");
+        rc = parse_faults(c, fv, sc);
+        if (rc == 0) {
+            marv_mission_rd_pop(c, s);
+        }
+    }
+    if (rc != 0) {
         return -1;
     }
     return validate_ctx(c, sc);
@@ -333,6 +496,18 @@ static void write_sim_keys(const void *ctx, marv_mission_writer *w, marv_mission
         marv_mission_wr_put(w, ",\"noise\":{");
         marv_mission_wr_key_num(w, "hitch_counts_std", sc->hitch_noise_counts_std, 0);
         marv_mission_wr_put(w, "}");
+        if (sc->faults.n > 0 || sc->faults.seed != 1u) {
+            /* absent without faults: older files keep their canonical text */
+            int k;
+            marv_mission_wr_put(w, ",\"faults\":{\"seed\":%.0f,\"inject\":[", (double)sc->faults.seed);
+            for (k = 0; k < sc->faults.n; ++k) {
+                char spec[MARV_SIM_FAULT_SPEC_MAX];
+                marv_sim_fault_format(&sc->faults.f[k], spec, sizeof(spec));
+                marv_mission_wr_put(w, "%s", k ? "," : "");
+                marv_mission_wr_str(w, spec);
+            }
+            marv_mission_wr_put(w, "]}");
+        }
         break;
     default:
         break;

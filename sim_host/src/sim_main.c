@@ -22,6 +22,7 @@ static const char usage[] =
     "                     [--case NAME|--index I] [--method M] [--json OUT] [--stats]\n"
     "                     [--rt-priority N]\n"
     "       marv_sim methods   (the method table: name TAB description per line)\n"
+    "       marv_sim faults SPEC...  (checks fault specs, prints each one's canonical text)\n"
     "\n"
     "Runs every case of SCENARIO.json (one scenario or {\"cases\": [...]}) with the controller\n"
     "core in lockstep with the plant (RK4, 10 Hz control), prints one summary line per case.\n"
@@ -47,9 +48,21 @@ static const char usage[] =
     "                   frames back for STALL_MS, then send them in one burst (a stalled\n"
     "                   drive, bus or USB adapter)\n"
     "  --pause EVERY_MS:PAUSE_MS  fault injection: every EVERY_MS this process stops for\n"
-    "                   PAUSE_MS (as if not scheduled); the plant then catches up\n"
+    "                   PAUSE_MS (as if not scheduled; from the run's start, the first\n"
+    "                   command); the plant then catches up\n"
     "  --rt-priority N  run as a real-time task (SCHED_FIFO priority N, 1..99, memory\n"
     "                   locked); exit 1 with the reason if that is not permitted\n"
+    "fault injection (batch and live; docs/faults.md):\n"
+    "  --fault SPEC     inject a fault, repeatable (up to 8 with the scenario's), SPEC is\n"
+    "                   KIND[:KEY=VALUE,...]; bus faults (live only): loss:dir=D,p=P\n"
+    "                   burst:dir=D,every=MS,len=MS delay:dir=D,ms=MS[,jitter=MS] dup:dir=D,p=P\n"
+    "                   corrupt:dir=D,p=P[,bits=N] reorder:dir=D,p=P silent:frames=odom|hitch|all\n"
+    "                   stop:at=S (D = sensor, cmd or both); plant side: hitch:mode=stuck|\n"
+    "                   noise,std=C|jump,counts=C|spike,counts=C,p=P|invalid[,p=P][,hitch=K]\n"
+    "                   ticks:left=N,right=N theta:scale=K lengths:scale=K\n"
+    "                   hitch-offset:deg=D[,hitch=K]; every bus and hitch fault takes\n"
+    "                   from=S,until=S (seconds of the run)\n"
+    "  --fault-seed N   seed of the faults' random draws (default: the scenario's, else 1)\n"
     "exit: 0 ok, 1 a run failed, 2 bad usage or an invalid scenario\n";
 
 typedef struct {
@@ -64,6 +77,9 @@ typedef struct {
     long rt_priority;
     int stall_every_ms, stall_ms;
     int pause_every_ms, pause_ms;
+    marv_sim_fault_set faults; /* --fault, in order */
+    int have_fault_seed;
+    uint64_t fault_seed;
 } options;
 
 /* "EVERY:LEN" in ms with 0 < LEN < EVERY <= 1 h; 0 or -1. */
@@ -93,6 +109,7 @@ static int parse_args(int argc, char **argv, options *o)
     int i;
     memset(o, 0, sizeof(*o));
     o->index = -1;
+    marv_sim_faults_default(&o->faults);
     if (argc < 2 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0) {
         fputs(usage, argc < 2 ? stderr : stdout);
         return argc < 2 ? 2 : 1;
@@ -107,6 +124,26 @@ static int parse_args(int argc, char **argv, options *o)
         }
         for (k = 0; k < n; ++k) {
             printf("%s\t%s\n", t[k].name, t[k].description);
+        }
+        return 1;
+    }
+    if (strcmp(argv[1], "faults") == 0) {
+        /* the fault specs checked, one canonical spec per line (docs/faults.md) */
+        marv_sim_fault_set set;
+        char text[MARV_SIM_FAULT_SPEC_MAX], ferr[400];
+        int k;
+        if (argc < 3) {
+            fprintf(stderr, "marv_sim: faults needs at least one SPEC\n");
+            return 2;
+        }
+        for (k = 2; k < argc; ++k) {
+            marv_sim_faults_default(&set);
+            if (marv_sim_faults_add(&set, argv[k], ferr, sizeof(ferr)) != 0) {
+                fprintf(stderr, "marv_sim: --fault: %s\n", ferr);
+                return 2;
+            }
+            marv_sim_fault_format(&set.f[0], text, sizeof(text));
+            printf("%s\n", text);
         }
         return 1;
     }
@@ -172,6 +209,22 @@ static int parse_args(int argc, char **argv, options *o)
                 o->stall_every_ms = every;
                 o->stall_ms = len;
             }
+        } else if (strcmp(a, "--fault") == 0 && has_val) {
+            char ferr[400];
+            if (marv_sim_faults_add(&o->faults, argv[++i], ferr, sizeof(ferr)) != 0) {
+                fprintf(stderr, "marv_sim: --fault: %s\n", ferr);
+                return 2;
+            }
+        } else if (strcmp(a, "--fault-seed") == 0 && has_val) {
+            unsigned long long v;
+            errno = 0;
+            v = strtoull(argv[++i], &end, 10);
+            if (errno != 0 || end == argv[i] || *end != '\0' || !isdigit((unsigned char)argv[i][0])) {
+                fprintf(stderr, "marv_sim: --fault-seed: a non-negative integer: '%s'\n", argv[i]);
+                return 2;
+            }
+            o->fault_seed = (uint64_t)v;
+            o->have_fault_seed = 1;
         } else if (strcmp(a, "--rt-priority") == 0 && has_val) {
             errno = 0;
             o->rt_priority = strtol(argv[++i], &end, 10);
@@ -254,6 +307,26 @@ static int apply_overrides(const options *o, marv_sim_scenario *sc)
     }
     if (o->have_speed) {
         sc->mission.speed_mps = o->speed;
+    }
+    {
+        /* the command line's faults after the scenario's */
+        int k;
+        for (k = 0; k < o->faults.n; ++k) {
+            if (sc->faults.n >= MARV_SIM_FAULTS_MAX) {
+                fprintf(stderr, "marv_sim: --fault: too many faults (at most %d with the "
+                                "scenario's)\n", MARV_SIM_FAULTS_MAX);
+                return 2;
+            }
+            sc->faults.f[sc->faults.n++] = o->faults.f[k];
+        }
+        if (o->have_fault_seed) {
+            sc->faults.seed = o->fault_seed;
+        }
+        if (marv_sim_faults_check(&sc->faults, o->live, sc->mission.vehicle.n_trailers, err,
+                                  sizeof(err)) != 0) {
+            fprintf(stderr, "marv_sim: %s\n", err);
+            return 2;
+        }
     }
     if (marv_sim_scenario_validate(sc, "", err, sizeof(err)) != 0) {
         fprintf(stderr, "%s\n", err);

@@ -439,6 +439,106 @@ START_TEST(test_stale_encoder_inputs_fault)
 }
 END_TEST
 
+/* The tractor turns on the spot (u0 = 0, w0 = 0.5 rad/s: each wheel 1032 ticks per 100 ms,
+ * 125,038 ticks/m, track 0.33 m) from a straight chain; steps every 100 ms with encoder
+ * inputs. With hitch counts from the test's own integration of the chain, nothing trips; with
+ * the first hitch encoder stuck at its zero count, the residual of hitch 1 is the missing
+ * motion: gamma_1' = w0 (1 + Lh0 cos g1 / L1) = 0.5 x (1 + 0.30 / 0.455) = 0.830 rad/s at
+ * g1 = 0, summed with the forgetting factor 0.9 a step: 0.083 rad after one interval, 0.158 after
+ * two, beyond the 0.15 rad limit: HITCH_IMPLAUSIBLE at the third step (the first one only
+ * starts the residuals). */
+static uint32_t spin_on_the_spot(int stuck, int steps, double *res_max)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    marv_pose tr = {0.0f, 0.0f, 0.0f};
+    uint32_t ticks[2] = {500000u, 500000u}, hitch[N_TR + 1] = {0u, 0u, 0u};
+    plant s;
+    uint32_t faults = 0u;
+    int k, j, i;
+    memset(&s, 0, sizeof(s));
+    s.w0 = 0.5;
+    *res_max = 0.0;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    ck_assert_int_eq(marv_controller_init(&c, &cfg, 0u, &tr, NULL, ticks, hitch), MARV_OK);
+    ck_assert_int_eq(marv_controller_start(&c), MARV_OK);
+    for (k = 1; k <= steps; ++k) {
+        marv_controller_inputs in;
+        for (j = 0; j < 100; ++j) { /* the true chain over 100 ms, 1-ms Euler steps */
+            plant d;
+            plant_deriv(&s, 0.0, 0.0, &d);
+            for (i = 1; i <= N_TR; ++i) {
+                s.g[i] += 0.001 * d.g[i];
+            }
+        }
+        memset(&in, 0, sizeof(in));
+        in.have_wheel = in.have_hitch = 1;
+        in.wheel_time_ms = in.hitch_time_ms = 100u * (uint32_t)k;
+        in.left_ticks = 500000u - 1032u * (uint32_t)k;
+        in.right_ticks = 500000u + 1032u * (uint32_t)k;
+        for (i = 1; i <= N_TR; ++i) {
+            const long cnt = lround(s.g[i] * 4096.0 / (2.0 * M_PI));
+            in.hitch_counts[i] = (uint32_t)((cnt % 4096 + 4096) % 4096);
+        }
+        if (stuck) {
+            in.hitch_counts[1] = 0u;
+        }
+        (void)marv_controller_step(&c, 100u * (uint32_t)k, &in, &out);
+        for (i = 1; i <= N_TR; ++i) {
+            if (fabs((double)c.res[i]) > *res_max) {
+                *res_max = fabs((double)c.res[i]);
+            }
+        }
+        if (k == 2) {
+            ck_assert_double_eq_tol((double)c.res[1], stuck ? -0.083 : 0.0, 0.004);
+        }
+        if (stuck && k == 2) {
+            ck_assert_uint_eq(out.faults, 0u);
+        }
+        faults |= out.faults;
+        if (stuck && k == 3) {
+            ck_assert_uint_eq(out.faults, MARV_FAULT_HITCH_IMPLAUSIBLE);
+            ck_assert_int_eq(out.mode, MARV_MODE_FAULT);
+            ck_assert_int_eq(out.enable, 0);
+        }
+    }
+    return faults;
+}
+
+START_TEST(test_a_stuck_hitch_encoder_is_implausible)
+{
+    double res_max;
+    /* healthy: one second of spinning (gamma_1 to ~45 deg), residuals within 0.01 rad */
+    ck_assert_uint_eq(spin_on_the_spot(0, 10, &res_max), 0u);
+    ck_assert_double_lt(res_max, 0.01);
+    ck_assert_uint_eq(spin_on_the_spot(1, 3, &res_max), MARV_FAULT_HITCH_IMPLAUSIBLE);
+}
+END_TEST
+
+START_TEST(test_trip_latches_a_fault_from_outside)
+{
+    marv_controller c;
+    marv_controller_config cfg;
+    marv_controller_outputs out;
+    marv_controller_inputs in;
+    plant s;
+    ck_assert_int_eq(marv_controller_default_config(&cfg), MARV_OK);
+    start_on_line(&c, &cfg, &s, 0.0);
+    ideal_inputs(&s, &in);
+    ck_assert_int_eq(marv_controller_step(&c, 100u, &in, &out), MARV_OK);
+    ck_assert_int_eq(out.mode, MARV_MODE_FOLLOWING);
+    ck_assert_int_eq(out.enable, 1);
+    marv_controller_trip(&c, MARV_FAULT_INTERRUPTED);
+    (void)marv_controller_step(&c, 200u, &in, &out);
+    ck_assert_int_eq(out.mode, MARV_MODE_FAULT);
+    ck_assert_uint_eq(out.faults, MARV_FAULT_INTERRUPTED);
+    ck_assert_int_eq(out.enable, 0);
+    ck_assert(out.v_left_mps == 0.0f && out.v_right_mps == 0.0f);
+    marv_controller_trip(NULL, MARV_FAULT_INTERRUPTED); /* harmless */
+}
+END_TEST
+
 START_TEST(test_deterministic)
 {
     marv_controller c1, c2;
@@ -693,6 +793,8 @@ static Suite *controller_suite(void)
     tcase_add_test(tc, test_nonfinite_input_faults);
     tcase_add_test(tc, test_stale_encoder_inputs_fault);
     tcase_add_test(tc, test_deterministic);
+    tcase_add_test(tc, test_a_stuck_hitch_encoder_is_implausible);
+    tcase_add_test(tc, test_trip_latches_a_fault_from_outside);
     tcase_add_test(tc, test_invalid_config);
     tcase_add_test(tc, test_step_before_init);
     tcase_add_test(tc, test_best_law_converges_on_a_line);

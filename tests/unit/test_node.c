@@ -71,6 +71,7 @@ typedef struct {
     uint8_t c_odom, c_hitch;  /* alive counters */
     uint8_t hitch_valid;      /* valid bits sent */
     uint8_t estop;
+    uint8_t cmd_timeout;      /* the drive reports its command timeout */
 } script;
 
 static void script_init(script *s, double v)
@@ -88,6 +89,7 @@ static marv_can_frame odom_frame(script *s, uint64_t t_sample)
     od.left_ticks = od.right_ticks = ticks_at(s->v, t_sample, s->base_ticks);
     od.drive_enabled = 1u;
     od.estop = s->estop;
+    od.cmd_timeout = s->cmd_timeout;
     od.counter = s->c_odom;
     s->c_odom = marv_proto_counter_next(s->c_odom);
     ck_assert_int_eq(marv_proto_pack_wheel_odom(&od, &f), MARV_OK);
@@ -707,6 +709,129 @@ END_TEST
 
 /* 24-bit tick counters wrap on the bus; the node unwraps them (no estimator fault, the speed
  * measured through the wrap is the true one). */
+/* A drive that reports its command timeout before the start was left by a controller that
+ * died mid-run: the node locks on the sensors and starts its clock, but the controller is in
+ * FAULT (INTERRUPTED) from the first step: every command disabled and zero, every status
+ * FAULT, the heartbeat FAULT. With ack_interrupted (an operator checked the vehicle) it
+ * follows. */
+START_TEST(test_interrupted_run_is_not_resumed)
+{
+    marv_node_config cfg;
+    script s;
+    int i, n;
+    node_cfg(&cfg);
+    start_node(&cfg, 0u);
+    script_init(&s, 0.0);
+    s.cmd_timeout = 1u;
+    schedule(&s, 0u, 40, 0u);
+    run_until(&g_node, 790u * MS);
+    ck_assert_int_eq(marv_node_get_status(&g_node)->state, MARV_NODE_RUNNING);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->drive_timeout_before_start, 1u);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->start_refused, 1u);
+    n = count_out(MARV_PROTO_ID_WHEEL_CMD);
+    ck_assert_int_eq(n, 8); /* steps at 20.2, 120.2, ..., 720.2 ms */
+    for (i = 0; i < n; ++i) {
+        const marv_msg_wheel_cmd c = cmd_of(nth_out(MARV_PROTO_ID_WHEEL_CMD, i));
+        const marv_msg_ctrl_status1 s1 = st1_of(nth_out(MARV_PROTO_ID_CTRL_STATUS1, i));
+        ck_assert_uint_eq(c.enable, 0u);
+        ck_assert_int_eq(c.left_mm_s, 0);
+        ck_assert_int_eq(c.right_mm_s, 0);
+        ck_assert_uint_eq(s1.mode, MARV_MODE_FAULT);
+        ck_assert_uint_eq(s1.faults, MARV_FAULT_INTERRUPTED);
+    }
+    /* the heartbeat after the start (at 1 s) says FAULT */
+    run_until(&g_node, 1010u * MS);
+    ck_assert_uint_eq(hb_of(nth_out(0x701u, 1)).state, MARV_PROTO_STATE_FAULT);
+    /* the drive's timeouts are counted, no DRIVE_TIMEOUT on top: nothing was commanded */
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->drive_timeout_latched, 0u);
+
+    node_cfg(&cfg);
+    cfg.ack_interrupted = 1u;
+    start_node(&cfg, 0u);
+    script_init(&s, 0.0);
+    s.cmd_timeout = 1u;
+    schedule(&s, 0u, 40, 0u);
+    run_until(&g_node, 300u * MS);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->start_refused, 0u);
+    ck_assert_uint_eq(st1_of(nth_out(MARV_PROTO_ID_CTRL_STATUS1, 0)).mode, MARV_MODE_FOLLOWING);
+    ck_assert_uint_eq(cmd_of(nth_out(MARV_PROTO_ID_WHEEL_CMD, 0)).enable, 1u);
+}
+END_TEST
+
+/* The hold-off: a controller that died at 0 leaves a drive that times out at 300 ms. A
+ * restart that could lock at 20 ms would start before the drive says so; with
+ * start_holdoff_us = 400 ms the node starts locking with the first frame after 400 ms (the
+ * odometry at 400 ms), takes the hitch of 400.2 ms and the odometry of 420 ms as the fresh
+ * pair (epoch 420 ms), and has seen the timeout by then. */
+START_TEST(test_start_holdoff_sees_the_drive_time_out)
+{
+    marv_node_config cfg;
+    script s;
+    node_cfg(&cfg);
+    cfg.start_holdoff_us = 400000u;
+    start_node(&cfg, 0u);
+    script_init(&s, 0.0);
+    schedule(&s, 0u, 15, 0u);  /* 0..280 ms: still following the dead controller's commands */
+    s.cmd_timeout = 1u;
+    schedule(&s, 300u * MS, 20, 0u);
+    run_until(&g_node, 600u * MS);
+    ck_assert_int_eq(marv_node_get_status(&g_node)->state, MARV_NODE_RUNNING);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->epoch_us, 420000u);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->start_refused, 1u);
+    ck_assert_uint_eq(st1_of(nth_out(MARV_PROTO_ID_CTRL_STATUS1, 0)).faults,
+                      MARV_FAULT_INTERRUPTED);
+    /* without it, the same frames start a mission at 20.2 ms */
+    node_cfg(&cfg);
+    start_node(&cfg, 0u);
+    script_init(&s, 0.0);
+    schedule(&s, 0u, 15, 0u);
+    run_until(&g_node, 250u * MS);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->epoch_us, 20200u);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->start_refused, 0u);
+    /* the hold-off is bounded */
+    node_cfg(&cfg);
+    cfg.start_holdoff_us = 10000001u;
+    ck_assert_int_eq(marv_node_init(&g_node, &cfg, 0u), MARV_NODE_E_HOLDOFF);
+}
+END_TEST
+
+/* While running: the drive reports its command timeout in the frames of 400..480 ms (100 ms:
+ * a short stop, ridden through and counted), then in those from 1000 ms on; the latest frame
+ * 160 ms after the first (1160 ms) is past MARV_NODE_DRIVE_TIMEOUT_US (150 ms): the step after
+ * it (1220.2 ms) latches DRIVE_TIMEOUT. */
+START_TEST(test_drive_timeout_while_running_latches)
+{
+    marv_node_config cfg;
+    script s;
+    int i, first = -1;
+    node_cfg(&cfg);
+    start_node(&cfg, 0u);
+    script_init(&s, 0.0);
+    schedule(&s, 0u, 20, 0u);        /* 0..380 */
+    s.cmd_timeout = 1u;
+    schedule(&s, 400u * MS, 5, 0u);  /* 400..480 */
+    s.cmd_timeout = 0u;
+    schedule(&s, 500u * MS, 25, 0u); /* 500..980 */
+    s.cmd_timeout = 1u;
+    schedule(&s, 1000u * MS, 25, 0u);
+    run_until(&g_node, 1480u * MS);
+    for (i = 0; i < count_out(MARV_PROTO_ID_CTRL_STATUS1); ++i) {
+        const marv_msg_ctrl_status1 s1 = st1_of(nth_out(MARV_PROTO_ID_CTRL_STATUS1, i));
+        if (s1.mode == MARV_MODE_FAULT) {
+            ck_assert_uint_eq(s1.faults, MARV_FAULT_DRIVE_TIMEOUT);
+            first = i;
+            break;
+        }
+    }
+    ck_assert_int_eq(first, 12); /* the step at 1220.2 ms */
+    ck_assert_uint_eq(nth_out(MARV_PROTO_ID_CTRL_STATUS1, first)->t, 1220200u);
+    ck_assert_uint_eq(cmd_of(nth_out(MARV_PROTO_ID_WHEEL_CMD, first)).enable, 0u);
+    ck_assert_uint_eq(cmd_of(nth_out(MARV_PROTO_ID_WHEEL_CMD, first - 1)).enable, 1u);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->drive_timeout_latched, 1u);
+    ck_assert_uint_eq(marv_node_get_status(&g_node)->drive_timeouts, 5u + 25u);
+}
+END_TEST
+
 START_TEST(test_tick_wrap)
 {
     marv_node_config cfg;
@@ -1062,6 +1187,9 @@ static Suite *suite(void)
     tcase_add_test(tc, test_drive_estop_latches);
     tcase_add_test(tc, test_hitch_invalid_goes_stale);
     tcase_add_test(tc, test_tick_wrap);
+    tcase_add_test(tc, test_interrupted_run_is_not_resumed);
+    tcase_add_test(tc, test_start_holdoff_sees_the_drive_time_out);
+    tcase_add_test(tc, test_drive_timeout_while_running_latches);
     tcase_add_test(tc, test_end_after_max_steps);
     tcase_add_test(tc, test_shutdown);
     tcase_add_test(tc, test_overrun_skips);

@@ -21,6 +21,7 @@ static marv_supervisor_inputs healthy(uint32_t now)
     for (i = 0; i <= MARV_MAX_TRAILERS; ++i) {
         in.gamma[i] = 0.1f;
         in.gamma_dot[i] = 0.0f;
+        in.hitch_residual[i] = 0.0f;
     }
     in.u0 = -0.3f;
     in.w0 = 0.2f;
@@ -177,6 +178,44 @@ START_TEST(test_nonfinite_and_range)
 }
 END_TEST
 
+START_TEST(test_hitch_residual)
+{
+    /* the default limit is 0.15 rad (8.6 deg): below passes, at it trips, either sign; the
+     * fault latches like every other; 0 switches the check off */
+    marv_supervisor s = following();
+    marv_supervisor_params p = defaults();
+    marv_supervisor_inputs in = healthy(0u);
+    ck_assert_float_eq_tol(p.hitch_residual_rad, 0.15f, 1e-7f);
+    in.hitch_residual[2] = 0.149f;
+    ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), 0u);
+    in.hitch_residual[2] = -0.15f;
+    ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), MARV_FAULT_HITCH_IMPLAUSIBLE);
+    ck_assert_int_eq(s.mode, MARV_MODE_FAULT);
+    in = healthy(100u);
+    ck_assert_uint_eq(marv_supervisor_check(&s, 100u, &in), 0u);
+    ck_assert_uint_eq(s.faults, MARV_FAULT_HITCH_IMPLAUSIBLE);
+    /* the hitches beyond n_trailers are not looked at */
+    s = following();
+    in = healthy(0u);
+    in.hitch_residual[3] = 1.0f;
+    ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), 0u);
+    /* a non-finite residual is a non-finite input */
+    in.hitch_residual[1] = NAN;
+    ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), MARV_FAULT_NONFINITE);
+    /* off */
+    p.hitch_residual_rad = 0.0f;
+    ck_assert_int_eq(marv_supervisor_init(&s, &p), MARV_OK);
+    ck_assert_int_eq(marv_supervisor_start(&s), MARV_OK);
+    in = healthy(0u);
+    in.hitch_residual[1] = 3.0f;
+    ck_assert_uint_eq(marv_supervisor_check(&s, 0u, &in), 0u);
+    /* the fault bits latched by the node do not collide with the guards' */
+    ck_assert_uint_eq(MARV_FAULT_HITCH_IMPLAUSIBLE & (MARV_FAULT_DRIVE_TIMEOUT |
+                                                      MARV_FAULT_INTERRUPTED), 0u);
+    ck_assert_uint_lt(MARV_FAULT_HITCH_IMPLAUSIBLE, 0x8000u); /* CTRL_STATUS1 carries bits 0..14 */
+}
+END_TEST
+
 START_TEST(test_saturation_keeps_curvature)
 {
     marv_supervisor s = following();
@@ -267,6 +306,10 @@ START_TEST(test_invalid_params)
     ck_assert_int_eq(marv_supervisor_init(&s, &p), MARV_SUP_E_PLAUSIBLE);
     p = defaults(); p.w_standstill_rps = 0.0f;
     ck_assert_int_eq(marv_supervisor_init(&s, &p), MARV_SUP_E_STANDSTILL);
+    p = defaults(); p.hitch_residual_rad = -0.1f;
+    ck_assert_int_eq(marv_supervisor_init(&s, &p), MARV_SUP_E_RESIDUAL);
+    p = defaults(); p.hitch_residual_rad = NAN;
+    ck_assert_int_eq(marv_supervisor_init(&s, &p), MARV_SUP_E_RESIDUAL);
     ck_assert_int_eq(marv_supervisor_init(NULL, &p), MARV_E_NULL);
     ck_assert_int_eq(marv_supervisor_init(&s, NULL), MARV_E_NULL);
 }
@@ -295,6 +338,7 @@ static Suite *supervisor_suite(void)
     tcase_add_test(tc, test_stale_across_clock_wrap);
     tcase_add_test(tc, test_sample_newer_than_now_is_fresh);
     tcase_add_test(tc, test_nonfinite_and_range);
+    tcase_add_test(tc, test_hitch_residual);
     tcase_add_test(tc, test_saturation_keeps_curvature);
     tcase_add_test(tc, test_saturation_off);
     tcase_add_test(tc, test_stop_before_start_is_done);

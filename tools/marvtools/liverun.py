@@ -51,6 +51,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "qemu-m4 / qemu-m0 (processor in the loop: the Cortex-M firmware marv_fw "
                         "built with this scenario's mission, run in qemu-system-arm with its UART "
                         "on a pty; the simulator talks SLCAN to it over that line)")
+    p.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                   help="inject a fault in marv_sim live, repeatable (KIND[:KEY=VALUE,...], e.g. "
+                        "loss:dir=sensor,p=0.1; docs/faults.md); a bad SPEC exits 2")
+    p.add_argument("--fault-seed", type=int, metavar="N",
+                   help="seed of the faults' random draws (marv_sim --fault-seed)")
     p.add_argument("--rt-priority", type=_rt_priority, metavar="N",
                    help="run marv_sim and marv_controller as real-time tasks (SCHED_FIFO "
                         "priority N, 1..99, memory locked; needs root or CAP_SYS_NICE)")
@@ -256,9 +261,54 @@ def _finish(out: Path, log: Path, log_p: subprocess.Popen[Any] | None, result_fi
     return res
 
 
+def _check_faults(faults: list[str] | None) -> None:
+    """The fault specs checked by marv_sim's own parser before anything starts (exit 2)."""
+    if not faults:
+        return
+    sim = build_dir() / "sim_host" / "marv_sim"
+    if not sim.exists():
+        raise RunError(f"{sim} is not built: run `tools/marv build`", 2)
+    r = subprocess.run([str(sim), "faults", *faults], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RunError(r.stderr.strip() or f"marv_sim faults: exit {r.returncode}",
+                       2 if r.returncode == 2 else 1)
+
+
+def controller_scenario(scenario: str, out: Path) -> str:
+    """The scenario for the robot's programs: a scenario's "faults" object is the simulator's
+    alone (docs/faults.md) and the mission loader does not take it, so a scenario with one is
+    handed to the controller as OUT/mission.json without it; any other file as it is."""
+    try:
+        doc = json.loads(Path(scenario).read_text())
+    except (OSError, ValueError):
+        return scenario                    # the simulator's parser says what is wrong
+    cases = doc.get("cases") if isinstance(doc, dict) else None
+    items = cases if isinstance(cases, list) else [doc]
+    if not any(isinstance(c, dict) and "faults" in c for c in items):
+        return scenario
+    for c in items:
+        if isinstance(c, dict):
+            c.pop("faults", None)
+    out.mkdir(parents=True, exist_ok=True)
+    mission = out / "mission.json"
+    mission.write_text(json.dumps(doc, indent=1) + "\n")
+    return str(mission)
+
+
+def _fault_args(faults: list[str] | None, fault_seed: int | None) -> list[str]:
+    """marv_sim's --fault/--fault-seed options (it checks the specs)."""
+    out: list[str] = []
+    for f in faults or []:
+        out += ["--fault", f]
+    if fault_seed is not None:
+        out += ["--fault-seed", str(fault_seed)]
+    return out
+
+
 def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_url: str,
               duration: float | None, method: str | None, case: str | None,
-              rt_priority: int | None = None, controller: str = "linux") -> dict[str, Any]:
+              rt_priority: int | None = None, controller: str = "linux",
+              faults: list[str] | None = None, fault_seed: int | None = None) -> dict[str, Any]:
     """The closed loop on a bus this machine has (SocketCAN interface or a pty pair), with the
     Linux controller, or with the firmware in qemu on the pty of its UART."""
     sim, ctl, logger = _programs()
@@ -272,8 +322,8 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         print(f"[run] building marv_fw for {target.label} with the mission of "
               f"{Path(scenario).name}")
         try:
-            image = firmware.build_image(target, scenario, case=case, method=method,
-                                         log=out / "firmware-build.txt")
+            image = firmware.build_image(target, controller_scenario(scenario, out), case=case,
+                                         method=method, log=out / "firmware-build.txt")
         except firmware.FirmwareError as e:
             raise RunError(str(e), e.code) from e
     out.mkdir(parents=True, exist_ok=True)
@@ -310,7 +360,8 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         else:
             bus_spec = spec if kind == "socketcan" else "pty"
         sim_cmd = [str(sim), "live", scenario, "--bus", bus_spec,
-                   "--lcm", lcm_url, "--json", str(result_file), "--stats", *common]
+                   "--lcm", lcm_url, "--json", str(result_file), "--stats", *common,
+                   *_fault_args(faults, fault_seed)]
         if duration:
             sim_cmd += ["--duration", repr(duration)]
         sim_p = subprocess.Popen(sim_cmd, stdout=subprocess.PIPE, stderr=(out / "sim.txt").open("w"),
@@ -333,8 +384,8 @@ def run_local(scenario: str, kind: str, spec: str, out: Path, log: Path, *, lcm_
         else:
             bus_args = ["--can", spec]
         ctl_dur = (duration or 0.0)
-        ctl_cmd = [str(ctl), *bus_args, "--scenario", scenario, "--timing", str(out / "timing.txt"),
-                   *common]
+        ctl_cmd = [str(ctl), *bus_args, "--scenario", controller_scenario(scenario, out),
+                   "--timing", str(out / "timing.txt"), *common]
         if ctl_dur:
             ctl_cmd += ["--duration", repr(ctl_dur + 2.0)]
         ctl_p = subprocess.Popen(ctl_cmd, stdout=(out / "controller.txt").open("w"),
@@ -412,6 +463,7 @@ def main(args: argparse.Namespace) -> int:
             raise RunError(str(e), e.code) from e
         if args.method:
             _check_method(args.method)
+        _check_faults(getattr(args, "fault", None))
         controller = getattr(args, "controller", "linux") or "linux"
         if controller != "linux":
             if args.bus not in ("auto", "pty"):
@@ -424,7 +476,8 @@ def main(args: argparse.Namespace) -> int:
             out.mkdir(parents=True, exist_ok=True)
             run_local(scenario, "qemu", "pty", out, log, lcm_url=lcm_url,
                       duration=args.duration, method=args.method, case=args.case,
-                      controller=controller)
+                      controller=controller, faults=getattr(args, "fault", None),
+                      fault_seed=getattr(args, "fault_seed", None))
             print(f"[run] result {out / 'result.json'}; log {log}")
             return 0
         kind, spec = choose_bus(args.bus)
@@ -439,6 +492,7 @@ def main(args: argparse.Namespace) -> int:
                              ("--case", args.case), ("--rt-priority", args.rt_priority)):
                 if val is not None:
                     inner += [opt, str(val)]
+            inner += _fault_args(getattr(args, "fault", None), getattr(args, "fault_seed", None))
             env = {"PYTHONPATH": str(ROOT / "tools"), "MARV_NO_SETUP": "1",
                    "MARV_BUILD_DIR": str(build_dir())}
             # the guest boots (a few seconds) before the run starts: the bar is of wall time
@@ -449,7 +503,8 @@ def main(args: argparse.Namespace) -> int:
             sys.stdout.write(r.output)
             return r.returncode
         run_local(scenario, kind, spec, out, log, lcm_url=lcm_url, duration=args.duration,
-                  method=args.method, case=args.case, rt_priority=args.rt_priority)
+                  method=args.method, case=args.case, rt_priority=args.rt_priority,
+                  faults=getattr(args, "fault", None), fault_seed=getattr(args, "fault_seed", None))
         print(f"[run] result {out / 'result.json'}; log {log}")
         return 0
     except RunError as e:

@@ -12,7 +12,16 @@
  * One control step, in order:
  *  1. the estimator takes the wheel ticks and hitch counts (or, with `ideal` inputs, the exact
  *     state) and gives the tractor pose, u0, omega0, gamma_i and the heading rates psi_dot_i;
- *  2. the supervisor checks stale/non-finite/out-of-range inputs and the jackknife guard;
+ *  2. the hitch residuals are updated with a new hitch sample: for each hitch i, the change
+ *     of the measured gamma_i since the last sample minus the change the chain's kinematics
+ *     give for the measured tractor velocities over the interval (gamma_i' = w_{i-1} - w_i,
+ *     eqs 8-11 forward, at the interval's mean angles), summed with a forgetting factor of
+ *     1 - dt / 1 s; a gap of more than 0.5 s between samples restarts them. A stuck or
+ *     slipping encoder makes them grow while the wheels turn the chain; model errors
+ *     (lengths, hitch offsets, noise) keep them small. Encoder inputs only (the velocities
+ *     are then the mean over the interval; ideal inputs give no residual);
+ *     the supervisor checks stale/non-finite/out-of-range inputs, the jackknife guard and the
+ *     residuals;
  *  3. in FOLLOWING: the chain model gives the control point (x_c, y_c) and psi_N (eqs 1-6);
  *     the path tracker gives the closest path point (x_d, y_d) and the unit tangent T;
  *     the desired point velocity is speed * T (T the unit tangent towards increasing path
@@ -161,6 +170,12 @@ typedef struct {
     uint32_t last_ticks[2];           /**< newest wheel counters (left, right) */
     uint32_t last_hitch[MARV_MAX_TRAILERS + 1]; /**< newest hitch counts [1..N] */
     int tracking;                     /**< 1 once the tracker was initialised */
+    /* the hitch residuals (see marv_supervisor_inputs): the hitch angles of the last sample
+     * they were updated with, its time, and the residuals */
+    marv_real res_gamma[MARV_MAX_TRAILERS + 1];
+    marv_real res[MARV_MAX_TRAILERS + 1];
+    uint32_t res_ms;
+    int res_have;
     int ready;
 } marv_controller;
 
@@ -183,6 +198,10 @@ int marv_controller_start(marv_controller *c);
 
 /** Ends the mission: STOPPING (zero command) until standstill, then DONE. */
 void marv_controller_request_stop(marv_controller *c);
+
+/** Latches `faults` (non-zero MARV_FAULT_* bits) from outside the guards (the node, on what
+ *  the drive reports): FAULT, zero and disabled commands from the next step on. */
+void marv_controller_trip(marv_controller *c, uint32_t faults);
 
 /**
  * One control step at time `now_ms`. Always fills `out` with a safe command (zero and disabled

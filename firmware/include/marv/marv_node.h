@@ -55,6 +55,18 @@
  *    heartbeat. The drive's own watchdog (MARV_PROTO_CMD_TIMEOUT_MS) stops the wheels when
  *    commands stop coming; the node counts the WHEEL_ODOM frames in which the drive reports
  *    such a timeout while the node is running (`drive_timeouts`).
+ *  - what the drive's status says about the run (docs/faults.md): a drive that reports its
+ *    command timeout (CmdTimeout: it was following enabling commands and they stopped) for
+ *    MARV_NODE_DRIVE_TIMEOUT_US while the node commands it enabled is not getting the
+ *    commands: the node latches MARV_FAULT_DRIVE_TIMEOUT (shorter stops, one or three lost
+ *    commands, are ridden through and counted). A drive that reports it before the start
+ *    was left by a controller that died mid-run (this one is its restart): the vehicle is not
+ *    at the mission's start pose and must not move by itself, so the node starts the clock,
+ *    locked on the sensors, but latches MARV_FAULT_INTERRUPTED at once (zero disabled
+ *    commands, Mode FAULT, heartbeat FAULT) unless `ack_interrupted` says an operator has
+ *    checked the vehicle. `start_holdoff_us` keeps the start at least that long after init,
+ *    so that a drive still following a controller that died just before this one started has
+ *    timed out by then and says so.
  *  - the end: after `max_steps` steps (0: never), or marv_node_shutdown() (a signal, a button).
  *
  * Protocol facts the node applies to the controller configuration it is given: the estimator
@@ -82,9 +94,14 @@
 #define MARV_NODE_E_NOT_INIT (-905)  /**< a call before a successful marv_node_init() */
 #define MARV_NODE_E_HITCH_INVALID (-906) /**< on_frame: a HITCH frame without every valid bit */
 #define MARV_NODE_E_START (-907)     /**< the controller rejected the start (see status.ctrl_rc) */
+#define MARV_NODE_E_HOLDOFF (-908)   /**< start_holdoff_us > 10 s */
 
 /** marv_node_on_frame(): the frame is not for this node (another identifier); not an error. */
 #define MARV_NODE_IGNORED 1
+
+/** A drive that reports its command timeout this long while commanded: a fault (> 3 lost
+ *  commands in a row at the 100-ms period; one to three stop a drive for at most ~100 ms). */
+#define MARV_NODE_DRIVE_TIMEOUT_US 150000u
 
 #define MARV_NODE_MAX_STOP_FRAMES 8u
 #define MARV_NODE_OUTBOX 12u /**< frames a node can have waiting to be sent */
@@ -102,6 +119,12 @@ typedef struct {
     uint32_t startup_timeout_us;  /**< default 10000000 */
     uint8_t rx_sample_times;      /**< 1: sample time = receive time (diagnostics only) */
     uint8_t stop_frames;          /**< disabled WHEEL_CMD frames sent at the end, default 3 */
+    uint8_t ack_interrupted;      /**< 1: start although the drive reported a command timeout
+                                       before the start (an operator acknowledged the
+                                       interrupted run); default 0: MARV_FAULT_INTERRUPTED */
+    uint32_t start_holdoff_us;    /**< no start earlier than this after init (default 0;
+                                       marv_controller: 400 ms, beyond the drive's 300-ms
+                                       command timeout); at most 10 s */
 } marv_node_config;
 
 typedef enum {
@@ -124,6 +147,9 @@ typedef struct {
     uint32_t sync_timeouts;    /**< steps run at the window's end without a fresh pair */
     uint32_t hitch_invalid;    /**< HITCH frames without every valid bit */
     uint32_t drive_timeouts;   /**< WHEEL_ODOM frames reporting the drive's command timeout */
+    uint8_t drive_timeout_before_start; /**< 1: a WHEEL_ODOM before the start reported it */
+    uint8_t start_refused;     /**< 1: MARV_FAULT_INTERRUPTED latched at the start */
+    uint8_t drive_timeout_latched; /**< 1: MARV_FAULT_DRIVE_TIMEOUT latched while running */
     uint32_t ignored;          /**< frames of other identifiers */
     uint32_t outbox_dropped;   /**< frames lost because the outbox was full (0 with a sane max) */
     int ctrl_rc;               /**< the last step's return code (MARV_OK or a rejection) */
@@ -162,6 +188,9 @@ typedef struct {
     uint32_t odom_ms, hitch_ms;        /**< sample times (controller clock) */
     uint8_t have_odom, have_hitch, new_odom, new_hitch;
     uint8_t shutdown, ending_sent;
+    uint8_t dt_active;                 /**< the drive reports its command timeout ... */
+    uint64_t dt_since_us;              /**< ... since this receive time */
+    uint32_t trip;                     /**< fault bits to latch at the next step */
     uint8_t c_cmd, c_st1, c_st2, c_hb;
     marv_can_frame outbox[MARV_NODE_OUTBOX];
     uint32_t out_head, out_n;

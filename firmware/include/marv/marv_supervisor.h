@@ -14,7 +14,9 @@
  *  - jackknife: |gamma_i| >= jackknife_limit, or the prediction |gamma_i + gamma_dot_i * horizon|
  *    >= jackknife_limit (the hitch is about to cross the limit within `predict_horizon_s`);
  *  - stale inputs: a sensor whose newest sample is older than `stale_periods` control periods;
- *  - non-finite inputs and out-of-range inputs (|u0| or |w0| beyond the plausibility limits).
+ *  - non-finite inputs and out-of-range inputs (|u0| or |w0| beyond the plausibility limits);
+ *  - implausible hitch angles: |hitch_residual_i| >= hitch_residual_rad (an encoder that
+ *    sticks or slips while the wheels turn the chain: MARV_FAULT_HITCH_IMPLAUSIBLE).
  *
  * Command saturation (marv_supervisor_saturate()): with MARV_SAT_CURVATURE the pair (u0, w0) is
  * scaled by one common factor so that |u0| <= u_max and |w0| <= w_max while the commanded
@@ -49,6 +51,14 @@ typedef enum {
 #define MARV_FAULT_RANGE 0x0020u               /**< an input outside its plausible range */
 #define MARV_FAULT_ESTIMATOR 0x0040u           /**< the estimator rejected its input */
 #define MARV_FAULT_INTERNAL 0x0080u            /**< a computed command was not finite */
+/* Latched by the controller node (marv_node.h) from what the drive reports, not by a guard: */
+#define MARV_FAULT_DRIVE_TIMEOUT 0x0100u       /**< the drive stopped on its own (command
+                                                    timeout) for 150 ms while commanded */
+#define MARV_FAULT_HITCH_IMPLAUSIBLE 0x0400u  /**< a hitch angle that does not move as the
+                                                    wheels say it must (a stuck encoder) */
+#define MARV_FAULT_INTERRUPTED 0x0200u         /**< the drive reported a command timeout
+                                                    before the start: a run interrupted (a
+                                                    controller that died); needs an operator */
 
 typedef enum {
     MARV_SAT_CURVATURE = 0, /**< scale u0 and w0 together, keeping the curvature (default) */
@@ -67,6 +77,8 @@ typedef struct {
     marv_real w_plausible_rps;     /**< |measured w0| beyond this is out of range, default 6 rad/s */
     marv_real u_standstill_mps;    /**< STOPPING -> DONE below this |u0|, default 0.01 m/s */
     marv_real w_standstill_rps;    /**< STOPPING -> DONE below this |w0|, default 0.02 rad/s */
+    marv_real hitch_residual_rad;  /**< |hitch residual| beyond this is implausible (a stuck
+                                        or slipping encoder), default 0.15 rad; 0 = off */
 } marv_supervisor_params;
 
 #define MARV_SUP_E_JACKKNIFE_LIMIT (-501) /**< jackknife_limit_rad not in (0, pi] */
@@ -78,6 +90,7 @@ typedef struct {
 #define MARV_SUP_E_W_MAX (-507)           /**< w_max_rps not > 0 */
 #define MARV_SUP_E_PLAUSIBLE (-508)       /**< plausibility limits not > 0 */
 #define MARV_SUP_E_STANDSTILL (-509)      /**< standstill limits not > 0 */
+#define MARV_SUP_E_RESIDUAL (-510)        /**< hitch_residual_rad negative or not finite */
 
 typedef struct {
     marv_supervisor_params p;
@@ -95,6 +108,10 @@ typedef struct {
     uint32_t wheel_time_ms;                 /**< time of the newest wheel odometry sample */
     uint32_t hitch_time_ms;                 /**< time of the newest hitch sample */
     int have_wheel, have_hitch;             /**< 0 until a first sample arrived */
+    /** hitch residuals [1..N], rad: how far each measured hitch angle moved from what the
+     *  chain's kinematics and the wheel odometry say it must have, forgotten with a time
+     *  constant of about 1 s (marv_controller.h) */
+    marv_real hitch_residual[MARV_MAX_TRAILERS + 1];
 } marv_supervisor_inputs;
 
 /** Fills the defaults listed in marv_supervisor_params. */

@@ -66,6 +66,10 @@ static const char usage[] =
     "  --sample-times counter|rx  the time of each odometry and hitch sample: rebuilt from\n"
     "                   the frames' counters on the sensors' 20-ms grid (default), or the\n"
     "                   receive time (rx: only to show what bursts of late frames do)\n"
+    "  --ack-interrupted  an operator has checked the vehicle after an interrupted run: start\n"
+    "                   although the drive reports a command timeout (by default a controller\n"
+    "                   that finds the drive stopped by its watchdog, a run whose controller\n"
+    "                   died, locks on the sensors but stays stopped: fault INTERRUPTED)\n"
     "  --rt-priority N  run as a real-time task: SCHED_FIFO priority N (1..99) and memory\n"
     "                   locked (mlockall); needs root or CAP_SYS_NICE + CAP_IPC_LOCK; if it\n"
     "                   cannot be had the program says why and exits 1 (default: off)\n"
@@ -80,6 +84,7 @@ typedef struct {
     long sync_lead_ms;
     long rt_priority;
     int rx_stamps;
+    int ack_interrupted;
 } options;
 
 static int parse(int argc, char **argv, options *o)
@@ -94,6 +99,8 @@ static int parse(int argc, char **argv, options *o)
         if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
             fputs(usage, stdout);
             return 1;
+        } else if (strcmp(a, "--ack-interrupted") == 0) {
+            o->ack_interrupted = 1;
         } else if (strcmp(a, "--can") == 0 && v) {
             o->can = argv[++i];
         } else if (strcmp(a, "--serial") == 0 && v) {
@@ -231,6 +238,7 @@ int main(int argc, char **argv)
     int rc, i, exit_code = 0, shut = 0;
     uint32_t last_steps = 0u;
     const marv_node_status *st;
+    int told_refusal = 0, told_timeout = 0;
 
     memset(&p, 0, sizeof(p));
     rc = parse(argc, argv, &o);
@@ -284,6 +292,10 @@ int main(int argc, char **argv)
         ncfg.sync_lead_us = (uint32_t)o.sync_lead_ms * 1000u;
     }
     ncfg.rx_sample_times = (uint8_t)(o.rx_stamps ? 1 : 0);
+    /* a drive that was following a controller that died just before this one started has
+     * timed out (300 ms) by the start, and says so (docs/faults.md) */
+    ncfg.start_holdoff_us = 400000u;
+    ncfg.ack_interrupted = (uint8_t)(o.ack_interrupted ? 1 : 0);
     rc = marv_node_init(&p.node, &ncfg, (uint64_t)mono_us());
     if (rc == MARV_NODE_E_SYNC) {
         fprintf(stderr, "marv_controller: --sync-ms %u + --sync-lead-ms %u (+ 4 ms) must be "
@@ -353,6 +365,19 @@ int main(int argc, char **argv)
                         (long long)p.last_sensor_t_us);
                 last_steps = st->steps;
             }
+        }
+        if (st->start_refused && !told_refusal) {
+            fprintf(stderr, "marv_controller: the drive reports a command timeout from before "
+                            "this start (a controller died mid-run): locked on the sensors, "
+                            "staying stopped (fault INTERRUPTED); an operator checks the vehicle "
+                            "and restarts with --ack-interrupted\n");
+            told_refusal = 1;
+        }
+        if (st->drive_timeout_latched && !told_timeout) {
+            fprintf(stderr, "marv_controller: the drive stopped on its own (command timeout) "
+                            "for %u ms while commanded: fault DRIVE_TIMEOUT, stopped\n",
+                    (unsigned)(MARV_NODE_DRIVE_TIMEOUT_US / 1000u));
+            told_timeout = 1;
         }
         if (marv_node_finished(&p.node)) {
             break;

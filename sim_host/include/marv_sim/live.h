@@ -32,8 +32,10 @@ typedef struct {
     int stall_ms;             /**< frames are held back for stall_ms, then sent in one burst
                                    (a stalled drive, bus or USB adapter); stall < every */
     int pause_every_ms;       /**< fault injection, 0 = off: every pause_every_ms the whole */
-    int pause_ms;             /**< simulator process stops for pause_ms (not scheduled); the
-                                   plant then catches up tick by tick; pause < every */
+    int pause_ms;             /**< simulator process stops for pause_ms (not scheduled), the
+                                   first pause_every_ms after the run's start (the first
+                                   command); the plant then catches up tick by tick;
+                                   pause < every. Other faults: the scenario's `faults`. */
 } marv_sim_live_options;
 
 void marv_sim_live_default_options(marv_sim_live_options *o);

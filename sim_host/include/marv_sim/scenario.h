@@ -44,6 +44,7 @@
 #include <stdint.h>
 
 #include "marv_mission/mission.h"
+#include "marv_sim/faults.h"
 #include "marv_sim/plant.h"
 #include "marv_sim/sensors.h"
 
@@ -72,6 +73,7 @@ typedef struct {
     double rk4_dt_s;
     double jackknife_deg;             /**< the plant's jackknife threshold */
     double hitch_noise_counts_std;
+    marv_sim_fault_set faults;        /**< injected faults (marv_sim --fault, docs/faults.md) */
 } marv_sim_scenario;
 
 typedef struct {
