@@ -439,7 +439,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
                      ? " (tools/marv run --bus uml runs the closed loop in a Linux guest that has "
                        "vcan; --bus pty uses SLCAN on a pseudo-terminal)"
                      : "");
-        return MARV_SIM_LIVE_E_BUS;
+        return MARV_SIM_LIVE_E_BUS_OPEN;
     }
     io.bus = &bus;
     io.lcm = lcm_create(opt->lcm_url);

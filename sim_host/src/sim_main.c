@@ -63,7 +63,8 @@ static const char usage[] =
     "                   hitch-offset:deg=D[,hitch=K]; every bus and hitch fault takes\n"
     "                   from=S,until=S (seconds of the run)\n"
     "  --fault-seed N   seed of the faults' random draws (default: the scenario's, else 1)\n"
-    "exit: 0 ok, 1 a run failed, 2 bad usage or an invalid scenario\n";
+    "exit: 0 ok, 1 a run failed, 2 bad usage, an invalid scenario or a bus that cannot be\n"
+    "      opened (missing, down, not CAN)\n";
 
 typedef struct {
     int live;
@@ -470,7 +471,10 @@ int main(int argc, char **argv)
             }
             if (rc != 0) {
                 fprintf(stderr, "marv_sim: %s: %s\n", sc->mission.name, err);
-                exit_code = rc == MARV_SIM_BATCH_E_CONFIG ? 2 : 1;
+                /* a bus that cannot be opened (missing, down, not CAN) is a usage problem, as a bad
+                 * scenario: found before anything ran */
+                exit_code = (rc == MARV_SIM_BATCH_E_CONFIG ||
+                             (o.live && rc == MARV_SIM_LIVE_E_BUS_OPEN)) ? 2 : 1;
                 break;
             }
             marv_sim_result_json(&res, json, sizeof(json));

@@ -14,9 +14,11 @@
 extern "C" {
 #endif
 
-#define MARV_SIM_LIVE_E_BUS (-1301)           /**< the bus could not be opened or failed */
+#define MARV_SIM_LIVE_E_BUS (-1301)           /**< the bus failed during the run */
 #define MARV_SIM_LIVE_E_LCM (-1302)           /**< no LCM provider for the URL */
 #define MARV_SIM_LIVE_E_NO_CONTROLLER (-1303) /**< no valid command within the start-up time */
+#define MARV_SIM_LIVE_E_BUS_OPEN (-1304)      /**< the bus named cannot be opened (missing,
+                                                    down, not CAN, no CAN in the kernel) */
 
 typedef struct {
     const char *bus;          /**< "vcan0", "can:IF", "slcan:/dev/ttyX"; NULL with pty_fd */
