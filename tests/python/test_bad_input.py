@@ -183,3 +183,17 @@ def test_programs_report_a_missing_interface(exe, args):
     r = _prog(exe, *args)
     _clear_exit_2(r, args[args.index("--bus") + 1].split(":")[-1] if "--bus" in args
                   else args[1])
+
+
+def test_the_controller_takes_a_scenario_with_faults(bad):
+    """"faults" is the simulator's key (docs/faults.md): the robot's program accepts the file
+    and ignores it (it gets as far as its serial line)."""
+    import json
+
+    d = json.loads((ROOT / "scenarios" / "paper_a_perp.json").read_text())
+    d["faults"] = {"seed": 1, "inject": ["loss:dir=sensor,p=0.1"]}
+    f = Path(bad["dir"]) / "withfaults.json"
+    f.write_text(json.dumps(d))
+    r = _prog(CTL, "--serial", "/dev/no-such-tty", "--scenario", str(f))
+    _clear_exit_2(r, "no serial device")
+    assert "unknown key" not in r.stderr

@@ -241,7 +241,7 @@ static const char *const top_keys[] = {
     "name",     "path",   "speed_mps",  "drive", "duration_s", "initial",
     "method",   "sensors" /* sim */,    "limits", "seed" /* sim */, "vehicle", "gains",
     "sim",      "saturation", "jackknife_deg" /* sim, and the default of limits.jackknife_deg */,
-    "noise" /* sim */, "encoders"};
+    "noise" /* sim */, "encoders", "faults" /* sim: docs/faults.md */};
 static const char *const vehicle_keys[] = {"n_trailers", "L0_m",          "L_m",
                                            "Lh_m",       "b_m",           "track_m",
                                            "wheel_radius_m", "theta" /* sim */, "model_theta"};
