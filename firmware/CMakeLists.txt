@@ -17,11 +17,15 @@ else()
 endif()
 option(MARV_BEST_ABLATION "best's ablation switches in marv_core" ${_marv_best_ablation_default})
 target_compile_definitions(marv_core PRIVATE MARV_BEST_ABLATION=$<BOOL:${MARV_BEST_ABLATION}>)
-# On the microcontroller, code that runs once (the mission's mapping) or is not in the node
-# step's measured path (the SLCAN device's command handling) is optimised for size: the flash
-# budget.
+# On the microcontroller, code that runs once (the mission's mapping), is not in the node
+# step's measured path (the SLCAN device's command handling), or orchestrates it (the node,
+# the controller's sequencing, the frame packers) is optimised for size: the flash budget.
+# The numeric parts of the step (path, estimator, kinematic, dynamic, best, math) keep -O2.
+# Measured on the M4F (tools/marv bench): flash 48,336 B, RAM 8,136 B, node step 13,047
+# (paper) / 16,595 (best) instructions, goal <= 49,152 B, 8,192 B, 20,000.
 if(CMAKE_CROSSCOMPILING)
-  set_source_files_properties(src/marv_mission.c src/marv_slcan.c PROPERTIES COMPILE_OPTIONS -Os)
+  set_source_files_properties(src/marv_mission.c src/marv_slcan.c src/marv_protocol.c src/marv_node.c
+    src/marv_controller.c PROPERTIES COMPILE_OPTIONS -Os)
 endif()
 
 # The test matrix's other standard: the same sources, strict flags, as C11 (C99 above, or the

@@ -155,7 +155,7 @@ set(MARV_MISSION "${PROJECT_SOURCE_DIR}/scenarios/paper_a_perp.json" CACHE FILEP
     "Mission (or scenario) file compiled into marv_fw")
 set(MARV_MISSION_CASE "" CACHE STRING "Case of a multi-case mission file (empty: the first)")
 set(MARV_MISSION_METHOD "" CACHE STRING "Override of the mission's method (empty: as in the file)")
-set(MARV_FW_STACK_SIZE 2560 CACHE STRING "Stack reserved for marv_fw, bytes (the budget counts it)")
+set(MARV_FW_STACK_SIZE 2432 CACHE STRING "Stack reserved for marv_fw, bytes (the budget counts it)")
 set(MARV_FW_UART_BAUD 115200 CACHE STRING "Baud rate of the SLCAN serial line")
 option(MARV_FW_SEMIHOSTING "marv_fw prints its figures and exits through semihosting (qemu, a debug probe); OFF for a board without a debugger" ON)
 if(NOT EXISTS "${MARV_MISSION}")
