@@ -10,7 +10,7 @@
 
 static int length_ok(marv_real v)
 {
-    return (marv_isfinite(v) && v >= MARV_CHAIN_MIN_LENGTH) ? 1 : 0;
+    return (marv_isfinite(v) && v >= MARV_CHAIN_MIN_LENGTH && v <= MARV_CHAIN_MAX_LENGTH) ? 1 : 0;
 }
 
 int marv_chain_default_params(marv_chain_params *p)
@@ -45,7 +45,8 @@ int marv_chain_validate(const marv_chain_params *p)
         }
     }
     for (i = 0; i < p->n_trailers; ++i) {
-        if (!marv_isfinite(p->Lh[i]) || p->Lh[i] < MARV_R(0.0)) {
+        if (!marv_isfinite(p->Lh[i]) || p->Lh[i] < MARV_R(0.0) ||
+            p->Lh[i] > MARV_CHAIN_MAX_LENGTH) {
             return MARV_CHAIN_E_LH(i);
         }
         if (p->Lh[i] < MARV_CHAIN_MIN_LENGTH) {

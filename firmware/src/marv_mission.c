@@ -15,6 +15,15 @@ static int n_of(const marv_mission_params *m)
     return m->chain.n_trailers;
 }
 
+/* The start point is finite and within the extent a path may have (MARV_PATH_MAX_EXTENT):
+ * far beyond it the float32 positions of the estimator and the tracker overflow. */
+static int start_xy_ok(const marv_mission_params *m)
+{
+    return marv_isfinite(m->start.x_m) && marv_isfinite(m->start.y_m) &&
+           !(marv_fabs(m->start.x_m) > MARV_PATH_MAX_EXTENT) &&
+           !(marv_fabs(m->start.y_m) > MARV_PATH_MAX_EXTENT);
+}
+
 int marv_mission_validate(const marv_mission_params *m)
 {
     int i, n;
@@ -75,8 +84,7 @@ int marv_mission_validate(const marv_mission_params *m)
         (m->limits.w_enabled != 0 && m->limits.w_enabled != 1)) {
         return MARV_MISSION_E_LIMIT_FLAG;
     }
-    if (!marv_isfinite(m->start.x_m) || !marv_isfinite(m->start.y_m) ||
-        !marv_isfinite(m->start.psi_N_rad)) {
+    if (!start_xy_ok(m) || !marv_isfinite(m->start.psi_N_rad)) {
         return MARV_MISSION_E_START;
     }
     for (i = 1; i <= n; ++i) {
@@ -276,8 +284,7 @@ int marv_mission_start_pose(const marv_mission_params *m, const marv_controller_
     if (rc != MARV_OK) {
         return rc;
     }
-    if (!marv_isfinite(m->start.x_m) || !marv_isfinite(m->start.y_m) ||
-        !marv_isfinite(m->start.psi_N_rad)) {
+    if (!start_xy_ok(m) || !marv_isfinite(m->start.psi_N_rad)) {
         return MARV_MISSION_E_START;
     }
     for (i = 1; i <= cfg->chain.n_trailers; ++i) {

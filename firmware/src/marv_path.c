@@ -182,6 +182,9 @@ static void path_clear(marv_path *p)
     p->type = MARV_PATH_NONE;
 }
 
+/* A size or coordinate the float32 path code can hold (MARV_PATH_MAX_EXTENT). */
+static int beyond_extent(marv_real v) { return marv_fabs(v) > MARV_PATH_MAX_EXTENT; }
+
 int marv_path_init_lemniscate(marv_path *path, marv_real a)
 {
     uint32_t k;
@@ -196,6 +199,9 @@ int marv_path_init_lemniscate(marv_path *path, marv_real a)
     }
     if (!(a > MARV_R(0.0))) {
         return MARV_PATH_E_A;
+    }
+    if (beyond_extent(a)) {
+        return MARV_PATH_E_EXTENT;
     }
     /* Lap length: trapezoid rule on the periodic integrand (exponentially convergent). */
     for (k = 0u; k < LEM_LAP_POINTS; ++k) {
@@ -219,6 +225,9 @@ int marv_path_init_circle(marv_path *path, marv_real r)
     if (!(r > MARV_R(0.0))) {
         return MARV_PATH_E_R;
     }
+    if (beyond_extent(r)) {
+        return MARV_PATH_E_EXTENT;
+    }
     path->r = r;
     path->length = MARV_TWO_PI * r;
     path->type = MARV_PATH_CIRCLE;
@@ -234,6 +243,9 @@ int marv_path_init_line(marv_path *path, marv_real x0, marv_real y0, marv_real d
     path_clear(path);
     if (!marv_isfinite(x0) || !marv_isfinite(y0) || !marv_isfinite(dx) || !marv_isfinite(dy)) {
         return MARV_PATH_E_NONFINITE;
+    }
+    if (beyond_extent(x0) || beyond_extent(y0)) {
+        return MARV_PATH_E_EXTENT;
     }
     norm = marv_sqrt(dx * dx + dy * dy);
     if (!(norm >= MARV_EPS)) {
@@ -285,6 +297,9 @@ int marv_path_init_polyline(marv_path *path, const marv_real *x, const marv_real
     for (k = 0u; k < n; ++k) {
         if (!marv_isfinite(x[k]) || !marv_isfinite(y[k])) {
             return MARV_PATH_E_NONFINITE;
+        }
+        if (beyond_extent(x[k]) || beyond_extent(y[k])) {
+            return MARV_PATH_E_EXTENT;
         }
     }
     for (k = 0u; k + 1u < n; ++k) {

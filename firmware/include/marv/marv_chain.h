@@ -23,7 +23,7 @@
  * motion), so marv_chain_validate() rejects any Lh below MARV_CHAIN_MIN_LENGTH with its own
  * code MARV_CHAIN_E_LH_ONAXLE(i), distinct from the code for a negative / non-finite Lh.
  * Every length must be at least MARV_CHAIN_MIN_LENGTH (1 mm), which also keeps every divisor of
- * this module far above MARV_EPS.
+ * this module far above MARV_EPS, and at most MARV_CHAIN_MAX_LENGTH (100 m).
  *
  * All functions validate the parameters they are given (cheap: O(N) comparisons) and return
  * the validation code on failure, so an out-of-range `n_trailers` can never index outside the
@@ -40,17 +40,21 @@
 
 /** Smallest accepted length (m) for L, Lh, b, track and wheel radius. */
 #define MARV_CHAIN_MIN_LENGTH MARV_R(0.001)
+/** Largest accepted length (m) for the same: a chain of lengths far beyond any vehicle put its
+ *  control point where float32 squares overflow (an 8.9e20-m trailer gave an infinite
+ *  cross-track error: tests/fuzz, docs/fuzzing.md). */
+#define MARV_CHAIN_MAX_LENGTH MARV_R(100.0)
 
 /** @name Error codes of marv_chain (range -100..-199)
  *  Index-dependent codes: i is the array index of the offending entry.
  *  @{ */
 #define MARV_CHAIN_E_N (-101)              /**< n_trailers outside 1..MARV_MAX_TRAILERS */
-#define MARV_CHAIN_E_L(i) (-110 - (i))     /**< L[i] (i=1..N) non-finite or < MIN_LENGTH: -111..-119 */
-#define MARV_CHAIN_E_LH(i) (-120 - (i))    /**< Lh[i] (i=0..N-1) non-finite or negative: -120..-128 */
+#define MARV_CHAIN_E_L(i) (-110 - (i))     /**< L[i] (i=1..N) non-finite, < MIN_LENGTH or > MAX_LENGTH: -111..-119 */
+#define MARV_CHAIN_E_LH(i) (-120 - (i))    /**< Lh[i] (i=0..N-1) non-finite, negative or > MAX_LENGTH: -120..-128 */
 #define MARV_CHAIN_E_LH_ONAXLE(i) (-130 - (i)) /**< 0 <= Lh[i] < MIN_LENGTH (on-axle hitch): -130..-138 */
-#define MARV_CHAIN_E_B (-140)              /**< b non-finite or < MIN_LENGTH */
-#define MARV_CHAIN_E_TRACK (-141)          /**< track_m non-finite or < MIN_LENGTH */
-#define MARV_CHAIN_E_WHEEL (-142)          /**< wheel_radius_m non-finite or < MIN_LENGTH */
+#define MARV_CHAIN_E_B (-140)              /**< b non-finite, < MIN_LENGTH or > MAX_LENGTH */
+#define MARV_CHAIN_E_TRACK (-141)          /**< track_m non-finite, < MIN_LENGTH or > MAX_LENGTH */
+#define MARV_CHAIN_E_WHEEL (-142)          /**< wheel_radius_m non-finite, < MIN_LENGTH or > MAX_LENGTH */
 /** @} */
 
 /** Physical parameters of the chain. */

@@ -73,7 +73,8 @@
 #define MARV_MISSION_E_HITCH_SIGN (-960)  /**< a calib.hitch_sign[1..N] neither +1 nor -1 */
 #define MARV_MISSION_E_LIMIT_FLAG (-961)  /**< limits.u_enabled or w_enabled neither 0 nor 1 */
 #define MARV_MISSION_E_START (-962)       /**< a start pose value (x, y, psi_N, gamma_1..N)
-                                               non-finite */
+                                               non-finite, or |x| or |y| beyond
+                                               MARV_PATH_MAX_EXTENT */
 #define MARV_MISSION_E_CONFIG (-963)      /**< the configuration does not match the mission
                                                (another trailer count) */
 /** @} */

@@ -84,6 +84,11 @@
 /** Consecutive polyline waypoints closer than this [m] are a zero-length segment. */
 #define MARV_PATH_MIN_SEGMENT MARV_R(1e-4)
 
+/** Largest size (lemniscate a, circle r) and |coordinate| (line point, waypoints) of a path
+ *  [m]. Beyond it float32 positions are coarser than 6 cm, and far beyond it squared distances
+ *  overflow (a = 1e28 m gave an infinite cross-track error: tests/fuzz, docs/fuzzing.md). */
+#define MARV_PATH_MAX_EXTENT MARV_R(1e6)
+
 /** Samples of the global lemniscate search over one period. */
 #define MARV_PATH_GLOBAL_SAMPLES 256
 /** Samples of one local lemniscate window (spacing h/4). */
@@ -107,6 +112,8 @@
 #define MARV_PATH_E_TRACKER (-209)        /**< tracker not initialised, or on another path type */
 #define MARV_PATH_E_WINDOW (-210)         /**< tracker config window_s not finite or <= 0 */
 #define MARV_PATH_E_LOST_DISTANCE (-211)  /**< tracker config lost_distance not finite or <= 0 */
+#define MARV_PATH_E_EXTENT (-212)         /**< a, r, a line point or a waypoint beyond
+                                               MARV_PATH_MAX_EXTENT */
 
 typedef enum {
     MARV_PATH_NONE = 0, /**< not initialised */
@@ -175,26 +182,29 @@ typedef struct {
 
 /**
  * Bernoulli lemniscate of half-width a (the paper uses a = 2 m), centred at the origin.
- * @return MARV_OK; MARV_E_NULL; MARV_PATH_E_NONFINITE (a NaN/Inf); MARV_PATH_E_A (a <= 0).
+ * @return MARV_OK; MARV_E_NULL; MARV_PATH_E_NONFINITE (a NaN/Inf); MARV_PATH_E_A (a <= 0);
+ *         MARV_PATH_E_EXTENT (a > MARV_PATH_MAX_EXTENT).
  */
 int marv_path_init_lemniscate(marv_path *path, marv_real a);
 
 /**
  * Circle of radius r centred at the origin, run counter-clockwise.
- * @return MARV_OK; MARV_E_NULL; MARV_PATH_E_NONFINITE; MARV_PATH_E_R (r <= 0).
+ * @return MARV_OK; MARV_E_NULL; MARV_PATH_E_NONFINITE; MARV_PATH_E_R (r <= 0);
+ *         MARV_PATH_E_EXTENT (r > MARV_PATH_MAX_EXTENT).
  */
 int marv_path_init_circle(marv_path *path, marv_real r);
 
 /**
  * Infinite line through (x0, y0) with direction (dx, dy) (any non-zero length; normalised).
  * The parameter is the signed arc length from (x0, y0).
- * @return MARV_OK; MARV_E_NULL; MARV_PATH_E_NONFINITE; MARV_PATH_E_ZERO_DIRECTION.
+ * @return MARV_OK; MARV_E_NULL; MARV_PATH_E_NONFINITE; MARV_PATH_E_ZERO_DIRECTION;
+ *         MARV_PATH_E_EXTENT (|x0| or |y0| > MARV_PATH_MAX_EXTENT).
  */
 int marv_path_init_line(marv_path *path, marv_real x0, marv_real y0, marv_real dx, marv_real dy);
 
 /**
  * Infinite line through (x0, y0) with direction heading [rad] (0 = +x, counter-clockwise).
- * @return MARV_OK; MARV_E_NULL; MARV_PATH_E_NONFINITE.
+ * @return MARV_OK; MARV_E_NULL; MARV_PATH_E_NONFINITE; MARV_PATH_E_EXTENT.
  */
 int marv_path_init_line_heading(marv_path *path, marv_real x0, marv_real y0, marv_real heading);
 
@@ -202,7 +212,8 @@ int marv_path_init_line_heading(marv_path *path, marv_real x0, marv_real y0, mar
  * Open polyline through the n waypoints (x[k], y[k]), copied into the struct.
  * @return MARV_OK; MARV_E_NULL (path, x or y NULL); MARV_PATH_E_FEW_POINTS (n < 2);
  *         MARV_PATH_E_MANY_POINTS (n > MARV_PATH_MAX_POINTS); MARV_PATH_E_NONFINITE (a
- *         waypoint); MARV_PATH_E_ZERO_SEGMENT (two consecutive waypoints closer than
+ *         waypoint); MARV_PATH_E_EXTENT (a waypoint coordinate beyond MARV_PATH_MAX_EXTENT);
+ *         MARV_PATH_E_ZERO_SEGMENT (two consecutive waypoints closer than
  *         MARV_PATH_MIN_SEGMENT).
  */
 int marv_path_init_polyline(marv_path *path, const marv_real *x, const marv_real *y, size_t n);
