@@ -26,4 +26,7 @@ if(MARV_HOST)
   add_subdirectory(sim_host)
   add_subdirectory(tests)
   add_subdirectory(tests/cross)   # Cortex-M replay under qemu (docs/microcontroller.md)
+  # Fuzzing (docs/fuzzing.md): libFuzzer targets when the compiler is a clang with libFuzzer
+  # (MARV_FUZZ, ON by default then), the regression replays with any compiler.
+  add_subdirectory(tests/fuzz)
 endif()

@@ -7,7 +7,15 @@ the failed tests, every skipped test with its reason, and one closing line exact
     N passed, N failed            (", N skipped" appended when something was skipped)
 
 Exit 0 only if nothing failed and at least one test ran. The XML files stay in
-build/<preset>/test-results/ (ctest.xml, pytest.xml) for CI tools.
+build/<preset>/test-results/ (ctest.xml, pytest.xml, ctest-fuzz.xml) for CI tools.
+
+The libFuzzer tests (fuzz.node, fuzz.slcan, fuzz.mission: 30 s each, docs/fuzzing.md) need
+clang, and the preset's tree is built with the default compiler: after the preset's ctest they
+run in a tree of their own, build/fuzz-clang (tests/fuzz configured as a project with clang,
+configured once, built every time like the preset), as `ctest -L fuzz` there; their cases join
+the summary (suite fuzz, with the regression replays fuzz.*_replay of the preset's tree).
+Without clang or its libFuzzer runtime that part is one skipped case saying so;
+MARV_NO_FUZZ=1 skips it too, MARV_FUZZ_SECONDS=N sets the seconds per target.
 
 Conventions for tests (C and Python):
 
@@ -32,6 +40,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
+import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -242,6 +252,112 @@ def run_ctest(preset: str, xml: Path, regex: str | None, jobs: int) -> int:
     return subprocess.call(cmd, cwd=ROOT)
 
 
+#: The clang tree of the libFuzzer tests (tests/fuzz as a project of its own) and its tests.
+FUZZ_TREE = ROOT / "build" / "fuzz-clang"
+FUZZ_TESTS = ("fuzz.node", "fuzz.slcan", "fuzz.mission")
+FUZZ_SUITE_CASE = "fuzz (libFuzzer targets, build/fuzz-clang)"
+
+
+def _cmake_cache_value(cache: Path, name: str) -> str | None:
+    """A variable of a CMakeCache.txt (NAME:TYPE=value), None when absent."""
+    try:
+        text = cache.read_text()
+    except OSError:
+        return None
+    m = re.search(rf"^{re.escape(name)}:[A-Z]+=(.*)$", text, re.MULTILINE)
+    return m.group(1) if m else None
+
+
+def _rel_root(path: Path) -> str:
+    try:
+        return str(path.relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
+def _fuzz_step(step: str, cmd: list[str], log: Path) -> str | None:
+    """Runs a configure/build step of the fuzz tree into its log; None, or the error's tail."""
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with open(log, "w") as f:
+        rc = subprocess.call(cmd, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT)
+    if rc == 0:
+        return None
+    tail = log.read_text(errors="replace").strip().splitlines()[-15:]
+    print(f"== fuzz: {step} failed (exit {rc}), log {log}:", flush=True)
+    print("\n".join("   " + ln for ln in tail), flush=True)
+    return f"{step} of {_rel_root(FUZZ_TREE)} failed (exit {rc}), see {log}"
+
+
+def run_fuzz(xml: Path, regex: str | None, jobs: int) -> list[Case]:
+    """The libFuzzer tests in their clang tree (configured once, built each time), as cases.
+
+    Skipped (one case, with the reason) without clang or its libFuzzer runtime, or with
+    MARV_NO_FUZZ set; nothing at all when a -R regex matches none of FUZZ_TESTS.
+    """
+    def skip(reason: str) -> list[Case]:
+        print(f"== fuzz: SKIP: {reason}", flush=True)
+        return [Case("ctest", "fuzz", FUZZ_SUITE_CASE, SKIPPED, reason)]
+
+    def fail(reason: str) -> list[Case]:
+        return [Case("ctest", "fuzz", FUZZ_SUITE_CASE, FAILED, reason)]
+
+    if regex and not any(re.search(regex, name) for name in FUZZ_TESTS):
+        return []
+    if os.environ.get("MARV_NO_FUZZ"):
+        return skip("MARV_NO_FUZZ is set")
+    clang = shutil.which("clang")
+    if clang is None:
+        return skip("clang not found: the libFuzzer tests (tests/fuzz) need clang and its "
+                    "runtime (Debian: clang libclang-rt-14-dev; `tools/marv setup` installs "
+                    "them)")
+    logs = ROOT / "build" / "setup-logs"
+    cache = FUZZ_TREE / "CMakeCache.txt"
+    if not cache.exists():
+        cmd = ["cmake", "-S", str(ROOT / "tests" / "fuzz"), "-B", str(FUZZ_TREE),
+               f"-DCMAKE_C_COMPILER={clang}"]
+        if shutil.which("ninja"):
+            cmd += ["-G", "Ninja"]
+        print(f"== fuzz: configure {_rel_root(FUZZ_TREE)} (clang)", flush=True)
+        err = _fuzz_step("configure", cmd, logs / "configure-fuzz-clang.log")
+        if err:
+            shutil.rmtree(FUZZ_TREE / "CMakeFiles", ignore_errors=True)
+            cache.unlink(missing_ok=True)
+            return fail(err)
+    if _cmake_cache_value(cache, "MARV_FUZZ_ACTIVE") != "ON":
+        reason = _cmake_cache_value(cache, "MARV_FUZZ_SKIP_REASON") or "MARV_FUZZ is OFF"
+        return skip(f"libFuzzer targets not built in {_rel_root(FUZZ_TREE)}: {reason}")
+    err = _fuzz_step("build", ["cmake", "--build", str(FUZZ_TREE)],
+                     logs / "build-fuzz-clang.log")
+    if err:
+        return fail(err)
+    cmd = ["ctest", "--test-dir", str(FUZZ_TREE), "-L", "^fuzz$", "--output-junit", str(xml),
+           "--output-on-failure", "-j", str(jobs)]
+    if regex:
+        cmd += ["-R", regex]
+    seconds = os.environ.get("MARV_FUZZ_SECONDS") or \
+        _cmake_cache_value(cache, "MARV_FUZZ_SECONDS") or "30"
+    print(f"== ctest -L fuzz in {_rel_root(FUZZ_TREE)} ({seconds} s a target)",
+          flush=True)
+    rc = subprocess.call(cmd, cwd=ROOT)
+    for line in _fuzz_summaries(xml):
+        print(f"   {line}", flush=True)
+    return read_report(xml, "ctest", rc)
+
+
+def _fuzz_summaries(xml: Path) -> list[str]:
+    """The one-line results of the fuzz tests (runs, exec/s, coverage, corpus) in a report."""
+    try:
+        root = ET.parse(xml).getroot()
+    except (OSError, ET.ParseError):
+        return []
+    out = []
+    for tc in _testcases(root):
+        for line in (tc.findtext("system-out") or "").splitlines():
+            if re.match(r"^fuzz\.\w+: (no finding|FINDING)", line.strip()):
+                out.append(line.strip())
+    return out
+
+
 def run_pytest(preset: str, xml: Path, k: str | None) -> int:
     cmd = [sys.executable, "-m", "pytest", "tests/python", f"--junitxml={xml}", "-q", "-rs",
            "--tb=short"]
@@ -268,13 +384,16 @@ def main(args: argparse.Namespace) -> int:
     results = build_dir(preset) / "test-results"
     results.mkdir(parents=True, exist_ok=True)
     ctest_xml, pytest_xml = results / "ctest.xml", results / "pytest.xml"
-    for f in (ctest_xml, pytest_xml):
+    fuzz_xml = results / "ctest-fuzz.xml"
+    for f in (ctest_xml, pytest_xml, fuzz_xml):
         f.unlink(missing_ok=True)
 
     summary = Summary()
     if not args.no_ctest:
-        rc = run_ctest(preset, ctest_xml, args.ctest_regex, args.jobs or os.cpu_count() or 1)
+        jobs = args.jobs or os.cpu_count() or 1
+        rc = run_ctest(preset, ctest_xml, args.ctest_regex, jobs)
         summary.cases += read_report(ctest_xml, "ctest", rc)
+        summary.cases += run_fuzz(fuzz_xml, args.ctest_regex, jobs)
     if not args.no_pytest:
         rc = run_pytest(preset, pytest_xml, args.pytest_k)
         # pytest exit 5 = no test collected: with -k that is the user's choice, not a failure.
