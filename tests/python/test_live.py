@@ -103,9 +103,14 @@ def test_live_over_pty_matches_batch(tmp_path: Path) -> None:
     assert stats["missed"] == 0                        # no command lost on the line
     ctl_out = (tmp_path / "run" / "controller.txt").read_text()
     assert "WHEEL_ODOM" in ctl_out and ctl_out.count(", 0 missed") == 2, ctl_out
-    # 1 resync per stream: the first frame only (the node's checkers keep one receive clock
-    # from init on; the start of the control clock does not restart them)
-    assert ctl_out.count(", 0 missed, 1 resyncs") == 2, ctl_out
+    # 1 resync per stream: the first frame (the node's checkers keep one receive clock from
+    # init on; the start of the control clock does not restart them); a second one only where
+    # the machine stalled a process for more than the 100-ms receiver timeout (seen once on a
+    # fresh machine at load 5-10), never a missed frame
+    import re
+
+    resyncs = [int(n) for n in re.findall(r", 0 missed, (\d+) resyncs", ctl_out)]
+    assert len(resyncs) == 2 and all(1 <= n <= 2 for n in resyncs), ctl_out
     assert live["controller_exit"] == 0                # stopped by SIGTERM, commanded a stop
     # the logger was stopped between events: its log ends whole, no repair was needed
     assert "log_note" not in live and "[run] note" not in r.stderr, r.stderr

@@ -558,7 +558,7 @@ START_TEST(test_reject_unknown_key)
     reject_exact(with(",\"colour\":\"red\""), MARV_SIM_SCENARIO_E_INVALID,
                  "scenario error: colour: unknown key (expected one of: name, path, speed_mps, "
                  "drive, duration_s, initial, method, sensors, limits, seed, vehicle, gains, sim, "
-                 "saturation, jackknife_deg, noise, encoders)");
+                 "saturation, jackknife_deg, noise, encoders, faults)");
     reject_path(with(",\"limits\":{\"u_mps\":1,\"v_mps\":1}"), "limits.v_mps");
     reject_path(with(",\"vehicle\":{\"mass_kg\":3}"), "vehicle.mass_kg");
     reject_path(with(",\"gains\":{\"K3\":1}"), "gains.K3");
