@@ -370,7 +370,7 @@ static int take_hitch(marv_node *n, const marv_can_frame *f, uint64_t rx)
         return rc;
     }
     for (i = 1; i <= nt && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
-        if (((h.valid >> (i - 1)) & 1u) == 0u) {
+        if ((((unsigned)h.valid >> (unsigned)(i - 1)) & 1u) == 0u) {
             /* an invalid reading is no reading: it goes stale and the supervisor stops */
             n->st.hitch_invalid++;
             return MARV_NODE_E_HITCH_INVALID;
