@@ -100,6 +100,30 @@ def echo(text: str, stream: TextIO | None = None) -> None:
 
 
 @contextlib.contextmanager
+def _ticking(b: Any, interval_s: float, update: Any = None) -> Iterator[None]:
+    """Refresh bar `b` from a background thread every `interval_s` while the block runs
+    (calling `update(b)` first, if given); the bar is closed at the end."""
+    import threading
+
+    stop = threading.Event()
+
+    def tick() -> None:
+        while not stop.wait(interval_s):
+            if update is not None:
+                update(b)
+            b.refresh()
+
+    th = threading.Thread(target=tick, name="marv-progress", daemon=True)
+    th.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        th.join()
+        b.close()
+
+
+@contextlib.contextmanager
 def stage(label: str, stream: TextIO | None = None, interval_s: float = 1.0) -> Iterator[None]:
     """A stage of long work: a line with its elapsed time, kept moving by a background thread,
     on a terminal; nothing otherwise."""
@@ -107,26 +131,13 @@ def stage(label: str, stream: TextIO | None = None, interval_s: float = 1.0) -> 
     if not enabled(s):
         yield
         return
-    import threading
-
-    b = bar(total=None, desc=label, unit="", stream=s,
-            bar_format="{desc} ... {elapsed}")
+    b = bar(total=None, desc=label, unit="", stream=s, bar_format="{desc} ... {elapsed}")
     t0 = time.monotonic()
-    stop = threading.Event()
-
-    def tick() -> None:
-        while not stop.wait(interval_s):
-            b.refresh()
-
-    th = threading.Thread(target=tick, name="marv-stage", daemon=True)
-    th.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        th.join()
-        b.set_description_str(f"{label} ({time.monotonic() - t0:.1f} s)")
-        b.close()
+    with _ticking(b, interval_s):
+        try:
+            yield
+        finally:
+            b.set_description_str(f"{label} ({time.monotonic() - t0:.1f} s)")
 
 
 @contextlib.contextmanager
@@ -138,23 +149,12 @@ def clock(total_s: float, desc: str, stream: TextIO | None = None,
     if not enabled(s) or not total_s > 0:
         yield
         return
-    import threading
-
     b = bar(total=round(total_s, 1), desc=desc, unit="s", stream=s,
             bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s")
-    stop = threading.Event()
     t0 = time.monotonic()
 
-    def tick() -> None:
-        while not stop.wait(interval_s):
-            b.n = min(total_s, time.monotonic() - t0)
-            b.refresh()
+    def follow(bb: Any) -> None:
+        bb.n = min(total_s, time.monotonic() - t0)
 
-    th = threading.Thread(target=tick, name="marv-progress", daemon=True)
-    th.start()
-    try:
+    with _ticking(b, interval_s, follow):
         yield
-    finally:
-        stop.set()
-        th.join()
-        b.close()
