@@ -40,7 +40,14 @@ static marv_real lem_speed(marv_real a, marv_real t)
     return marv_div(a, marv_sqrt(MARV_R(1.0) + st * st), a);
 }
 
-static void lem_eval(marv_real a, marv_real t, marv_path_point *o)
+/* The lemniscate's point and, with `what` >= LEM_TANGENT / LEM_ALL, its tangent and ds/dt,
+ * kappa. The searches ask only for what they use: the squared distance needs the point alone,
+ * the projection the point and the tangent. Every quantity is computed by the same operations
+ * whatever `what` is, so a partial evaluation equals the full one bit for bit. */
+#define LEM_POINT 0
+#define LEM_TANGENT 1
+#define LEM_ALL 2
+static void lem_eval_part(marv_real a, marv_real t, int what, marv_path_point *o)
 {
     marv_real st;
     marv_real ct;
@@ -51,14 +58,25 @@ static void lem_eval(marv_real a, marv_real t, marv_path_point *o)
     marv_sincos(t, &st, &ct);
     s2 = st * st;
     d = MARV_R(1.0) + s2;  /* >= 1 */
-    sq = marv_sqrt(d);     /* >= 1 */
-    d32 = d * sq;          /* >= 1 */
     o->x = marv_div(a * ct, d, MARV_R(0.0));
     o->y = marv_div(a * st * ct, d, MARV_R(0.0));
+    if (what == LEM_POINT) {
+        return;
+    }
+    sq = marv_sqrt(d);     /* >= 1 */
+    d32 = d * sq;          /* >= 1 */
     o->tx = marv_div(-st * (MARV_R(3.0) - s2), d32, MARV_R(0.0));
     o->ty = marv_div(MARV_R(1.0) - MARV_R(3.0) * s2, d32, MARV_R(1.0));
+    if (what == LEM_TANGENT) {
+        return;
+    }
     o->ds_dt = marv_div(a, sq, a);
     o->kappa = marv_div(MARV_R(3.0) * ct, a * sq, MARV_R(0.0));
+}
+
+static void lem_eval(marv_real a, marv_real t, marv_path_point *o)
+{
+    lem_eval_part(a, t, LEM_ALL, o);
 }
 
 static void circle_eval(marv_real r, marv_real t, marv_path_point *o)
@@ -338,7 +356,11 @@ static marv_real dist2_at(const marv_path *p, marv_real t, marv_real qx, marv_re
     marv_path_point e;
     marv_real ex;
     marv_real ey;
-    eval_geom(p, t, &e);
+    if (p->type == MARV_PATH_LEMNISCATE) {
+        lem_eval_part(p->a, t, LEM_POINT, &e);
+    } else {
+        eval_geom(p, t, &e);
+    }
     ex = qx - e.x;
     ey = qy - e.y;
     return ex * ex + ey * ey;
@@ -348,7 +370,11 @@ static marv_real dist2_at(const marv_path *p, marv_real t, marv_real qx, marv_re
 static marv_real proj_at(const marv_path *p, marv_real t, marv_real qx, marv_real qy)
 {
     marv_path_point e;
-    eval_geom(p, t, &e);
+    if (p->type == MARV_PATH_LEMNISCATE) {
+        lem_eval_part(p->a, t, LEM_TANGENT, &e);
+    } else {
+        eval_geom(p, t, &e);
+    }
     return (e.x - qx) * e.tx + (e.y - qy) * e.ty;
 }
 

@@ -198,22 +198,56 @@ def test_sweep_shards_merge_to_the_full_sweep(tmp_path: Path) -> None:
 
 
 @needs_sim
-def test_sweep_runs_each_case_from_its_own_file_with_the_same_results(tmp_path: Path) -> None:
-    """run_sweep hands every run a file with its case alone (split_cases): the results equal
-    marv_sim's on the whole file, index by index."""
-    cases = simrun.random_cases(5, seed=11, duration=8.0)
+def test_sweep_runs_chunks_of_cases_with_the_same_results_as_each_case_alone(tmp_path: Path) -> None:
+    """run_sweep runs chunks of cases in one marv_sim process each (write_chunks, run_chunk):
+    every result equals marv_sim's run of that case alone (--index on the whole file)."""
+    cases = simrun.random_cases(7, seed=11, duration=8.0)
     f = tmp_path / "cases.json"
     f.write_text(json.dumps(cases))
     swept = simrun.run_sweep(str(f), ["paper", "best"], workers=2, progress=False)
     assert [(r["index"], r["method"]) for r in swept] == \
-        [(i, m) for i in range(5) for m in ("paper", "best")]
+        [(i, m) for i in range(7) for m in ("paper", "best")]
     for r in swept:
         direct = simrun.run_case(str(f), r["index"], r["method"])
         assert r == direct, (r["index"], r["method"])
     split = simrun.split_cases(f, tmp_path)
-    assert len(split) == 5
+    assert len(split) == 7
     one = json.loads(Path(split[3]).read_text())
     assert one == {"cases": [cases["cases"][3]]}
+
+
+def test_chunks_hold_the_selected_cases_in_order(tmp_path: Path) -> None:
+    """A shard's indices (every N-th case) cut into chunks of `size`: each chunk file holds
+    exactly its cases, keys unchanged, and the top-level keys of the file."""
+    doc = {"note": "x", "cases": [{"name": f"c{i}", "seed": i} for i in range(11)]}
+    f = tmp_path / "cases.json"
+    f.write_text(json.dumps(doc))
+    idx = simrun.shard_indices(11, (2, 3))          # 1, 4, 7, 10
+    chunks = simrun.write_chunks(f, idx, 3, tmp_path)
+    assert [g for _, g in chunks] == [[1, 4, 7], [10]]
+    for file, group in chunks:
+        got = json.loads(Path(file).read_text())
+        assert got == {"note": "x", "cases": [doc["cases"][i] for i in group]}
+    # sizes: >= 8 chunks per worker while the cases allow it, never more than CHUNK_MAX
+    assert simrun.chunk_size(1000, 2) == simrun.CHUNK_MAX
+    assert simrun.chunk_size(64, 2) == 4
+    assert simrun.chunk_size(3, 8) == 1
+
+
+@needs_sim
+def test_a_failing_chunk_is_a_sim_error_with_marv_sims_message(tmp_path: Path) -> None:
+    exe = str(simrun.sim_binary())
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"cases": [{"name": "x", "speed_mps": "fast"}]}))
+    with pytest.raises(simrun.SimError) as e:
+        simrun.run_chunk(str(bad), [0], "paper", None, exe)
+    assert e.value.code == 2 and "cases[0].path: missing required key" in str(e.value)
+    # a chunk said to hold more cases than it gives results for is refused, never short
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps({"cases": simrun.random_cases(1, seed=3, duration=2.0)["cases"]}))
+    with pytest.raises(simrun.SimError, match="1 result"):
+        simrun.run_chunk(str(good), [0, 1], "paper", None, exe)
+    assert [r["index"] for r in simrun.run_chunk(str(good), [5], "paper", None, exe)] == [5]
 
 
 @needs_sim

@@ -2,8 +2,9 @@
 
 - batch: real-time factor of the paper's lemniscate at 1 kHz RK4 on one core, and the
   controller step's median/p99 cost on this host (the C program marv_bench, release build);
-- sweep: wall time of a seeded 1,000-case, 60-s sweep under both methods on all cores, and the
-  peak resident memory of one worker process;
+- sweep: wall time of a seeded 1,000-case, 60-s sweep under fixed and paper on all cores, the
+  peak resident memory of one worker process, and then the same cases under best alone; for
+  each: the real-time factor per core (simulated seconds / (wall x workers));
 - cross: the microcontroller budgets (flash, RAM, stack, instructions per step) when the
   Cortex-M tooling is present (tests/cross).
 """
@@ -25,6 +26,7 @@ GOALS = {
     "realtime_factor": ">= 2000",
     "sweep_wall_s": "<= 60 (1000 cases x 60 s x 2 methods)",
     "worker_maxrss_mib": "<= 20",
+    "sweep_realtime_per_core": ">= 2000 (issue 12: the batch sweep, every method)",
 }
 
 
@@ -80,24 +82,35 @@ def worker_maxrss_kib(cases_file: str) -> int:
     return int(json.loads(r.stderr.strip().splitlines()[-1])["vm_hwm_kib"])
 
 
+def _sweep_figures(f: Path, methods: list[str], workers: int | None) -> dict[str, Any]:
+    from marvtools import simrun
+
+    n_workers = workers or os.cpu_count() or 1
+    t0 = time.monotonic()
+    res = simrun.run_sweep(str(f), methods, workers=workers, progress=False)
+    wall = time.monotonic() - t0
+    simulated = sum(float(r["sim_time_s"]) for r in res)
+    return {
+        "sweep_runs": len(res),
+        "sweep_workers": n_workers,
+        "sweep_wall_s": round(wall, 2),
+        "sweep_sim_s": round(simulated, 1),
+        "sweep_realtime_per_core": round(simulated / (wall * n_workers), 1) if wall > 0 else None,
+        "summary": simrun.summarise(res),
+    }
+
+
 def bench_sweep(n: int, workers: int | None) -> dict[str, Any]:
+    """The sweep figures: fixed + paper together (the old wall-time goal), then best alone."""
     from marvtools import simrun
 
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / "cases.json"
         f.write_text(json.dumps(simrun.random_cases(n, seed=2026, duration=60.0)))
-        t0 = time.monotonic()
-        res = simrun.run_sweep(str(f), ["fixed", "paper"], workers=workers)
-        wall = time.monotonic() - t0
-        maxrss = worker_maxrss_kib(str(f))
-    return {
-        "sweep_cases": n,
-        "sweep_runs": len(res),
-        "sweep_workers": workers or os.cpu_count(),
-        "sweep_wall_s": round(wall, 2),
-        "worker_maxrss_mib": round(maxrss / 1024.0, 2),
-        "summary": simrun.summarise(res),
-    }
+        out = {"sweep_cases": n, **_sweep_figures(f, ["fixed", "paper"], workers)}
+        out["best"] = _sweep_figures(f, ["best"], workers)
+        out["worker_maxrss_mib"] = round(worker_maxrss_kib(str(f)) / 1024.0, 2)
+    return out
 
 
 def _pct(xs: list[float], q: float) -> float:
@@ -247,6 +260,10 @@ def main(args: argparse.Namespace) -> int:
         print(f"  sweep: {s['sweep_runs']} runs on {s['sweep_workers']} workers in {s['sweep_wall_s']} s "
               f"(goal <= 60 s for 1000 cases); peak memory per worker {s['worker_maxrss_mib']} MiB "
               f"(goal <= 20 MiB)")
+        sb = s["best"]
+        print(f"  sweep real time per core: fixed+paper {s['sweep_realtime_per_core']}x, "
+              f"best {sb['sweep_realtime_per_core']}x ({sb['sweep_runs']} runs in "
+              f"{sb['sweep_wall_s']} s) (goal >= 2000x)")
     if not args.no_live:
         print(f"[bench] live timing: {args.live_duration:.0f}-s closed-loop runs on the bus ...")
         if not 0 <= args.live_rt_priority <= 99:

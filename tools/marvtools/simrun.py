@@ -18,6 +18,7 @@ import os
 import subprocess
 import tempfile
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
@@ -125,11 +126,77 @@ def split_cases(path: str | os.PathLike[str], folder: Path) -> list[str]:
     return out
 
 
-def _run_split(file: str, index: int, method: str | None, speed: float | None,
-               exe: str | None) -> dict[str, Any]:
-    res = run_case(file, 0, method, speed, exe)
-    res["index"] = index  # its index in the whole file
-    return res
+#: Most cases one `marv_sim batch` process of a local sweep runs (a chunk). One process per run
+#: cost as much as the run itself (a 60-s case takes ~19 ms at ~3,000x real time; starting a
+#: process from Python and reading its answer took about as long on 2 cores): chunks keep the
+#: runs ~2x faster per core, and small chunks keep the cores evenly loaded to the end.
+CHUNK_MAX = 25
+
+
+def chunk_size(n_cases: int, workers: int) -> int:
+    """Cases per chunk: at least 8 chunks per worker, at most CHUNK_MAX cases in one."""
+    return max(1, min(CHUNK_MAX, math.ceil(n_cases / (8 * max(1, workers)))))
+
+
+def write_chunks(path: str | os.PathLike[str], indices: Sequence[int], size: int,
+                 folder: Path) -> list[tuple[str, list[int]]]:
+    """Files of `size` consecutive selected cases each: [(file, [case index, ...]), ...]. Each
+    file is {**rest, "cases": [those cases]}: every case keeps all its keys, its seed included,
+    so a case gives the same result in a chunk as alone (test_simrun checks it)."""
+    doc = json.loads(Path(path).read_text())
+    if not (isinstance(doc, dict) and "cases" in doc):
+        return [(str(path), [0])] if list(indices) == [0] else []
+    rest = {k: v for k, v in doc.items() if k != "cases"}
+    out = []
+    idx = list(indices)
+    for k in range(0, len(idx), size):
+        group = idx[k:k + size]
+        f = folder / f"chunk_{k // size:05d}.json"
+        f.write_text(json.dumps({**rest, "cases": [doc["cases"][i] for i in group]}))
+        out.append((str(f), group))
+    return out
+
+
+def run_chunk(file: str, indices: Sequence[int], method: str | None, speed: float | None,
+              exe: str, on_result: Any = None) -> list[dict[str, Any]]:
+    """Every case of a chunk file in one `marv_sim batch --jsonl` process; result k gets
+    "index" indices[k]. on_result(result) is called as each line arrives (progress). Raises
+    SimError when the process fails or gives another number of results than cases."""
+    cmd = [exe, "batch", file, "--jsonl"]
+    if method:
+        cmd += ["--method", method]
+    if speed is not None:
+        cmd += ["--speed", repr(float(speed))]
+    out: list[dict[str, Any]] = []
+    with tempfile.TemporaryFile(mode="w+") as err:
+        with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True) as proc:
+            assert proc.stdout is not None
+            for line in proc.stdout:
+                line = line.strip()
+                if not line:
+                    continue
+                if len(out) >= len(indices):
+                    proc.kill()
+                    raise SimError(f"marv_sim gave more results than the {len(indices)} "
+                                   f"case(s) of {file}", 2)
+                try:
+                    res = json.loads(line)
+                except json.JSONDecodeError:
+                    proc.kill()
+                    raise SimError(f"marv_sim printed a line that is no JSON result: "
+                                   f"{line[:120]!r}", 2) from None
+                res["index"] = indices[len(out)]
+                out.append(res)
+                if on_result is not None:
+                    on_result(res)
+            code = proc.wait()
+        if code != 0:
+            err.seek(0)
+            raise SimError(err.read().strip() or f"marv_sim exited {code}", code)
+    if len(out) != len(indices):
+        raise SimError(f"marv_sim gave {len(out)} result(s) for the {len(indices)} case(s) "
+                       f"of {file}", 2)
+    return out
 
 
 def summary_line(r: dict[str, Any]) -> str:
@@ -345,20 +412,29 @@ def _sweep_here(file: str, jobs: list[tuple[int, str]], n_cases: int, speed: flo
                 exe: Path, new_bar: Any, workers: int | None) -> list[dict[str, Any]]:
     n = workers or os.cpu_count() or 1
     results: list[dict[str, Any]] = []
-    # Threads only wait on child processes here: each run is its own `marv_sim` process,
-    # given a file with its case alone (split_cases) when the file has several
+    # Threads only wait on child processes here: each chunk of cases (write_chunks) is one
+    # `marv_sim batch` process under one method; the bar moves as each run's line arrives.
+    methods = list(dict.fromkeys(m for _, m in jobs))
+    indices = {m: [i for i, mm in jobs if mm == m] for m in methods}
     tmp = tempfile.TemporaryDirectory(prefix="marv-sweep-")
-    split = split_cases(file, Path(tmp.name)) if n_cases > 1 else None
     pool = ThreadPoolExecutor(max_workers=n)
     try:
-        if split is not None:
-            futs = [pool.submit(_run_split, split[i], i, m, speed, str(exe)) for i, m in jobs]
-        else:
-            futs = [pool.submit(run_case, file, i, m, speed, str(exe)) for i, m in jobs]
         with new_bar() as bar:
+            lock = threading.Lock()
+
+            def tick(_res: dict[str, Any]) -> None:
+                with lock:
+                    bar.update()
+
+            futs = []
+            for k, m in enumerate(methods):
+                folder = Path(tmp.name) / f"m{k:04d}"
+                folder.mkdir()
+                size = chunk_size(len(indices[m]), n)
+                for f, group in write_chunks(file, indices[m], size, folder):
+                    futs.append(pool.submit(run_chunk, f, group, m, speed, str(exe), tick))
             for fut in as_completed(futs):
-                results.append(fut.result())
-                bar.update()
+                results.extend(fut.result())
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)   # no new runs after a failure/Ctrl-C
         tmp.cleanup()
