@@ -95,7 +95,8 @@ MARV_COLD int marv_best_validate(const marv_best_params *p)
  * gamma_i = atan(L_i / R_i) + atan(Lh_{i-1} / R_{i-1}). */
 static marv_real steady_max_gamma(const marv_chain_params *c, marv_real k)
 {
-    marv_real R = marv_div(MARV_R(1.0), marv_fabs(k), MARV_R(1e6)), m = MARV_R(0.0);
+    marv_real R = marv_div(MARV_R(1.0), marv_fabs(k), MARV_R(1e6));
+    marv_real m = MARV_R(0.0);
     int i;
     for (i = c->n_trailers; i >= 1; --i) {
         const marv_real r2 = R * R + c->L[i] * c->L[i];
@@ -109,7 +110,8 @@ static marv_real steady_max_gamma(const marv_chain_params *c, marv_real k)
 
 MARV_COLD marv_real marv_best_curvature_for(const marv_chain_params *chain, marv_real gamma_ss)
 {
-    marv_real lo = MARV_R(0.0), hi = MARV_R(10.0);
+    marv_real lo = MARV_R(0.0);
+    marv_real hi = MARV_R(10.0);
     int k;
     if (chain == NULL || marv_chain_validate(chain) != MARV_OK || !(gamma_ss > MARV_R(0.0))) {
         return MARV_R(0.0);
@@ -131,7 +133,7 @@ int marv_best_init(marv_best *b, const marv_best_params *p)
     if (b == NULL || p == NULL) {
         return MARV_E_NULL;
     }
-    memset(b, 0, sizeof(*b));
+    (void)memset(b, 0, sizeof(*b));
     rc = marv_best_validate(p);
     if (rc != MARV_OK) {
         return rc;
@@ -150,7 +152,9 @@ static int predict_max_gamma(const marv_chain_params *chain, const marv_real *ga
     marv_real g[MARV_MAX_TRAILERS + 1];
     marv_chain_vel v;
     const marv_real h = horizon / (marv_real)PREDICT_STEPS;
-    int i, k, rc;
+    int i;
+    int k;
+    int rc;
     const int n = chain->n_trailers;
     marv_real m = MARV_R(0.0);
     g[0] = MARV_R(0.0);
@@ -181,7 +185,8 @@ static int reversing_share(const marv_chain_params *chain, const marv_real *gamm
                            marv_real wN, marv_real *share)
 {
     marv_chain_vel v;
-    int i, rc = marv_chain_vel_backward(chain, gamma, uN, wN, &v);
+    int i;
+    int rc = marv_chain_vel_backward(chain, gamma, uN, wN, &v);
     marv_real m = MARV_R(1.0);
     if (rc != MARV_OK) {
         return rc;
@@ -202,14 +207,35 @@ static marv_real ramp(marv_real x, marv_real lo, marv_real hi, marv_real floor_v
 int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *out)
 {
     const marv_best_params *p;
-    marv_real sgn, theta_p, e, theta_d, theta, e_theta, kappa_p, gmax, margin, klim, s, v;
-    marv_real kappa, uN, wN, u0, w0, scale, u_cap, k_theta, approach, kmax;
+    marv_real sgn;
+    marv_real theta_p;
+    marv_real e;
+    marv_real theta_d;
+    marv_real theta;
+    marv_real e_theta;
+    marv_real kappa_p;
+    marv_real gmax;
+    marv_real margin;
+    marv_real klim;
+    marv_real s;
+    marv_real v;
+    marv_real kappa;
+    marv_real uN;
+    marv_real wN;
+    marv_real u0;
+    marv_real w0;
+    marv_real scale;
+    marv_real u_cap;
+    marv_real k_theta;
+    marv_real approach;
+    marv_real kmax;
     marv_real max_gamma_now = MARV_R(0.0);
-    int rc, i;
+    int rc;
+    int i;
     if (b == NULL || in == NULL || out == NULL || in->chain == NULL || in->gamma == NULL) {
         return MARV_E_NULL;
     }
-    memset(out, 0, sizeof(*out));
+    (void)memset(out, 0, sizeof(*out));
     if (!b->ready) {
         return MARV_E_NULL;
     }
@@ -247,7 +273,7 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
      * when the trailer turns with curvature kappa; with the path's curvature that is where
      * the point goes in steady state, so the heading error is taken from there (else the
      * point settles b kappa / k_y off a curve) */
-    if (off(p, MARV_BEST_OFF_POINT_DIR)) {
+    if (off(p, MARV_BEST_OFF_POINT_DIR) != 0) {
         e_theta = marv_wrap_angle(theta_d - theta);
     } else {
         const marv_real bk = marv_clamp(in->chain->b * kappa_p, MARV_R(-0.95), MARV_R(0.95));
@@ -294,7 +320,7 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     }
     uN = -v;
     wN = v * kappa;
-    if (off(p, MARV_BEST_OFF_PREDICT)) {
+    if (off(p, MARV_BEST_OFF_PREDICT) != 0) {
         gmax = max_gamma_now;
     } else {
         rc = predict_max_gamma(in->chain, in->gamma, uN, wN, p->horizon_s, &gmax);
@@ -381,10 +407,12 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     /* the tractor's speed keeps U_ROOM of the drive's limit for the compensator, unless the
      * requested speed itself needs more (then DRIVE_HEADROOM) */
     u_cap = marv_max(U_ROOM * in->u_max, marv_min(DRIVE_HEADROOM * in->u_max, marv_fabs(in->speed)));
-    if (off(p, MARV_BEST_OFF_DRIVE)) {
+    if (off(p, MARV_BEST_OFF_DRIVE) != 0) {
         /* the controller's final saturation clips (keeping the curvature) */
     } else if (marv_fabs(u0) > u_cap) {
         scale = marv_min(scale, marv_div(u_cap, marv_fabs(u0), MARV_R(1.0)));
+    } else {
+        /* the tractor's speed is within u_cap: no scaling */
     }
     if (!off(p, MARV_BEST_OFF_DRIVE) && marv_fabs(w0) > DRIVE_HEADROOM * in->w_max) {
         scale = marv_min(scale, marv_div(DRIVE_HEADROOM * in->w_max, marv_fabs(w0), MARV_R(1.0)));

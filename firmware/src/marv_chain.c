@@ -18,7 +18,7 @@ int marv_chain_default_params(marv_chain_params *p)
     if (p == NULL) {
         return MARV_E_NULL;
     }
-    memset(p, 0, sizeof(*p));
+    (void)memset(p, 0, sizeof(*p));
     p->n_trailers = 2;
     p->Lh[0] = MARV_R(0.30);  /* L0 */
     p->L[1] = MARV_R(0.455);  /* L1 */
@@ -86,7 +86,7 @@ int marv_chain_poses_from_tractor(const marv_chain_params *p, const marv_pose *t
     if (out == NULL) {
         return MARV_E_NULL;
     }
-    memset(out, 0, sizeof(*out));
+    (void)memset(out, 0, sizeof(*out));
     if (p == NULL || tractor == NULL || gamma == NULL) {
         return MARV_E_NULL;
     }
@@ -190,7 +190,7 @@ static int vel_prologue(const marv_chain_params *p, const marv_real gamma[], mar
     if (out == NULL) {
         return MARV_E_NULL;
     }
-    memset(out, 0, sizeof(*out));
+    (void)memset(out, 0, sizeof(*out));
     if (p == NULL || gamma == NULL) {
         return MARV_E_NULL;
     }
@@ -231,12 +231,12 @@ int marv_chain_vel_backward(const marv_chain_params *p, const marv_real gamma[],
         out->w[i - 1] = marv_div(num, p->Lh[i - 1], MARV_R(0.0));
     }
     if (i >= 1) {
-        memset(out, 0, sizeof(*out));
+        (void)memset(out, 0, sizeof(*out));
         return MARV_E_NONFINITE;
     }
     for (i = 0; i <= p->n_trailers; ++i) {
         if (!marv_isfinite(out->u[i]) || !marv_isfinite(out->w[i])) {
-            memset(out, 0, sizeof(*out));
+            (void)memset(out, 0, sizeof(*out));
             return MARV_E_NONFINITE;
         }
     }
@@ -270,12 +270,12 @@ int marv_chain_vel_forward(const marv_chain_params *p, const marv_real gamma[], 
         out->w[i] = marv_div(num, p->L[i], MARV_R(0.0));
     }
     if (i <= p->n_trailers) {
-        memset(out, 0, sizeof(*out));
+        (void)memset(out, 0, sizeof(*out));
         return MARV_E_NONFINITE;
     }
     for (i = 0; i <= p->n_trailers; ++i) {
         if (!marv_isfinite(out->u[i]) || !marv_isfinite(out->w[i])) {
-            memset(out, 0, sizeof(*out));
+            (void)memset(out, 0, sizeof(*out));
             return MARV_E_NONFINITE;
         }
     }

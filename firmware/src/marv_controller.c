@@ -12,7 +12,7 @@ int marv_controller_default_config(marv_controller_config *cfg)
     if (cfg == NULL) {
         return MARV_E_NULL;
     }
-    memset(cfg, 0, sizeof(*cfg));
+    (void)memset(cfg, 0, sizeof(*cfg));
     rc = marv_chain_default_params(&cfg->chain);
     if (rc != MARV_OK) {
         return rc;
@@ -48,7 +48,7 @@ int marv_controller_default_config(marv_controller_config *cfg)
 /* Safe output: zero command, drive disabled, mode/faults copied from the supervisor. */
 static void safe_output(const marv_controller *c, marv_controller_outputs *out)
 {
-    memset(out, 0, sizeof(*out));
+    (void)memset(out, 0, sizeof(*out));
     if (c != NULL) {
         out->mode = c->sup.mode;
         out->faults = c->sup.faults;
@@ -124,11 +124,12 @@ MARV_COLD int marv_controller_init(marv_controller *c, const marv_controller_con
                          const marv_pose *tractor, const marv_real gamma[],
                          const uint32_t init_ticks[2], const uint32_t init_hitch[])
 {
-    int rc, i;
+    int rc;
+    int i;
     if (c == NULL || cfg == NULL || tractor == NULL) {
         return MARV_E_NULL;
     }
-    memset(c, 0, sizeof(*c));
+    (void)memset(c, 0, sizeof(*c));
     rc = validate_config(cfg);
     if (rc != MARV_OK) {
         return rc;
@@ -226,7 +227,7 @@ void marv_controller_trip(marv_controller *c, uint32_t faults)
 static int update_estimate(marv_controller *c, uint32_t now_ms, const marv_controller_inputs *in)
 {
     int rc = MARV_OK;
-    if (in->ideal) {
+    if (in->ideal != 0) {
         if (!marv_isfinite(in->u0) || !marv_isfinite(in->w0)) {
             return MARV_E_NONFINITE;
         }
@@ -244,11 +245,11 @@ static int update_estimate(marv_controller *c, uint32_t now_ms, const marv_contr
     if (in->have_wheel || in->have_hitch) {
         /* The estimator takes both together; a missing half repeats the last known counts. */
         int i;
-        if (in->have_wheel) {
+        if (in->have_wheel != 0) {
             c->last_ticks[0] = in->left_ticks;
             c->last_ticks[1] = in->right_ticks;
         }
-        if (in->have_hitch) {
+        if (in->have_hitch != 0) {
             for (i = 1; i <= c->cfg.chain.n_trailers; ++i) {
                 c->last_hitch[i] = in->hitch_counts[i];
             }
@@ -259,11 +260,11 @@ static int update_estimate(marv_controller *c, uint32_t now_ms, const marv_contr
         rc = marv_estimator_update(&c->est, in->have_wheel ? in->wheel_time_ms : c->wheel_time_ms,
                                    c->last_ticks[0], c->last_ticks[1], &c->last_hitch[1]);
         if (rc == MARV_OK) {
-            if (in->have_wheel) {
+            if (in->have_wheel != 0) {
                 c->have_wheel = 1;
                 c->wheel_time_ms = in->wheel_time_ms;
             }
-            if (in->have_hitch) {
+            if (in->have_hitch != 0) {
                 c->have_hitch = 1;
                 c->hitch_time_ms = in->hitch_time_ms;
             }
@@ -279,7 +280,10 @@ static int update_estimate(marv_controller *c, uint32_t now_ms, const marv_contr
 static void update_residuals(marv_controller *c, const marv_est_state *st, int ideal)
 {
     const int n = c->cfg.chain.n_trailers;
-    marv_real gm[MARV_MAX_TRAILERS + 1], dg[MARV_MAX_TRAILERS + 1], dt, keep;
+    marv_real gm[MARV_MAX_TRAILERS + 1];
+    marv_real dg[MARV_MAX_TRAILERS + 1];
+    marv_real dt;
+    marv_real keep;
     marv_chain_vel v;
     uint32_t el;
     int i;
@@ -331,9 +335,15 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
     marv_kin_output ko;
     marv_dyn_output dyo;
     marv_gain_set gs;
-    marv_real u_cmd, w_cmd, u0k, w0k, speed;
+    marv_real u_cmd;
+    marv_real w_cmd;
+    marv_real u0k;
+    marv_real w0k;
+    marv_real speed;
     uint32_t faults;
-    int rc, i, n;
+    int rc;
+    int i;
+    int n;
     marv_pose tractor;
 
     if (out == NULL) {
@@ -486,7 +496,7 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
         }
     }
     if (rc == MARV_OK) {
-        if (c->cfg.use_dynamic) {
+        if (c->cfg.use_dynamic != 0) {
             /* eqs (21)-(25) */
             rc = marv_dyn_step(&c->dyn, u0k, w0k, st->u0, st->omega0, gs.ku, gs.kw, &dyo);
             u_cmd = dyo.u0_ref;

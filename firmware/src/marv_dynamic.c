@@ -76,7 +76,7 @@ int marv_dyn_init(marv_dyn *d, const marv_dyn_params *p)
     if (d == NULL) {
         return MARV_E_NULL;
     }
-    memset(d, 0, sizeof(*d));
+    (void)memset(d, 0, sizeof(*d));
     rc = marv_dyn_validate(p);
     if (rc != MARV_OK) {
         return rc;
@@ -110,7 +110,7 @@ int marv_dyn_law(const marv_dyn_params *p, marv_real du_ref, marv_real dw_ref,
     if (out == NULL) {
         return MARV_E_NULL;
     }
-    memset(out, 0, sizeof(*out));
+    (void)memset(out, 0, sizeof(*out));
     rc = marv_dyn_validate(p);
     if (rc != MARV_OK) {
         return rc;
@@ -150,7 +150,7 @@ int marv_dyn_step(marv_dyn *d, marv_real u_ref_k, marv_real w_ref_k, marv_real u
     if (out == NULL) {
         return MARV_E_NULL;
     }
-    memset(out, 0, sizeof(*out));
+    (void)memset(out, 0, sizeof(*out));
     if (d == NULL) {
         return MARV_E_NULL;
     }
@@ -160,7 +160,7 @@ int marv_dyn_step(marv_dyn *d, marv_real u_ref_k, marv_real w_ref_k, marv_real u
     if (!marv_isfinite(u_ref_k) || !marv_isfinite(w_ref_k)) {
         return MARV_E_NONFINITE;
     }
-    if (d->primed) {
+    if (d->primed != 0) {
         /* backward finite difference over the control period */
         const marv_real raw_u = marv_div(u_ref_k - d->u_ref_prev, d->p.dt, MARV_R(0.0));
         const marv_real raw_w = marv_div(w_ref_k - d->w_ref_prev, d->p.dt, MARV_R(0.0));

@@ -32,7 +32,7 @@ void marv_estimator_default_params(marv_estimator_params *p)
     if (p == NULL) {
         return;
     }
-    memset(p, 0, sizeof(*p));
+    (void)memset(p, 0, sizeof(*p));
     p->wheel_radius_m = MARV_R(0.0975);
     p->track_width_m = MARV_R(0.33);
     p->ticks_per_rev = 76600u; /* 500 lines x 4 (quadrature) x 38.3 (gearbox) */
@@ -162,7 +162,7 @@ static void common_set(marv_estimator *est, const marv_estimator_params *prm, ui
                        marv_real x, marv_real y, marv_real psi0)
 {
     uint32_t i;
-    memset(est, 0, sizeof(*est));
+    (void)memset(est, 0, sizeof(*est));
     est->prm = *prm;
     est->mask = counter_mask(prm->counter_bits);
     est->m_per_tick = MARV_TWO_PI * prm->wheel_radius_m / (marv_real)prm->ticks_per_rev;
@@ -299,7 +299,7 @@ int marv_estimator_update(marv_estimator *est, uint32_t now_ms, uint32_t left_ti
     if (!est->initialised) {
         return MARV_EST_E_NOT_INIT;
     }
-    if (time_backwards(est, now_ms)) {
+    if (time_backwards(est, now_ms) != 0) {
         return MARV_EST_E_TIME;
     }
     rc = counts_check(&est->prm, hitch_counts);
@@ -368,7 +368,7 @@ int marv_estimator_set_ideal(marv_estimator *est, uint32_t now_ms, marv_real x_m
     if (!est->initialised) {
         return MARV_EST_E_NOT_INIT;
     }
-    if (time_backwards(est, now_ms)) {
+    if (time_backwards(est, now_ms) != 0) {
         return MARV_EST_E_TIME;
     }
     if (!marv_isfinite(x_m) || !marv_isfinite(y_m) || !marv_isfinite(psi0_rad)) {

@@ -29,7 +29,7 @@ int marv_gains_default_params(marv_gains_params *p, int n_trailers)
         n_trailers = 2;
         rc = MARV_GAINS_E_N;
     }
-    memset(p, 0, sizeof(*p));
+    (void)memset(p, 0, sizeof(*p));
     p->method = MARV_GAINS_PAPER;
     p->unit = MARV_GAINS_UNIT_DEG;
     p->sign = MARV_GAINS_SIGN_ABS;
@@ -124,7 +124,7 @@ int marv_gains_init(marv_gains *g, const marv_gains_params *p)
     if (g == NULL) {
         return MARV_E_NULL;
     }
-    memset(g, 0, sizeof(*g));
+    (void)memset(g, 0, sizeof(*g));
     rc = marv_gains_validate(p);
     if (rc != MARV_OK) {
         return rc;
@@ -177,7 +177,7 @@ int marv_gains_update(marv_gains *g, marv_real w0ref, const marv_real psi_dot[],
     int cond;
     if (g == NULL || psi_dot == NULL) {
         if (out != NULL) {
-            memset(out, 0, sizeof(*out));
+            (void)memset(out, 0, sizeof(*out));
             if (g != NULL && g->ready == 1) {
                 *out = g->g;
             }
@@ -186,7 +186,7 @@ int marv_gains_update(marv_gains *g, marv_real w0ref, const marv_real psi_dot[],
     }
     if (g->ready != 1) {
         if (out != NULL) {
-            memset(out, 0, sizeof(*out));
+            (void)memset(out, 0, sizeof(*out));
         }
         return MARV_GAINS_E_NOT_INIT;
     }

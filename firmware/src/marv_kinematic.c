@@ -56,7 +56,7 @@ int marv_kin_law(const marv_kin_params *p, const marv_kin_input *in, marv_kin_ou
     if (out == NULL) {
         return MARV_E_NULL;
     }
-    memset(out, 0, sizeof(*out));
+    (void)memset(out, 0, sizeof(*out));
     if (p == NULL || in == NULL) {
         return MARV_E_NULL;
     }
@@ -97,14 +97,14 @@ int marv_kin_to_tractor(const marv_chain_params *chain, const marv_real gamma[],
     int rc;
     if (u0_ref == NULL || w0_ref == NULL) {
         if (all != NULL) {
-            memset(all, 0, sizeof(*all));
+            (void)memset(all, 0, sizeof(*all));
         }
         return MARV_E_NULL;
     }
     /* eqs. (8)-(11), generalised to N trailers */
     rc = marv_chain_vel_backward(chain, gamma, u_N_ref, w_N_ref, &v);
     if (rc != MARV_OK) {
-        memset(&v, 0, sizeof(v));
+        (void)memset(&v, 0, sizeof(v));
     }
     *u0_ref = v.u[0];
     *w0_ref = v.w[0];

@@ -173,7 +173,7 @@ marv_real marv_tanh(marv_real x)
         const uint32_t bits = (uint32_t)(k + 127) << 23;
         marv_real p2k;
         marv_real e;
-        memcpy(&p2k, &bits, sizeof(p2k));
+        (void)memcpy(&p2k, &bits, sizeof(p2k));
         e = p2k * (MARV_R(1.0) +
                    f * (EXP2_E1 +
                         f * (EXP2_E2 + f * (EXP2_E3 + f * (EXP2_E4 + f * (EXP2_E5 + f * EXP2_E6))))));
@@ -186,7 +186,8 @@ marv_real marv_tanh(marv_real x)
 
 uint64_t marv_u64_div(uint64_t n, uint32_t d)
 {
-    uint64_t q = 0u, r = 0u;
+    uint64_t q = 0u;
+    uint64_t r = 0u;
     int i;
     if (d == 0u) {
         return UINT64_MAX;

@@ -26,7 +26,8 @@ static int start_xy_ok(const marv_mission_params *m)
 
 int marv_mission_validate(const marv_mission_params *m)
 {
-    int i, n;
+    int i;
+    int n;
     if (m == NULL) {
         return MARV_E_NULL;
     }
@@ -151,7 +152,9 @@ static uint32_t max_tick_step(uint32_t period_ms, marv_real wheel_radius_m, uint
 int marv_mission_controller_config(const marv_mission_params *m, marv_controller_config *cfg)
 {
     marv_supervisor sup;
-    int rc, i, n;
+    int rc;
+    int i;
+    int n;
     if (m == NULL || cfg == NULL) {
         return MARV_E_NULL;
     }
@@ -265,7 +268,8 @@ int marv_mission_controller_config(const marv_mission_params *m, marv_controller
 int marv_mission_start_pose(const marv_mission_params *m, const marv_controller_config *cfg,
                             marv_pose *tractor, marv_real gamma[])
 {
-    int i, rc;
+    int i;
+    int rc;
     if (tractor != NULL) {
         tractor->x = tractor->y = tractor->psi = MARV_R(0.0);
     }

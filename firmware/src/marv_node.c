@@ -59,7 +59,7 @@ int marv_node_default_config(marv_node_config *cfg)
     if (cfg == NULL) {
         return MARV_E_NULL;
     }
-    memset(cfg, 0, sizeof(*cfg));
+    (void)memset(cfg, 0, sizeof(*cfg));
     rc = marv_controller_default_config(&cfg->ctrl);
     cfg->max_steps = 0u;
     cfg->sync_window_us = 25000u;
@@ -206,11 +206,12 @@ int marv_node_init(marv_node *node, const marv_node_config *cfg, uint64_t now_us
     static const uint32_t zero_ticks[2] = {0u, 0u};
     uint32_t zero_hitch[MARV_MAX_TRAILERS + 1];
     const uint32_t half = 1u << (MARV_PROTO_TICKS_BITS - 1u);
-    int rc, i;
+    int rc;
+    int i;
     if (node == NULL || cfg == NULL) {
         return MARV_E_NULL;
     }
-    memset(node, 0, sizeof(*node));
+    (void)memset(node, 0, sizeof(*node));
     rc = check_config(cfg);
     if (rc != MARV_OK) {
         return rc;
@@ -228,12 +229,12 @@ int marv_node_init(marv_node *node, const marv_node_config *cfg, uint64_t now_us
     rc = marv_controller_init(&node->ctrl, &node->cfg.ctrl, 0u, &node->cfg.start_tractor,
                               node->cfg.start_gamma, zero_ticks, zero_hitch);
     if (rc != MARV_OK) {
-        memset(node, 0, sizeof(*node));
+        (void)memset(node, 0, sizeof(*node));
         return rc;
     }
     rc = reset_stream_state(node);
     if (rc != MARV_OK) {
-        memset(node, 0, sizeof(*node));
+        (void)memset(node, 0, sizeof(*node));
         return rc;
     }
     node->period_us = node->cfg.ctrl.period_ms * US_PER_MS;
@@ -325,18 +326,18 @@ static int take_odom(marv_node *n, const marv_can_frame *f, uint64_t rx)
     n->n_odom++;
     n->odom_rx_us = rx;
     n->odom_ms = sample_ms(n, &n->st_odom, f, rx);
-    if (od.estop) {
+    if (od.estop != 0u) {
         latch_stop(n, STOP_SOURCE_ESTOP);
     }
-    if (od.drive_fault) {
+    if (od.drive_fault != 0u) {
         latch_stop(n, STOP_SOURCE_DRIVE_FAULT);
     }
     if (n->st.state == MARV_NODE_WAITING || n->st.state == MARV_NODE_LOCKING) {
-        if (od.cmd_timeout) {
+        if (od.cmd_timeout != 0u) {
             n->st.drive_timeout_before_start = 1u; /* someone else's run ended without a stop */
         }
     } else if (n->st.state == MARV_NODE_RUNNING) {
-        if (od.cmd_timeout) {
+        if (od.cmd_timeout != 0u) {
             n->st.drive_timeouts++;
         }
         if (od.cmd_timeout && n->out.enable) {
@@ -348,10 +349,14 @@ static int take_odom(marv_node *n, const marv_can_frame *f, uint64_t rx)
                        !n->st.drive_timeout_latched) {
                 n->st.drive_timeout_latched = 1u;
                 n->trip |= MARV_FAULT_DRIVE_TIMEOUT;
+            } else {
+                /* being timed, not yet MARV_NODE_DRIVE_TIMEOUT_US (or latched): nothing to do */
             }
         } else {
             n->dt_active = 0u;
         }
+    } else {
+        /* MARV_NODE_ENDED: the drive's timeout flag is no longer acted on */
     }
     return MARV_OK;
 }
@@ -478,14 +483,14 @@ static void run_step(marv_node *n, uint64_t now_us, uint64_t deadline_us)
 {
     marv_controller_inputs in;
     int i;
-    if (n->st.stop_latched) {
+    if (n->st.stop_latched != 0u) {
         marv_controller_request_stop(&n->ctrl);
     }
     if (n->trip != 0u) {
         marv_controller_trip(&n->ctrl, n->trip);
         n->trip = 0u;
     }
-    memset(&in, 0, sizeof(in));
+    (void)memset(&in, 0, sizeof(in));
     in.have_wheel = n->new_odom;
     in.wheel_time_ms = n->odom_ms;
     in.left_ticks = n->ticks[0];
@@ -522,7 +527,8 @@ static uint64_t deadline_of(const marv_node *n, uint32_t k)
 static void follow_phase(marv_node *n, uint64_t d)
 {
     const uint64_t p = n->odom_rx_us > n->hitch_rx_us ? n->odom_rx_us : n->hitch_rx_us;
-    int64_t e, c;
+    int64_t e;
+    int64_t c;
     if (p >= d) {
         if (p - d > n->cfg.sync_window_us) {
             return;
@@ -539,6 +545,8 @@ static void follow_phase(marv_node *n, uint64_t d)
         c = (int64_t)MAX_PHASE_STEP_US;
     } else if (c < -(int64_t)MAX_PHASE_STEP_US) {
         c = -(int64_t)MAX_PHASE_STEP_US;
+    } else {
+        /* the correction is within +-MAX_PHASE_STEP_US: kept as it is */
     }
     if (c < 0 && n->sched_us < (uint64_t)(-c) + n->period_us) {
         return; /* the schedule's origin stays above one period: no deadline minus the lead
@@ -607,7 +615,8 @@ static uint64_t advance(marv_node *n, uint64_t now_us)
             run_step(n, now_us, d);
         }
     } else {
-        const uint64_t open = d - n->cfg.sync_lead_us, close = d + n->cfg.sync_window_us;
+        const uint64_t open = d - n->cfg.sync_lead_us;
+        const uint64_t close = d + n->cfg.sync_window_us;
         const int fresh = n->odom_rx_us >= open && n->hitch_rx_us >= open && n->n_odom > 0u &&
                           n->n_hitch > 0u;
         if (now_us >= close || (now_us >= open && fresh)) {
@@ -615,6 +624,8 @@ static uint64_t advance(marv_node *n, uint64_t now_us)
                 n->st.sync_timeouts++;
             } else if (!n->just_skipped) {
                 follow_phase(n, d);
+            } else {
+                /* fresh pair after a skipped step: the phase is not followed this time */
             }
             n->just_skipped = 0u;
             run_step(n, now_us, d);

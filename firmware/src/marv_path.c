@@ -196,7 +196,7 @@ int marv_path_is_closed(const marv_path *path)
 
 static void path_clear(marv_path *p)
 {
-    memset(p, 0, sizeof(*p));
+    (void)memset(p, 0, sizeof(*p));
     p->type = MARV_PATH_NONE;
 }
 
@@ -218,7 +218,7 @@ int marv_path_init_lemniscate(marv_path *path, marv_real a)
     if (!(a > MARV_R(0.0))) {
         return MARV_PATH_E_A;
     }
-    if (beyond_extent(a)) {
+    if (beyond_extent(a) != 0) {
         return MARV_PATH_E_EXTENT;
     }
     /* Lap length: trapezoid rule on the periodic integrand (exponentially convergent). */
@@ -243,7 +243,7 @@ int marv_path_init_circle(marv_path *path, marv_real r)
     if (!(r > MARV_R(0.0))) {
         return MARV_PATH_E_R;
     }
-    if (beyond_extent(r)) {
+    if (beyond_extent(r) != 0) {
         return MARV_PATH_E_EXTENT;
     }
     path->r = r;
@@ -565,6 +565,8 @@ static int poly_search(const marv_path *p, marv_real lo, marv_real hi, marv_real
         } else if (raw > b) {
             tau = b;
             clip = (b < len) ? 1 : 0;
+        } else {
+            /* the projection lies on the segment: tau = raw, no clip */
         }
         ex = qx - (p->px[k] + tau * ux);
         ey = qy - (p->py[k] + tau * uy);
@@ -714,6 +716,8 @@ static void fill_result(const marv_path *p, const marv_path_tracker *tr, marv_re
             out->end = -1;
         } else if (tr->t >= p->length) {
             out->end = 1;
+        } else {
+            /* inside the polyline: out->end stays 0 */
         }
     }
 }
@@ -763,7 +767,7 @@ int marv_path_tracker_init(marv_path_tracker *tracker, const marv_path *path,
     if (rc != MARV_OK) {
         return rc;
     }
-    memset(tracker, 0, sizeof(*tracker));
+    (void)memset(tracker, 0, sizeof(*tracker));
     tracker->cfg = c;
     tracker->type = path->type;
     tracker->t = global_search(path, MARV_R(0.0), qx, qy);
@@ -837,6 +841,8 @@ int marv_path_track(marv_path_tracker *tracker, const marv_path *path, marv_real
                 relocated = 1;
             }
         }
+    } else {
+        /* found and not due for the periodic global check: the local result stands */
     }
     commit(tracker, path, t);
     fill_result(path, tracker, qx, qy, relocated, out);

@@ -55,15 +55,19 @@ static uint64_t field_mask(unsigned len)
 static void put_bits(uint8_t d[8], unsigned start, unsigned len, uint32_t v)
 {
     uint64_t x = ((uint64_t)v & field_mask(len)) << (start & 7u);
-    unsigned i = start >> 3, nb = ((start & 7u) + len + 7u) >> 3;
-    for (; nb > 0u; --nb, ++i, x >>= 8) {
+    unsigned i = start >> 3;
+    unsigned nb = ((start & 7u) + len + 7u) >> 3;
+    for (; nb > 0u; --nb) {
         d[i] = (uint8_t)(d[i] | (uint8_t)(x & 0xFFu));
+        ++i;
+        x >>= 8;
     }
 }
 
 static uint32_t get_bits(const uint8_t d[8], unsigned start, unsigned len)
 {
-    const unsigned i = start >> 3, nb = ((start & 7u) + len + 7u) >> 3;
+    const unsigned i = start >> 3;
+    const unsigned nb = ((start & 7u) + len + 7u) >> 3;
     uint64_t x = 0u;
     unsigned k;
     for (k = 0u; k < nb; ++k) {
@@ -154,9 +158,9 @@ uint8_t marv_proto_frame_crc(uint32_t id, const uint8_t data[7])
     buf[0] = (uint8_t)((id >> 8) & 0x07u);
     buf[1] = (uint8_t)(id & 0xFFu);
     if (data != NULL) {
-        memcpy(&buf[2], data, 7u);
+        (void)memcpy(&buf[2], data, 7u);
     } else {
-        memset(&buf[2], 0, 7u);
+        (void)memset(&buf[2], 0, 7u);
     }
     return marv_crc8_j1850(buf, sizeof buf);
 }
@@ -168,7 +172,7 @@ static void frame_begin(marv_can_frame *f, uint32_t id, uint8_t len)
 {
     f->id = id;
     f->len = len;
-    memset(f->data, 0, sizeof f->data);
+    (void)memset(f->data, 0, sizeof f->data);
 }
 
 /* Counter into bits 52..55 and CRC into byte 7. */
@@ -457,7 +461,7 @@ int marv_proto_checker_init(marv_proto_checker *c, uint32_t id, uint8_t max_delt
     if (timeout_ms == 0u || timeout_ms >= 0x80000000u) {
         return MARV_PROTO_E_TIMEOUT;
     }
-    memset(c, 0, sizeof *c);
+    (void)memset(c, 0, sizeof *c);
     c->id = id;
     c->has_crc = fi->has_crc;
     c->len = fi->len;
@@ -566,7 +570,9 @@ int marv_proto_stamper_init_default(marv_proto_stamper *s, uint32_t id)
 uint32_t marv_proto_stamper_update(marv_proto_stamper *s, const marv_can_frame *f, uint32_t rx_ms)
 {
     uint8_t counter;
-    uint32_t d, predicted, t;
+    uint32_t d;
+    uint32_t predicted;
+    uint32_t t;
     int32_t lag;
     if (s == NULL || f == NULL) {
         return rx_ms;

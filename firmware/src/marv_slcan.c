@@ -44,8 +44,11 @@ static int is_frame_start(char c) { return c == 't' || c == 'T' || c == 'r' || c
 static size_t format_impl(const marv_can_frame *f, uint32_t flags, int with_ts, uint32_t ts,
                           char *buf, size_t n)
 {
-    size_t k = 0u, i, need;
-    int ext, rtr;
+    size_t k = 0u;
+    size_t i;
+    size_t need;
+    int ext;
+    int rtr;
     unsigned idlen;
     if (f == NULL || buf == NULL || f->len > 8u || f->id > 0x1FFFFFFFu ||
         (with_ts && ts > 0xFFFFu)) {
@@ -69,7 +72,7 @@ static size_t format_impl(const marv_can_frame *f, uint32_t flags, int with_ts, 
             buf[k++] = HEX_DIGITS[f->data[i] & 0xFu];
         }
     }
-    if (with_ts) {
+    if (with_ts != 0) {
         for (i = 4u; i > 0u; --i) {
             buf[k++] = HEX_DIGITS[(ts >> (4u * (i - 1u))) & 0xFu];
         }
@@ -93,9 +96,15 @@ size_t marv_slcan_format_ts(const marv_can_frame *f, uint32_t flags, uint32_t ts
 int marv_slcan_decode(const char *line, size_t len, marv_can_frame *f, uint32_t *flags,
                       int32_t *timestamp)
 {
-    size_t idlen, base, i;
-    uint32_t id, v, ts = 0u;
-    int rtr, ext, has_ts;
+    size_t idlen;
+    size_t base;
+    size_t i;
+    uint32_t id;
+    uint32_t v;
+    uint32_t ts = 0u;
+    int rtr;
+    int ext;
+    int has_ts;
     size_t dlc;
     marv_can_frame out;
     if (line == NULL || f == NULL) {
@@ -146,7 +155,7 @@ int marv_slcan_decode(const char *line, size_t len, marv_can_frame *f, uint32_t 
     if (has_ts && !hexn(line + base, 4u, &ts)) {
         return MARV_SLCAN_E_HEX;
     }
-    memset(&out, 0, sizeof out);
+    (void)memset(&out, 0, sizeof out);
     out.id = id;
     out.len = (uint8_t)dlc;
     if (!rtr) {
@@ -224,7 +233,7 @@ int marv_slcan_rx_init(marv_slcan_rx *rx)
     if (rx == NULL) {
         return MARV_E_NULL;
     }
-    memset(rx, 0, sizeof *rx);
+    (void)memset(rx, 0, sizeof *rx);
     return MARV_OK;
 }
 
@@ -240,7 +249,7 @@ static void overflow(marv_slcan_rx *rx)
     if (k > 1u) {
         --k; /* index of that letter */
         rx->garbage_bytes += (uint32_t)k;
-        memmove(rx->line, rx->line + k, rx->len - k);
+        (void)memmove(rx->line, rx->line + k, rx->len - k);
         rx->len -= k;
     } else {
         rx->garbage_bytes += (uint32_t)rx->len;
@@ -256,7 +265,7 @@ int marv_slcan_rx_feed(marv_slcan_rx *rx, const uint8_t *data, size_t n, size_t 
         return MARV_E_NULL;
     }
     *used = 0u;
-    if (rx->complete) { /* the line reported last time is done with */
+    if (rx->complete != 0) { /* the line reported last time is done with */
         rx->complete = 0;
         rx->len = 0u;
         rx->line[0] = '\0';
@@ -264,7 +273,7 @@ int marv_slcan_rx_feed(marv_slcan_rx *rx, const uint8_t *data, size_t n, size_t 
     for (i = 0u; i < n; ++i) {
         const char c = (char)data[i];
         if (c == '\r' || c == '\n') {
-            if (rx->discarding) {
+            if (rx->discarding != 0) {
                 rx->discarding = 0;
                 rx->len = 0u;
                 *used = i + 1u;
@@ -287,7 +296,7 @@ int marv_slcan_rx_feed(marv_slcan_rx *rx, const uint8_t *data, size_t n, size_t 
             *used = i + 1u;
             return MARV_SLCAN_RX_BEL;
         }
-        if (rx->discarding) {
+        if (rx->discarding != 0) {
             if (!is_frame_start(c)) {
                 rx->garbage_bytes++;
                 continue;
@@ -296,7 +305,7 @@ int marv_slcan_rx_feed(marv_slcan_rx *rx, const uint8_t *data, size_t n, size_t 
         }
         if (rx->len >= MARV_SLCAN_LINE_MAX - 1u) {
             overflow(rx);
-            if (rx->discarding) {
+            if (rx->discarding != 0) {
                 if (!is_frame_start(c)) {
                     rx->garbage_bytes++; /* belongs to the discarded line too */
                     continue;
@@ -328,10 +337,10 @@ int marv_slcan_device_default_config(marv_slcan_device_config *cfg)
     if (cfg == NULL) {
         return MARV_E_NULL;
     }
-    memset(cfg, 0, sizeof *cfg);
+    (void)memset(cfg, 0, sizeof *cfg);
     cfg->hw_version = 0x10u;
     cfg->sw_version = 0x13u;
-    memcpy(cfg->serial, "MARV", 5u);
+    (void)memcpy(cfg->serial, "MARV", 5u);
     cfg->bitrate_code = -1;
     cfg->options = 0u;
     return MARV_OK;
@@ -359,7 +368,7 @@ int marv_slcan_device_init(marv_slcan_device *d, const marv_slcan_device_config 
     if ((cfg->options & MARV_SLCAN_DEV_START_OPEN) != 0u && cfg->bitrate_code < 0) {
         return MARV_SLCAN_E_BITRATE;
     }
-    memset(d, 0, sizeof *d);
+    (void)memset(d, 0, sizeof *d);
     d->cfg = *cfg;
     d->bitrate_code = cfg->bitrate_code;
     d->acceptance_mask = 0xFFFFFFFFu;
@@ -374,7 +383,7 @@ static void set_reply(marv_slcan_event *ev, const char *s)
     if (k >= MARV_SLCAN_REPLY_MAX) {
         k = MARV_SLCAN_REPLY_MAX - 1u; /* not reached: every answer here is shorter */
     }
-    memcpy(ev->reply, s, k);
+    (void)memcpy(ev->reply, s, k);
     ev->reply[k] = '\0';
     ev->reply_len = k;
 }
@@ -429,7 +438,7 @@ static void command(marv_slcan_device *d, const char *l, size_t n, marv_slcan_ev
     uint32_t v = 0u;
     switch (l[0]) {
     case 'S':
-        if (closed_cmd_arg(d, l, n, 1u, &v, ev)) {
+        if (closed_cmd_arg(d, l, n, 1u, &v, ev) != 0) {
             if (v > 8u) {
                 refuse(d, ev, MARV_SLCAN_E_COMMAND);
             } else {
@@ -439,7 +448,7 @@ static void command(marv_slcan_device *d, const char *l, size_t n, marv_slcan_ev
         }
         break;
     case 's':
-        if (closed_cmd_arg(d, l, n, 4u, &v, ev)) {
+        if (closed_cmd_arg(d, l, n, 4u, &v, ev) != 0) {
             d->btr0 = (uint8_t)(v >> 8);
             d->btr1 = (uint8_t)(v & 0xFFu);
             d->bitrate_code = MARV_SLCAN_BITRATE_BTR;
@@ -480,7 +489,7 @@ static void command(marv_slcan_device *d, const char *l, size_t n, marv_slcan_ev
         } else {
             ok(d, ev);
             ev->reply[0] = 'N';
-            memcpy(ev->reply + 1, d->cfg.serial, 4u);
+            (void)memcpy(ev->reply + 1, d->cfg.serial, 4u);
             ev->reply[5] = '\r';
             ev->reply[6] = '\0';
             ev->reply_len = 6u;
@@ -501,7 +510,7 @@ static void command(marv_slcan_device *d, const char *l, size_t n, marv_slcan_ev
         }
         break;
     case 'Z':
-        if (closed_cmd_arg(d, l, n, 1u, &v, ev)) {
+        if (closed_cmd_arg(d, l, n, 1u, &v, ev) != 0) {
             if (v > 1u) {
                 refuse(d, ev, MARV_SLCAN_E_COMMAND);
             } else {
@@ -511,7 +520,7 @@ static void command(marv_slcan_device *d, const char *l, size_t n, marv_slcan_ev
         }
         break;
     case 'X':
-        if (closed_cmd_arg(d, l, n, 1u, &v, ev)) {
+        if (closed_cmd_arg(d, l, n, 1u, &v, ev) != 0) {
             if (v == 1u) {
                 ok(d, ev);
             } else if (v == 0u) {
@@ -522,19 +531,19 @@ static void command(marv_slcan_device *d, const char *l, size_t n, marv_slcan_ev
         }
         break;
     case 'W':
-        if (closed_cmd_arg(d, l, n, 1u, &v, ev)) {
+        if (closed_cmd_arg(d, l, n, 1u, &v, ev) != 0) {
             d->filter_mode = (uint8_t)v;
             ok(d, ev);
         }
         break;
     case 'M':
-        if (closed_cmd_arg(d, l, n, 8u, &v, ev)) {
+        if (closed_cmd_arg(d, l, n, 8u, &v, ev) != 0) {
             d->acceptance_code = v;
             ok(d, ev);
         }
         break;
     case 'm':
-        if (closed_cmd_arg(d, l, n, 8u, &v, ev)) {
+        if (closed_cmd_arg(d, l, n, 8u, &v, ev) != 0) {
             d->acceptance_mask = v;
             ok(d, ev);
         }
@@ -561,7 +570,7 @@ int marv_slcan_device_handle(marv_slcan_device *d, const char *line, size_t len,
     if (d == NULL || ev == NULL || (line == NULL && len > 0u)) {
         return MARV_E_NULL;
     }
-    memset(ev, 0, sizeof *ev);
+    (void)memset(ev, 0, sizeof *ev);
     if (len == 0u) {
         ev->kind = MARV_SLCAN_EV_NONE;
         return MARV_OK;
@@ -585,7 +594,7 @@ int marv_slcan_device_handle(marv_slcan_device *d, const char *line, size_t len,
         }
         return MARV_OK;
     }
-    if (is_frame_start(line[0])) {
+    if (is_frame_start(line[0]) != 0) {
         refuse(d, ev, rc); /* a broken frame line: why it is broken */
         return MARV_OK;
     }

@@ -89,6 +89,8 @@ void marv_supervisor_request_stop(marv_supervisor *s)
         s->mode = MARV_MODE_STOPPING;
     } else if (s->mode == MARV_MODE_IDLE) {
         s->mode = MARV_MODE_DONE; /* never started: nothing to bring to rest */
+    } else {
+        /* STOPPING, DONE or FAULT already: the mode stays */
     }
 }
 
@@ -127,6 +129,8 @@ static uint32_t check_inputs(const marv_supervisor *s, uint32_t now_ms, const ma
         f |= MARV_FAULT_NONFINITE;
     } else if (marv_fabs(in->u0) > s->p.u_plausible_mps || marv_fabs(in->w0) > s->p.w_plausible_rps) {
         f |= MARV_FAULT_RANGE;
+    } else {
+        /* finite and plausible velocities: no fault */
     }
     for (i = 1; i <= in->n_trailers; ++i) {
         const marv_real g = in->gamma[i];
@@ -143,6 +147,8 @@ static uint32_t check_inputs(const marv_supervisor *s, uint32_t now_ms, const ma
             f |= MARV_FAULT_JACKKNIFE;
         } else if (marv_fabs(g + gd * s->p.predict_horizon_s) >= s->p.jackknife_limit_rad) {
             f |= MARV_FAULT_JACKKNIFE_PREDICTED;
+        } else {
+            /* neither jackknifed nor predicted to: no fault */
         }
         if (s->p.hitch_residual_rad > MARV_R(0.0)) {
             const marv_real r = in->hitch_residual[i];
@@ -150,6 +156,8 @@ static uint32_t check_inputs(const marv_supervisor *s, uint32_t now_ms, const ma
                 f |= MARV_FAULT_NONFINITE;
             } else if (marv_fabs(r) >= s->p.hitch_residual_rad) {
                 f |= MARV_FAULT_HITCH_IMPLAUSIBLE;
+            } else {
+                /* a plausible hitch residual: no fault */
             }
         }
     }
@@ -180,7 +188,9 @@ uint32_t marv_supervisor_check(marv_supervisor *s, uint32_t now_ms, const marv_s
 
 int marv_supervisor_saturate(const marv_supervisor *s, marv_real *u0, marv_real *w0)
 {
-    marv_real su, sw, scale;
+    marv_real su;
+    marv_real sw;
+    marv_real scale;
     if (s == NULL || u0 == NULL || w0 == NULL) {
         return 0;
     }

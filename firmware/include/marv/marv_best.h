@@ -115,11 +115,13 @@ typedef struct {
                                     the largest hitch this far from the limit (30 deg: about
                                     1.7 1/m for the paper's chain) */
     marv_real kappa_rate;      /**< the curvature changes at most this per metre, 1/m^2 (4) */
-    marv_real blend_e_near, blend_e_far; /**< the point law's share: whole within blend_e_near
+    marv_real blend_e_near;              /**< the point law's share: whole within blend_e_near
                                               of the path (0.05 m), none beyond blend_e_far
                                               (0.20 m) */
-    marv_real blend_h_near, blend_h_far; /**< ... and within blend_h_near (10 deg) of the
+    marv_real blend_e_far;               /**< see blend_e_near */
+    marv_real blend_h_near;              /**< ... and within blend_h_near (10 deg) of the
                                               heading, none beyond blend_h_far (30 deg) */
+    marv_real blend_h_far;               /**< see blend_h_near */
     uint32_t disabled;         /**< MARV_BEST_OFF_* parts switched off (the ablation; 0) */
 } marv_best_params;
 
@@ -141,22 +143,28 @@ typedef struct {
 typedef struct {
     const marv_chain_params *chain;
     const marv_real *gamma;  /**< [1..N] */
-    marv_real psi0, psiN;    /**< tractor and last-trailer headings, rad */
-    marv_real tx, ty;        /**< unit tangent of the closest path point (increasing t) */
+    marv_real psi0;          /**< tractor and last-trailer headings, rad */
+    marv_real psiN;          /**< tractor and last-trailer headings, rad */
+    marv_real tx;            /**< unit tangent of the closest path point (increasing t) */
+    marv_real ty;            /**< unit tangent of the closest path point (increasing t) */
     marv_real kappa;         /**< its curvature (+ = left as t increases), 1/m */
     marv_real cross_track;   /**< control point left of the tangent (+), m */
     marv_real speed;         /**< requested, signed: the direction along the path */
-    marv_real u_max, w_max;  /**< the drive's limits (> 0) */
+    marv_real u_max;         /**< the drive's limits (> 0) */
+    marv_real w_max;         /**< the drive's limits (> 0) */
     marv_real jackknife_limit; /**< the supervisor's |gamma| limit, rad */
     marv_real dt;            /**< control period, s */
     int hold;                /**< 1: hold the end point of the path (no feed-forward speed) */
     int point_valid;         /**< 1: point_uN/wN hold the paper's point law for this step */
-    marv_real point_uN, point_wN; /**< its references for the last trailer (eqs. 19-20) */
+    marv_real point_uN;           /**< its references for the last trailer (eqs. 19-20) */
+    marv_real point_wN;           /**< its references for the last trailer (eqs. 19-20) */
 } marv_best_input;
 
 typedef struct {
-    marv_real u0, w0;        /**< tractor kinematic references */
-    marv_real uN, wN;        /**< the last trailer's (REVERSE), 0 FORWARD */
+    marv_real u0;            /**< tractor kinematic references */
+    marv_real w0;            /**< tractor kinematic references */
+    marv_real uN;            /**< the last trailer's (REVERSE), 0 FORWARD */
+    marv_real wN;            /**< the last trailer's (REVERSE), 0 FORWARD */
     marv_real margin;        /**< rad */
     marv_real speed_scale;   /**< v / |speed| */
     marv_real kappa;         /**< commanded curvature of the last trailer (REVERSE) */

@@ -122,13 +122,17 @@ typedef struct {
 typedef struct {
     int have_wheel;                   /**< new wheel odometry in this step */
     uint32_t wheel_time_ms;           /**< its time stamp */
-    uint32_t left_ticks, right_ticks; /**< cumulative encoder counters (wrap-around allowed) */
+    uint32_t left_ticks;              /**< cumulative encoder counters (wrap-around allowed) */
+    uint32_t right_ticks;             /**< cumulative encoder counters (wrap-around allowed) */
     int have_hitch;                   /**< new hitch angles in this step */
     uint32_t hitch_time_ms;
     uint32_t hitch_counts[MARV_MAX_TRAILERS + 1]; /**< absolute counts, [1..N]; [0] ignored */
     int ideal;                        /**< 1: use the exact state below, encoders ignored */
-    marv_real x0, y0, psi0;           /**< ideal: tractor pose */
-    marv_real u0, w0;                 /**< ideal: tractor velocities */
+    marv_real x0;                     /**< ideal: tractor pose */
+    marv_real y0;                     /**< ideal: tractor pose */
+    marv_real psi0;                   /**< ideal: tractor pose */
+    marv_real u0;                     /**< ideal: tractor velocities */
+    marv_real w0;                     /**< ideal: tractor velocities */
     marv_real gamma[MARV_MAX_TRAILERS + 1]; /**< ideal: hitch angles [1..N] */
 } marv_controller_inputs;
 
@@ -136,19 +140,25 @@ typedef struct {
     marv_mode mode;
     uint32_t faults;                  /**< latched fault bits (MARV_FAULT_*) */
     int enable;                       /**< drive enabled */
-    marv_real v_left_mps, v_right_mps;/**< wheel speed set-points */
-    marv_real u0_cmd, w0_cmd;         /**< command after the dynamic compensator and saturation */
+    marv_real v_left_mps;             /**< wheel speed set-points */
+    marv_real v_right_mps;            /**< wheel speed set-points */
+    marv_real u0_cmd;                 /**< command after the dynamic compensator and saturation */
+    marv_real w0_cmd;                 /**< command after the dynamic compensator and saturation */
     int saturated;                    /**< 1 when the saturation limited the command */
-    marv_real u0_ref_k, w0_ref_k;     /**< kinematic reference handed to the tractor, eqs 8-11 */
-    marv_real uN_ref, wN_ref;         /**< kinematic law at the last trailer, eqs 19-20 */
+    marv_real u0_ref_k;               /**< kinematic reference handed to the tractor, eqs 8-11 */
+    marv_real w0_ref_k;               /**< kinematic reference handed to the tractor, eqs 8-11 */
+    marv_real uN_ref;                 /**< kinematic law at the last trailer, eqs 19-20 */
+    marv_real wN_ref;                 /**< kinematic law at the last trailer, eqs 19-20 */
     marv_gain_set gains;              /**< gains used in this step */
     int gains_active;                 /**< 1 when the adjustment condition held */
     int best_mode;                    /**< law BEST: marv_best_mode (0 reverse, 1 forward) */
     marv_real best_margin;            /**< law BEST: margin to jackknife, rad */
     marv_real best_speed_scale;       /**< law BEST: v / |speed| */
     marv_real best_heading_error;     /**< law BEST: the path-following heading error, rad */
-    marv_real xc, yc;                 /**< control point */
-    marv_real xd, yd;                 /**< closest path point (desired point) */
+    marv_real xc;                     /**< control point */
+    marv_real yc;                     /**< control point */
+    marv_real xd;                     /**< closest path point (desired point) */
+    marv_real yd;                     /**< closest path point (desired point) */
     marv_real path_t;                 /**< its path parameter */
     marv_real cross_track_m;          /**< signed cross-track error (left of the tangent +) */
     marv_real progress_m;             /**< arc length travelled by the closest point */
@@ -165,8 +175,10 @@ typedef struct {
     marv_kin_params kin;
     marv_real last_w0_cmd;            /**< the previous step's omega0ref for eqs (26)-(28) */
     marv_best best;                   /**< law BEST's state */
-    int have_wheel, have_hitch;
-    uint32_t wheel_time_ms, hitch_time_ms;
+    int have_wheel;
+    int have_hitch;
+    uint32_t wheel_time_ms;
+    uint32_t hitch_time_ms;
     uint32_t last_ticks[2];           /**< newest wheel counters (left, right) */
     uint32_t last_hitch[MARV_MAX_TRAILERS + 1]; /**< newest hitch counts [1..N] */
     int tracking;                     /**< 1 once the tracker was initialised */

@@ -91,7 +91,8 @@ typedef struct {
 
 /** The estimate (read it through marv_estimator_state()). */
 typedef struct {
-    marv_real x, y;                              /**< tractor axle midpoint [m] */
+    marv_real x;                                 /**< tractor axle midpoint [m] */
+    marv_real y;                                 /**< tractor axle midpoint [m] */
     marv_real psi[MARV_MAX_TRAILERS + 1];        /**< headings of elements 0..N [rad] */
     marv_real gamma[MARV_MAX_TRAILERS + 1];      /**< gamma[i] = psi[i-1] - psi[i] [rad] */
     marv_real psi_dot[MARV_MAX_TRAILERS + 1];    /**< heading rates; psi_dot[0] = omega0 */
@@ -109,7 +110,8 @@ typedef struct {
     int initialised;
     uint32_t mask;         /* counter mask, 2^counter_bits - 1 */
     marv_real m_per_tick;  /* wheel travel per tick [m] */
-    uint32_t left, right;  /* masked tick counters of the last accepted update */
+    uint32_t left;         /* masked tick counters of the last accepted update */
+    uint32_t right;        /* masked tick counters of the last accepted update */
     uint32_t rate_ms;      /* time of the last rate computation */
     marv_real pend_ds;     /* travel since rate_ms [m] */
     marv_real pend_dpsi;   /* tractor rotation since rate_ms [rad] */

@@ -84,7 +84,9 @@ typedef struct marv_mission_path {
     marv_path_type type;                    /**< LEMNISCATE, CIRCLE, LINE or POLYLINE */
     marv_real a_m;                          /**< lemniscate half-width */
     marv_real r_m;                          /**< circle radius (centred at the origin, CCW) */
-    marv_real x0_m, y0_m, heading_rad;      /**< line: a point and the direction */
+    marv_real x0_m;                         /**< line: a point and the direction */
+    marv_real y0_m;                         /**< line: a point and the direction */
+    marv_real heading_rad;                  /**< line: a point and the direction */
     uint32_t n_points;                      /**< polyline: 2..MARV_MISSION_MAX_POINTS */
     marv_real x_m[MARV_MISSION_MAX_POINTS]; /**< polyline waypoints (unused entries 0) */
     marv_real y_m[MARV_MISSION_MAX_POINTS];
@@ -100,8 +102,13 @@ typedef struct marv_mission_calib {
 
 /** Nominal gains and the adjustment method (eqs. 26-28, marv_gains.h). */
 typedef struct marv_mission_gains {
-    marv_real K1, K2, ku, kw;
-    marv_real lambda_K1, lambda_ku, lambda_kw;
+    marv_real K1;
+    marv_real K2;
+    marv_real ku;
+    marv_real kw;
+    marv_real lambda_K1;
+    marv_real lambda_ku;
+    marv_real lambda_kw;
     marv_gains_method method;               /**< FIXED or PAPER */
     marv_gains_unit_mode unit;
     marv_gains_sign_mode sign;
@@ -124,7 +131,8 @@ typedef struct marv_mission_limits {
 
 /** The start pose (see the file comment: the point b behind the last axle). */
 typedef struct marv_mission_start {
-    marv_real x_m, y_m;                     /**< control point */
+    marv_real x_m;                          /**< control point */
+    marv_real y_m;                          /**< control point */
     marv_real psi_N_rad;                    /**< heading of the last trailer */
     marv_real gamma_rad[MARV_MAX_TRAILERS + 1]; /**< [1..N] */
 } marv_mission_start;

@@ -171,29 +171,47 @@ typedef struct {
     marv_node_config cfg;
     marv_controller ctrl;
     marv_controller_outputs out;
-    marv_proto_checker chk_odom, chk_hitch;
-    marv_proto_stamper st_odom, st_hitch;
+    marv_proto_checker chk_odom;
+    marv_proto_checker chk_hitch;
+    marv_proto_stamper st_odom;
+    marv_proto_stamper st_hitch;
     marv_node_status st;
-    uint64_t boot_us, next_hb_us, lock_until_us;
+    uint64_t boot_us;
+    uint64_t next_hb_us;
+    uint64_t lock_until_us;
     uint64_t sched_us;                 /**< the schedule's origin: epoch + the phase moves */
     uint8_t just_skipped;              /**< the next step follows an overrun */
-    uint64_t odom_rx_us, hitch_rx_us;  /**< receive time of the newest accepted frames */
+    uint64_t odom_rx_us;               /**< receive time of the newest accepted frames */
+    uint64_t hitch_rx_us;              /**< receive time of the newest accepted frames */
     uint32_t period_us;
     uint32_t k;                        /**< index of the next step */
-    uint32_t n_odom, n_hitch;          /**< accepted frames */
-    uint32_t lock_n_odom, lock_n_hitch;
+    uint32_t n_odom;                   /**< accepted frames */
+    uint32_t n_hitch;                  /**< accepted frames */
+    uint32_t lock_n_odom;
+    uint32_t lock_n_hitch;
     uint64_t last_rx_us;               /**< the receive clock never goes backwards */
-    marv_node_ms_clock clk_boot, clk_epoch; /**< checkers' ms (from init), controller's ms */
-    uint32_t ticks[2], hitch[MARV_MAX_TRAILERS + 1];
-    uint32_t odom_ms, hitch_ms;        /**< sample times (controller clock) */
-    uint8_t have_odom, have_hitch, new_odom, new_hitch;
-    uint8_t shutdown, ending_sent;
+    marv_node_ms_clock clk_boot;            /**< checkers' ms (from init), controller's ms */
+    marv_node_ms_clock clk_epoch;           /**< checkers' ms (from init), controller's ms */
+    uint32_t ticks[2];
+    uint32_t hitch[MARV_MAX_TRAILERS + 1];
+    uint32_t odom_ms;                  /**< sample times (controller clock) */
+    uint32_t hitch_ms;                 /**< sample times (controller clock) */
+    uint8_t have_odom;
+    uint8_t have_hitch;
+    uint8_t new_odom;
+    uint8_t new_hitch;
+    uint8_t shutdown;
+    uint8_t ending_sent;
     uint8_t dt_active;                 /**< the drive reports its command timeout ... */
     uint64_t dt_since_us;              /**< ... since this receive time */
     uint32_t trip;                     /**< fault bits to latch at the next step */
-    uint8_t c_cmd, c_st1, c_st2, c_hb;
+    uint8_t c_cmd;
+    uint8_t c_st1;
+    uint8_t c_st2;
+    uint8_t c_hb;
     marv_can_frame outbox[MARV_NODE_OUTBOX];
-    uint32_t out_head, out_n;
+    uint32_t out_head;
+    uint32_t out_n;
     int ready;
 } marv_node;
 

@@ -131,8 +131,10 @@ typedef struct {
     marv_path_type type;
     marv_real a;      /**< LEMNISCATE half-width [m] */
     marv_real r;      /**< CIRCLE radius [m] */
-    marv_real x0, y0; /**< LINE point p0 [m] */
-    marv_real dx, dy; /**< LINE unit direction */
+    marv_real x0;     /**< LINE point p0 [m] */
+    marv_real y0;     /**< LINE point p0 [m] */
+    marv_real dx;     /**< LINE unit direction */
+    marv_real dy;     /**< LINE unit direction */
     uint32_t n;       /**< POLYLINE number of waypoints */
     marv_real px[MARV_PATH_MAX_POINTS]; /**< POLYLINE waypoints [m] */
     marv_real py[MARV_PATH_MAX_POINTS];
@@ -142,8 +144,10 @@ typedef struct {
 
 /** One evaluated point of a path. */
 typedef struct {
-    marv_real x, y;    /**< position [m] */
-    marv_real tx, ty;  /**< unit tangent, towards increasing t */
+    marv_real x;       /**< position [m] */
+    marv_real y;       /**< position [m] */
+    marv_real tx;      /**< unit tangent, towards increasing t */
+    marv_real ty;      /**< unit tangent, towards increasing t */
     marv_real heading; /**< atan2(ty, tx) in (-pi, pi] [rad] */
     marv_real kappa;   /**< signed curvature [1/m], + = turning left as t increases */
     marv_real ds_dt;   /**< speed of the parameterisation, > 0 [m per unit of t] */

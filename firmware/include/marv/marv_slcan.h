@@ -218,7 +218,8 @@ typedef struct {
     marv_slcan_device_config cfg;
     int state;                /**< MARV_SLCAN_CLOSED, _OPEN, _LISTEN */
     int bitrate_code;         /**< -1, 0..8, or MARV_SLCAN_BITRATE_BTR */
-    uint8_t btr0, btr1;       /**< after "sXXYY" */
+    uint8_t btr0;             /**< after "sXXYY" */
+    uint8_t btr1;             /**< after "sXXYY" */
     int timestamps;           /**< Z1: frames towards the host carry a time stamp */
     uint8_t filter_mode;      /**< W, stored only */
     uint32_t acceptance_code; /**< M, stored only (default 0) */

@@ -104,10 +104,12 @@ typedef struct {
     int n_trailers;
     marv_real gamma[MARV_MAX_TRAILERS + 1];     /**< hitch angles gamma[1..N]; [0] ignored */
     marv_real gamma_dot[MARV_MAX_TRAILERS + 1]; /**< their rates gamma_dot[1..N], rad/s */
-    marv_real u0, w0;                       /**< measured tractor velocities */
+    marv_real u0;                           /**< measured tractor velocities */
+    marv_real w0;                           /**< measured tractor velocities */
     uint32_t wheel_time_ms;                 /**< time of the newest wheel odometry sample */
     uint32_t hitch_time_ms;                 /**< time of the newest hitch sample */
-    int have_wheel, have_hitch;             /**< 0 until a first sample arrived */
+    int have_wheel;                         /**< 0 until a first sample arrived */
+    int have_hitch;                         /**< 0 until a first sample arrived */
     /** hitch residuals [1..N], rad: how far each measured hitch angle moved from what the
      *  chain's kinematics and the wheel odometry say it must have, forgotten with a time
      *  constant of about 1 s (marv_controller.h) */

@@ -47,8 +47,11 @@ enum {
 /** The controller's inputs of one step (ideal sensor: the exact plant state, rounded to float). */
 typedef struct {
     uint32_t now_ms;
-    float x0, y0, psi0;                 /**< tractor pose */
-    float u0, w0;                       /**< tractor velocities */
+    float x0;                           /**< tractor pose */
+    float y0;                           /**< tractor pose */
+    float psi0;                         /**< tractor pose */
+    float u0;                           /**< tractor velocities */
+    float w0;                           /**< tractor velocities */
     float gamma[MARV_MAX_TRAILERS + 1]; /**< hitch angles [1..N] */
 } marv_replay_input;
 
@@ -66,7 +69,9 @@ typedef struct {
     uint32_t n_steps;
     uint32_t max_trailers;              /**< MARV_MAX_TRAILERS of the recording build */
     uint32_t init_ms;                   /**< time of marv_controller_init() */
-    float tractor_x, tractor_y, tractor_psi; /**< start pose given to marv_controller_init() */
+    float tractor_x;                         /**< start pose given to marv_controller_init() */
+    float tractor_y;                         /**< start pose given to marv_controller_init() */
+    float tractor_psi;                       /**< start pose given to marv_controller_init() */
     float gamma[MARV_MAX_TRAILERS + 1]; /**< start hitch angles */
     uint32_t host_sizeof_controller;    /**< sizeof(marv_controller) on the recording host */
 } marv_replay_header;

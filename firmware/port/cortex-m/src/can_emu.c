@@ -38,7 +38,7 @@ int marv_can_init(const marv_can_config *cfg)
         cfg->bitrate != 1000000u) {
         return MARV_CAN_E_PARAM;
     }
-    memset(&g_can, 0, sizeof(g_can));
+    (void)memset(&g_can, 0, sizeof(g_can));
     g_can.cfg = *cfg;
     g_can.ready = 1;
     return MARV_CAN_OK;

@@ -34,7 +34,8 @@ typedef struct {
     marv_slcan_device dev;
     marv_can_stats stats;
     uint8_t pending[64]; /* bytes read from the UART, not fed yet */
-    size_t pending_n, pending_off;
+    size_t pending_n;
+    size_t pending_off;
 } slcan_hal;
 
 static slcan_hal g_hal;
@@ -50,7 +51,7 @@ int marv_can_init(const marv_can_config *cfg)
     if (code < 0) {
         return MARV_CAN_E_PARAM;
     }
-    memset(&g_hal, 0, sizeof(g_hal));
+    (void)memset(&g_hal, 0, sizeof(g_hal));
     g_hal.cfg = *cfg;
     if (marv_slcan_rx_init(&g_hal.rx) != MARV_OK ||
         marv_slcan_device_default_config(&dc) != MARV_OK) {
@@ -92,10 +93,10 @@ int marv_can_send(const marv_can_hal_frame *frame)
     if (frame->dlc > 8u || !id_ok(frame)) {
         return MARV_CAN_E_PARAM;
     }
-    memset(&f, 0, sizeof(f));
+    (void)memset(&f, 0, sizeof(f));
     f.id = frame->id;
     f.len = frame->dlc;
-    memcpy(f.data, frame->data, frame->dlc);
+    (void)memcpy(f.data, frame->data, frame->dlc);
     flags = (frame->extended ? MARV_SLCAN_F_EXT : 0u) | (frame->rtr ? MARV_SLCAN_F_RTR : 0u);
     rc = marv_slcan_device_format(&g_hal.dev, &f, flags, marv_port_millis(), line, sizeof(line),
                                   &len);
@@ -150,12 +151,12 @@ static int pump(marv_can_hal_frame *out)
             reply(&e);
             if (e.kind == MARV_SLCAN_EV_FRAME) {
                 marv_can_hal_frame f;
-                memset(&f, 0, sizeof(f));
+                (void)memset(&f, 0, sizeof(f));
                 f.id = e.frame.id;
                 f.dlc = e.frame.len;
                 f.extended = (uint8_t)((e.flags & MARV_SLCAN_F_EXT) ? 1u : 0u);
                 f.rtr = (uint8_t)((e.flags & MARV_SLCAN_F_RTR) ? 1u : 0u);
-                memcpy(f.data, e.frame.data, sizeof(f.data));
+                (void)memcpy(f.data, e.frame.data, sizeof(f.data));
                 if (!passes(&f)) {
                     g_hal.stats.rx_filtered++;
                     continue;
@@ -179,7 +180,7 @@ int marv_can_receive(marv_can_hal_frame *frame, uint32_t timeout_ms)
     }
     for (;;) {
         marv_uart_service();
-        if (pump(frame)) {
+        if (pump(frame) != 0) {
             return MARV_CAN_OK;
         }
         if (marv_port_millis() - t0 >= timeout_ms) {

@@ -20,20 +20,31 @@
 typedef struct {
     uint64_t next_us;
     marv_real ticks_per_m;
-    marv_real v_left, v_right; /* m/s commanded (0 when disabled) */
-    marv_real rem_left, rem_right;
-    uint32_t ticks_left, ticks_right;
+    marv_real v_left;          /* m/s commanded (0 when disabled) */
+    marv_real v_right;         /* m/s commanded (0 when disabled) */
+    marv_real rem_left;
+    marv_real rem_right;
+    uint32_t ticks_left;
+    uint32_t ticks_right;
     uint8_t valid;
-    uint8_t c_odom, c_hitch;
-    uint32_t injected, refused;
-    marv_real track, u_max, w_max; /* the drive clamps u and w to its limits (0: none) */
-    marv_real u_ref, w_ref;        /* the drive's set-points (clamped) */
-    marv_real u, w;                /* tractor velocities */
+    uint8_t c_odom;
+    uint8_t c_hitch;
+    uint32_t injected;
+    uint32_t refused;
+    marv_real track;               /* the drive clamps u and w to its limits (0: none) */
+    marv_real u_max;               /* the drive clamps u and w to its limits (0: none) */
+    marv_real w_max;               /* the drive clamps u and w to its limits (0: none) */
+    marv_real u_ref;               /* the drive's set-points (clamped) */
+    marv_real w_ref;               /* the drive's set-points (clamped) */
+    marv_real u;                   /* tractor velocities */
+    marv_real w;                   /* tractor velocities */
     marv_real th[6];               /* eq. (12) model, theta1..6 */
     int n;
-    marv_real L[MARV_MAX_TRAILERS + 1], Lh[MARV_MAX_TRAILERS + 1];
+    marv_real L[MARV_MAX_TRAILERS + 1];
+    marv_real Lh[MARV_MAX_TRAILERS + 1];
     marv_real gamma[MARV_MAX_TRAILERS + 1];
-    int32_t zero[MARV_MAX_TRAILERS + 1], sign[MARV_MAX_TRAILERS + 1];
+    int32_t zero[MARV_MAX_TRAILERS + 1];
+    int32_t sign[MARV_MAX_TRAILERS + 1];
     int32_t res;
 } partner;
 
@@ -44,7 +55,7 @@ void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
     int i;
     const int n = m->chain.n_trailers;
     const marv_real res = (marv_real)m->calib.hitch_counts_per_rev;
-    memset(&g_p, 0, sizeof(g_p));
+    (void)memset(&g_p, 0, sizeof(g_p));
     g_p.next_us = now_us + SENSOR_PERIOD_US;
     g_p.ticks_per_m = marv_div((marv_real)m->calib.wheel_ticks_per_rev,
                                MARV_TWO_PI * m->chain.wheel_radius_m, MARV_R(0.0));
@@ -80,7 +91,8 @@ void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
  * w_{i-1} Lh_{i-1} cos g_i) / L_i, g_i' = w_{i-1} - w_i. */
 static void chain_step(marv_real dt)
 {
-    marv_real u, w;
+    marv_real u;
+    marv_real w;
     int i;
     /* the robot, eq. (12): u' = (t3 w^2 - t4 u + u_ref) / t1, w' = (-t5 u w - t6 w + w_ref) / t2 */
     const marv_real du = marv_div(g_p.th[2] * g_p.w * g_p.w - g_p.th[3] * g_p.u + g_p.u_ref,
@@ -94,7 +106,10 @@ static void chain_step(marv_real dt)
     u = g_p.u;
     w = g_p.w;
     for (i = 1; i <= g_p.n; ++i) {
-        marv_real s, c, ui, wi;
+        marv_real s;
+        marv_real c;
+        marv_real ui;
+        marv_real wi;
         marv_sincos(g_p.gamma[i], &s, &c);
         ui = u * c + w * g_p.Lh[i - 1] * s;
         wi = marv_div(u * s - w * g_p.Lh[i - 1] * c, g_p.L[i], MARV_R(0.0));
@@ -128,10 +143,10 @@ static uint32_t advance(uint32_t ticks, marv_real v, marv_real *rem)
 static void inject(const marv_can_frame *f)
 {
     marv_can_hal_frame hf;
-    memset(&hf, 0, sizeof(hf));
+    (void)memset(&hf, 0, sizeof(hf));
     hf.id = f->id;
     hf.dlc = f->len;
-    memcpy(hf.data, f->data, sizeof(hf.data));
+    (void)memcpy(hf.data, f->data, sizeof(hf.data));
     if (marv_can_emu_inject(&hf) == MARV_CAN_OK) {
         g_p.injected++;
     } else {
@@ -145,13 +160,14 @@ void marv_fw_partner_poll(uint64_t now_us)
         marv_msg_wheel_odom od;
         marv_msg_hitch h;
         marv_can_frame f;
-        int i, sub;
+        int i;
+        int sub;
         for (sub = 0; sub < 5; ++sub) {
             chain_step(MARV_R(0.004));
             g_p.ticks_left = advance(g_p.ticks_left, g_p.v_left, &g_p.rem_left);
             g_p.ticks_right = advance(g_p.ticks_right, g_p.v_right, &g_p.rem_right);
         }
-        memset(&od, 0, sizeof(od));
+        (void)memset(&od, 0, sizeof(od));
         od.left_ticks = g_p.ticks_left;
         od.right_ticks = g_p.ticks_right;
         od.drive_enabled = 1u;
@@ -160,7 +176,7 @@ void marv_fw_partner_poll(uint64_t now_us)
         if (marv_proto_pack_wheel_odom(&od, &f) == MARV_OK) {
             inject(&f);
         }
-        memset(&h, 0, sizeof(h));
+        (void)memset(&h, 0, sizeof(h));
         for (i = 1; i <= g_p.n && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
             h.count[i - 1] = hitch_count(i);
         }

@@ -34,7 +34,7 @@ static int sh_call(int op, const void *arg)
 
 void marv_sh_write(const char *s)
 {
-    sh_call(SYS_WRITE0, s);
+    (void)sh_call(SYS_WRITE0, s);
 }
 
 void marv_sh_exit(int code)
@@ -44,9 +44,9 @@ void marv_sh_exit(int code)
     uint32_t block[2];
     block[0] = ADP_STOPPED_APPLICATION_EXIT;
     block[1] = (uint32_t)code;
-    sh_call(SYS_EXIT_EXTENDED, block);
+    (void)sh_call(SYS_EXIT_EXTENDED, block);
     block[0] = code == 0 ? ADP_STOPPED_APPLICATION_EXIT : 0x20023u; /* RunTimeErrorUnknown */
-    sh_call(SYS_EXIT, (const void *)(uintptr_t)block[0]);
+    (void)sh_call(SYS_EXIT, (const void *)(uintptr_t)block[0]);
 #if defined(MARV_NO_SEMIHOSTING)
     __asm__ volatile("cpsid i" ::: "memory");
     for (;;) {
@@ -133,7 +133,7 @@ void marv_line_e(marv_line *l, float v)
 {
     int32_t e = 0;
     uint32_t m;
-    if (special(l, v)) {
+    if (special(l, v) != 0) {
         return;
     }
     if (v < 0.0f) {
@@ -182,9 +182,12 @@ void marv_line_e(marv_line *l, float v)
 
 void marv_line_f(marv_line *l, float v, uint32_t decimals)
 {
-    uint32_t scale = 1u, i, ip, fp;
+    uint32_t scale = 1u;
+    uint32_t i;
+    uint32_t ip;
+    uint32_t fp;
     float r;
-    if (special(l, v)) {
+    if (special(l, v) != 0) {
         return;
     }
     if (decimals > 6u) {

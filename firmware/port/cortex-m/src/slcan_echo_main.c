@@ -57,9 +57,10 @@ static void bus_answer(const marv_slcan_device *dev, const marv_can_frame *in, u
 {
     marv_can_frame out;
     char line[MARV_SLCAN_OUT_MAX];
-    size_t n = 0u, i;
+    size_t n = 0u;
+    size_t i;
     const uint32_t mask = (flags & MARV_SLCAN_F_EXT) != 0u ? 0x1FFFFFFFu : 0x7FFu;
-    memset(&out, 0, sizeof out);
+    (void)memset(&out, 0, sizeof out);
     out.id = (in->id + 1u) & mask;
     out.len = in->len;
     if ((flags & MARV_SLCAN_F_RTR) == 0u) {
@@ -116,7 +117,8 @@ int main(void)
     marv_slcan_device_config cfg;
     marv_line out;
     uint8_t chunk[32];
-    size_t clen = 0u, cpos = 0u;
+    size_t clen = 0u;
+    size_t cpos = 0u;
     uint32_t lost_seen = 0u;
     int rc;
 
@@ -132,7 +134,7 @@ int main(void)
     (void)marv_slcan_rx_init(&rx);
     (void)marv_slcan_device_default_config(&cfg);
     cfg.options = MARV_SLCAN_DEV_ACK_FRAMES;
-    memcpy(cfg.serial, "ECHO", 5u);
+    (void)memcpy(cfg.serial, "ECHO", 5u);
     (void)marv_slcan_device_init(&dev, &cfg);
 
     marv_line_str(&out, "marv_slcan_echo: " MARV_BOARD_NAME " (" MARV_CPU_NAME "), UART ");
@@ -161,6 +163,8 @@ int main(void)
             } else if (e == MARV_SLCAN_RX_OVERLONG) {
                 dev.errors++;
                 send_text("\a", 1u);
+            } else {
+                /* MARV_SLCAN_RX_NONE or _BEL: no complete line, nothing to answer */
             }
             continue; /* a BEL from the host: nothing to answer */
         }

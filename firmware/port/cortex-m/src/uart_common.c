@@ -75,7 +75,8 @@ size_t marv_uart_write(const uint8_t *data, size_t n)
 {
     uint32_t head = marv_uart_g.tx_head;
     const uint32_t room = MARV_UART_TX_RING - (head - marv_uart_g.tx_tail);
-    size_t i, k = n;
+    size_t i;
+    size_t k = n;
     uint32_t primask;
     if (data == NULL || n == 0u) {
         return 0u;

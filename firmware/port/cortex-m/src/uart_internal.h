@@ -20,8 +20,10 @@
  * RX: the interrupt advances head, the main loop tail. TX: the main loop advances head, the
  * interrupt (or the kick-off with interrupts masked) tail. */
 typedef struct {
-    volatile uint32_t rx_head, rx_tail;
-    volatile uint32_t tx_head, tx_tail;
+    volatile uint32_t rx_head;
+    volatile uint32_t rx_tail;
+    volatile uint32_t tx_head;
+    volatile uint32_t tx_tail;
     volatile uint32_t rx_held; /* 1: the driver masked its receive interrupt, ring full */
     uint8_t rx[MARV_UART_RX_RING];
     uint8_t tx[MARV_UART_TX_RING];

@@ -91,7 +91,7 @@ static volatile int g_tx_busy; /* a byte is in TXD, TXDRDY will follow */
 static void tx_next(void)
 {
     uint8_t b;
-    if (marv_uart_tx_get(&b)) {
+    if (marv_uart_tx_get(&b) != 0) {
         g_tx_busy = 1;
         TXD = b;
         marv_uart_g.stats.tx_bytes++;
@@ -167,7 +167,7 @@ void marv_uart_nrf51_irq(void)
 {
     marv_uart_g.stats.irqs++;
     while (EVENTS_RXDRDY != 0u) {
-        if (marv_uart_rx_full()) { /* leave it in RXD (RXDRDY stays set) until there is room */
+        if (marv_uart_rx_full() != 0) { /* leave it in RXD (RXDRDY stays set) until there is room */
             INTENCLR = INT_RXDRDY;
             marv_uart_rx_hold();
             break;
