@@ -237,8 +237,10 @@ static int update_estimate(marv_controller *c, uint32_t now_ms, const marv_contr
             c->est.st.u0 = in->u0;
             c->est.st.omega0 = in->w0;
             c->est.st.psi_dot[0] = in->w0;
-            c->have_wheel = c->have_hitch = 1;
-            c->wheel_time_ms = c->hitch_time_ms = now_ms;
+            c->have_wheel = 1;
+            c->have_hitch = 1;
+            c->wheel_time_ms = now_ms;
+            c->hitch_time_ms = now_ms;
         }
         return rc;
     }
@@ -304,7 +306,8 @@ static void update_residuals(marv_controller *c, const marv_est_state *st, int i
         return;
     }
     dt = (marv_real)el * MARV_R(0.001);
-    gm[0] = dg[0] = MARV_R(0.0);
+    gm[0] = MARV_R(0.0);
+    dg[0] = MARV_R(0.0);
     for (i = 1; i <= n; ++i) {
         dg[i] = marv_wrap_angle(st->gamma[i] - c->res_gamma[i]);
         gm[i] = c->res_gamma[i] + MARV_R(0.5) * dg[i];
@@ -372,14 +375,18 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
     /* 2. supervise */
     update_residuals(c, st, in->ideal);
     si.n_trailers = n;
-    si.gamma[0] = si.gamma_dot[0] = si.hitch_residual[0] = MARV_R(0.0);
+    si.gamma[0] = MARV_R(0.0);
+    si.gamma_dot[0] = MARV_R(0.0);
+    si.hitch_residual[0] = MARV_R(0.0);
     for (i = 1; i <= n; ++i) {
         si.gamma[i] = st->gamma[i];
         si.gamma_dot[i] = st->psi_dot[i - 1] - st->psi_dot[i];
         si.hitch_residual[i] = c->res[i];
     }
     for (i = n + 1; i <= MARV_MAX_TRAILERS; ++i) {
-        si.gamma[i] = si.gamma_dot[i] = si.hitch_residual[i] = MARV_R(0.0);
+        si.gamma[i] = MARV_R(0.0);
+        si.gamma_dot[i] = MARV_R(0.0);
+        si.hitch_residual[i] = MARV_R(0.0);
     }
     si.u0 = st->u0;
     si.w0 = st->omega0;
@@ -454,7 +461,8 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
     if ((pr.end < 0 && speed < MARV_R(0.0)) || (pr.end > 0 && speed > MARV_R(0.0))) {
         /* at the end of an open path that the motion leads to: hold the end point (at the
          * other end, e.g. starting on the first waypoint with a positive speed, keep going) */
-        ki.xd_dot = ki.yd_dot = MARV_R(0.0);
+        ki.xd_dot = MARV_R(0.0);
+        ki.yd_dot = MARV_R(0.0);
     }
     if (c->cfg.law == MARV_LAW_BEST && c->kin.alpha > MARV_R(0.0)) {
         /* the method `best` (reversing): path following with the margin schedule, or the

@@ -282,6 +282,8 @@ static void step_rates(marv_estimator *est, uint32_t now_ms, marv_real ds, marv_
 int marv_estimator_update(marv_estimator *est, uint32_t now_ms, uint32_t left_ticks,
                           uint32_t right_ticks, const uint32_t *hitch_counts)
 {
+    uint32_t right_m = right_ticks;
+    uint32_t left_m = left_ticks;
     uint32_t k;
     int64_t dl;
     int64_t dr;
@@ -306,10 +308,10 @@ int marv_estimator_update(marv_estimator *est, uint32_t now_ms, uint32_t left_ti
     if (rc != MARV_OK) {
         return rc;
     }
-    left_ticks &= est->mask;
-    right_ticks &= est->mask;
-    dl = tick_delta(left_ticks, est->left, est->mask);
-    dr = tick_delta(right_ticks, est->right, est->mask);
+    left_m &= est->mask;
+    right_m &= est->mask;
+    dl = tick_delta(left_m, est->left, est->mask);
+    dr = tick_delta(right_m, est->right, est->mask);
     if (abs64(dl) > (int64_t)est->prm.max_tick_step ||
         abs64(dr) > (int64_t)est->prm.max_tick_step) {
         return MARV_EST_E_TICK_JUMP;
@@ -333,8 +335,8 @@ int marv_estimator_update(marv_estimator *est, uint32_t now_ms, uint32_t left_ti
     for (k = 0u; k < st->n; ++k) {
         st->gamma[k + 1u] = hitch_angle(&est->prm, k, hitch_counts[k]);
     }
-    est->left = left_ticks;
-    est->right = right_ticks;
+    est->left = left_m;
+    est->right = right_m;
     step_rates(est, now_ms, ds, dpsi);
     return MARV_OK;
 }

@@ -20,13 +20,14 @@ static int non_negative(marv_real v)
 
 int marv_gains_default_params(marv_gains_params *p, int n_trailers)
 {
+    int nt = n_trailers;
     int i;
     int rc = MARV_OK;
     if (p == NULL) {
         return MARV_E_NULL;
     }
-    if (n_trailers < 1 || n_trailers > MARV_MAX_TRAILERS) {
-        n_trailers = 2;
+    if (nt < 1 || nt > MARV_MAX_TRAILERS) {
+        nt = 2;
         rc = MARV_GAINS_E_N;
     }
     (void)memset(p, 0, sizeof(*p));
@@ -42,11 +43,11 @@ int marv_gains_default_params(marv_gains_params *p, int n_trailers)
     p->lambda_ku = MARV_R(0.2);
     p->lambda_kw = MARV_R(0.1);
     p->w0ref_threshold = MARV_R(20.0) * MARV_DEG2RAD;
-    p->n_trailers = n_trailers;
-    for (i = 0; i < n_trailers; ++i) {
+    p->n_trailers = nt;
+    for (i = 0; i < nt; ++i) {
         p->psi_dot_threshold[i] = MARV_R(20.0) * MARV_DEG2RAD;
     }
-    p->psi_dot_threshold[n_trailers] = MARV_R(10.0) * MARV_DEG2RAD;
+    p->psi_dot_threshold[nt] = MARV_R(10.0) * MARV_DEG2RAD;
     p->gain_floor = MARV_R(0.01);
     return rc;
 }

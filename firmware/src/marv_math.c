@@ -50,20 +50,21 @@
 /* Reduce x (finite) to r in about [-pi/4, pi/4]; returns the quadrant k mod 4. */
 static uint32_t reduce(marv_real x, marv_real *r)
 {
+    marv_real xr = x;
     marv_real q;
     marv_real kf;
     int32_t k;
-    if (!(marv_fabs(x) <= MARV_TRIG_MAX_ARG)) {
-        x = fmodf(x, MARV_TWO_PI);
+    if (!(marv_fabs(xr) <= MARV_TRIG_MAX_ARG)) {
+        xr = fmodf(xr, MARV_TWO_PI);
     }
-    if (marv_fabs(x) <= MARV_R(0.78539816339744830962)) {
-        *r = x;
+    if (marv_fabs(xr) <= MARV_R(0.78539816339744830962)) {
+        *r = xr;
         return 0u;
     }
-    q = x * TWO_OVER_PI;
+    q = xr * TWO_OVER_PI;
     k = (int32_t)((q >= MARV_R(0.0)) ? (q + MARV_R(0.5)) : (q - MARV_R(0.5)));
     kf = (marv_real)k;
-    *r = (((x - kf * PIO2_C1) - kf * PIO2_C2) - kf * PIO2_C3) - kf * PIO2_C4;
+    *r = (((xr - kf * PIO2_C1) - kf * PIO2_C2) - kf * PIO2_C3) - kf * PIO2_C4;
     return (uint32_t)k & 3u;
 }
 

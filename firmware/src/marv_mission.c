@@ -271,7 +271,9 @@ int marv_mission_start_pose(const marv_mission_params *m, const marv_controller_
     int i;
     int rc;
     if (tractor != NULL) {
-        tractor->x = tractor->y = tractor->psi = MARV_R(0.0);
+        tractor->x = MARV_R(0.0);
+        tractor->y = MARV_R(0.0);
+        tractor->psi = MARV_R(0.0);
     }
     if (gamma != NULL) {
         for (i = 0; i <= MARV_MAX_TRAILERS; ++i) {

@@ -322,7 +322,8 @@ static int take_odom(marv_node *n, const marv_can_frame *f, uint64_t rx)
     }
     n->ticks[0] = od.left_ticks;
     n->ticks[1] = od.right_ticks;
-    n->have_odom = n->new_odom = 1u;
+    n->have_odom = 1u;
+    n->new_odom = 1u;
     n->n_odom++;
     n->odom_rx_us = rx;
     n->odom_ms = sample_ms(n, &n->st_odom, f, rx);
@@ -384,7 +385,8 @@ static int take_hitch(marv_node *n, const marv_can_frame *f, uint64_t rx)
     for (i = 1; i <= nt && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
         n->hitch[i] = h.count[i - 1];
     }
-    n->have_hitch = n->new_hitch = 1u;
+    n->have_hitch = 1u;
+    n->new_hitch = 1u;
     n->n_hitch++;
     n->hitch_rx_us = rx;
     n->hitch_ms = sample_ms(n, &n->st_hitch, f, rx);
@@ -393,6 +395,7 @@ static int take_hitch(marv_node *n, const marv_can_frame *f, uint64_t rx)
 
 int marv_node_on_frame(marv_node *node, const marv_can_frame *frame, uint64_t rx_us)
 {
+    uint64_t rx_t = rx_us;
     int rc;
     if (node == NULL || frame == NULL) {
         return MARV_E_NULL;
@@ -400,16 +403,16 @@ int marv_node_on_frame(marv_node *node, const marv_can_frame *frame, uint64_t rx
     if (!node->ready) {
         return MARV_NODE_E_NOT_INIT;
     }
-    if (rx_us < node->last_rx_us) {
-        rx_us = node->last_rx_us; /* the receive clock never runs backwards */
+    if (rx_t < node->last_rx_us) {
+        rx_t = node->last_rx_us; /* the receive clock never runs backwards */
     }
-    node->last_rx_us = rx_us;
+    node->last_rx_us = rx_t;
     switch (frame->id) {
     case MARV_PROTO_ID_WHEEL_ODOM:
-        rc = take_odom(node, frame, rx_us);
+        rc = take_odom(node, frame, rx_t);
         break;
     case MARV_PROTO_ID_HITCH:
-        rc = take_hitch(node, frame, rx_us);
+        rc = take_hitch(node, frame, rx_t);
         break;
     case MARV_PROTO_ID_STOP: {
         marv_msg_stop s;
@@ -425,10 +428,10 @@ int marv_node_on_frame(marv_node *node, const marv_can_frame *frame, uint64_t rx
     }
     if (rc == MARV_OK && node->st.state == MARV_NODE_WAITING && node->have_odom &&
         node->have_hitch && node->cfg.sync_window_us > 0u &&
-        rx_us - node->boot_us >= node->cfg.start_holdoff_us) {
+        rx_t - node->boot_us >= node->cfg.start_holdoff_us) {
         /* the first pair: the counters the estimator starts from; now one more fresh pair */
         node->st.state = MARV_NODE_LOCKING;
-        node->lock_until_us = rx_us + node->cfg.lock_timeout_us;
+        node->lock_until_us = rx_t + node->cfg.lock_timeout_us;
         node->lock_n_odom = node->n_odom;
         node->lock_n_hitch = node->n_hitch;
     }
@@ -456,7 +459,8 @@ static void start_clock(marv_node *n, uint64_t now_us)
     n->st.phase_us = 0;
     clock_start(&n->clk_epoch, now_us);
     n->k = 0u;
-    n->odom_ms = n->hitch_ms = 0u;
+    n->odom_ms = 0u;
+    n->hitch_ms = 0u;
     (void)marv_proto_stamper_init_default(&n->st_odom, MARV_PROTO_ID_WHEEL_ODOM);
     (void)marv_proto_stamper_init_default(&n->st_hitch, MARV_PROTO_ID_HITCH);
     rc = marv_controller_init(&n->ctrl, &n->cfg.ctrl, 0u, &n->cfg.start_tractor,
@@ -500,7 +504,8 @@ static void run_step(marv_node *n, uint64_t now_us, uint64_t deadline_us)
     for (i = 1; i <= MARV_MAX_TRAILERS; ++i) {
         in.hitch_counts[i] = n->hitch[i];
     }
-    n->new_odom = n->new_hitch = 0u;
+    n->new_odom = 0u;
+    n->new_hitch = 0u;
     /* the step's clock is the time it runs: every sample is stamped at or before it */
     n->st.ctrl_rc = marv_controller_step(&n->ctrl, ms_epoch(n, now_us), &in, &n->out);
     push_command(n, n->out.v_left_mps, n->out.v_right_mps, n->out.enable);
@@ -661,7 +666,8 @@ int marv_node_poll(marv_node *node, uint64_t now_us, marv_can_frame *out, size_t
         next = node->next_hb_us;
     }
     while (k < max && node->out_n > 0u) {
-        out[k++] = node->outbox[node->out_head];
+        out[k] = node->outbox[node->out_head];
+        k++;
         node->out_head = (node->out_head + 1u) % MARV_NODE_OUTBOX;
         node->out_n--;
     }

@@ -106,17 +106,18 @@ static void poly_dir(const marv_path *p, uint32_t k, marv_real *ux, marv_real *u
 
 static void poly_eval(const marv_path *p, marv_real s, marv_path_point *o)
 {
+    marv_real sc = s;
     uint32_t k = 0u;
     marv_real ux;
     marv_real uy;
     marv_real len;
     marv_real tau;
-    s = marv_clamp(s, MARV_R(0.0), p->length);
-    while (k + 2u < p->n && p->s[k + 1u] <= s) {
+    sc = marv_clamp(sc, MARV_R(0.0), p->length);
+    while (k + 2u < p->n && p->s[k + 1u] <= sc) {
         ++k;
     }
     poly_dir(p, k, &ux, &uy, &len);
-    tau = marv_clamp(s - p->s[k], MARV_R(0.0), len);
+    tau = marv_clamp(sc - p->s[k], MARV_R(0.0), len);
     o->x = p->px[k] + tau * ux;
     o->y = p->py[k] + tau * uy;
     o->tx = ux;
@@ -382,23 +383,25 @@ static marv_real proj_at(const marv_path *p, marv_real t, marv_real qx, marv_rea
 static marv_real golden(const marv_path *p, marv_real lo, marv_real hi, marv_real qx,
                         marv_real qy)
 {
+    marv_real hi_v = hi;
+    marv_real lo_v = lo;
     int i;
-    marv_real c = hi - GOLDEN_R * (hi - lo);
-    marv_real d = lo + GOLDEN_R * (hi - lo);
+    marv_real c = hi_v - GOLDEN_R * (hi_v - lo_v);
+    marv_real d = lo_v + GOLDEN_R * (hi_v - lo_v);
     marv_real fc = dist2_at(p, c, qx, qy);
     marv_real fd = dist2_at(p, d, qx, qy);
     for (i = 0; i < GOLDEN_ITERS; ++i) {
         if (fc < fd) {
-            hi = d;
+            hi_v = d;
             d = c;
             fd = fc;
-            c = hi - GOLDEN_R * (hi - lo);
+            c = hi_v - GOLDEN_R * (hi_v - lo_v);
             fc = dist2_at(p, c, qx, qy);
         } else {
-            lo = c;
+            lo_v = c;
             c = d;
             fc = fd;
-            d = lo + GOLDEN_R * (hi - lo);
+            d = lo_v + GOLDEN_R * (hi_v - lo_v);
             fd = dist2_at(p, d, qx, qy);
         }
     }
@@ -411,6 +414,9 @@ static marv_real golden(const marv_path *p, marv_real lo, marv_real hi, marv_rea
 static marv_real newton(const marv_path *p, marv_real lo, marv_real hi, marv_real t,
                         marv_real qx, marv_real qy)
 {
+    marv_real t_v = t;
+    marv_real hi_v = hi;
+    marv_real lo_v = lo;
     int i;
     for (i = 0; i < MARV_PATH_NEWTON_ITERS; ++i) {
         marv_path_point e;
@@ -418,35 +424,35 @@ static marv_real newton(const marv_path *p, marv_real lo, marv_real hi, marv_rea
         marv_real fp;
         marv_real cte;
         marv_real tn;
-        const marv_real mid = MARV_R(0.5) * (lo + hi);
-        eval_geom(p, t, &e);
+        const marv_real mid = MARV_R(0.5) * (lo_v + hi_v);
+        eval_geom(p, t_v, &e);
         f = (e.x - qx) * e.tx + (e.y - qy) * e.ty;
         if (f == MARV_R(0.0)) {
             break;
         }
         if (f < MARV_R(0.0)) {
-            lo = t;
+            lo_v = t_v;
         } else {
-            hi = t;
+            hi_v = t_v;
         }
         cte = (qy - e.y) * e.tx - (qx - e.x) * e.ty;
         fp = e.ds_dt * (MARV_R(1.0) - e.kappa * cte);
-        tn = (fp > MARV_EPS) ? (t - marv_div(f, fp, MARV_R(0.0))) : mid;
+        tn = (fp > MARV_EPS) ? (t_v - marv_div(f, fp, MARV_R(0.0))) : mid;
         /* Converged first: once the Newton step is below float resolution it rounds back to
          * t itself (== lo or hi), which the bracket test below would turn into a needless
          * bisection of the whole bracket. */
-        if (marv_fabs(tn - t) <= MARV_R(1e-7) * (MARV_R(1.0) + marv_fabs(t))) {
-            if (tn >= lo && tn <= hi) {
-                t = tn;
+        if (marv_fabs(tn - t_v) <= MARV_R(1e-7) * (MARV_R(1.0) + marv_fabs(t_v))) {
+            if (tn >= lo_v && tn <= hi_v) {
+                t_v = tn;
             }
             break;
         }
-        if (!(tn > lo && tn < hi)) {
-            tn = MARV_R(0.5) * (lo + hi);
+        if (!(tn > lo_v && tn < hi_v)) {
+            tn = MARV_R(0.5) * (lo_v + hi_v);
         }
-        t = tn;
+        t_v = tn;
     }
-    return t;
+    return t_v;
 }
 
 /* Refine the best sample t_best (squared distance d2_best) inside [lo, hi]. Never worse than

@@ -90,8 +90,9 @@ static uint32_t enc_i16(int32_t v)
 /* 16-bit two's complement field -> int32 (no implementation-defined conversion). */
 static int32_t dec_i16(uint32_t raw)
 {
-    raw &= 0xFFFFu;
-    return (raw >= 0x8000u) ? (int32_t)raw - 65536 : (int32_t)raw;
+    uint32_t r16 = raw;
+    r16 &= 0xFFFFu;
+    return (r16 >= 0x8000u) ? (int32_t)r16 - 65536 : (int32_t)r16;
 }
 
 static uint32_t flag(uint8_t v) { return (v != 0u) ? 1u : 0u; }

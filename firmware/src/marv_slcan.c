@@ -61,23 +61,29 @@ static size_t format_impl(const marv_can_frame *f, uint32_t flags, int with_ts, 
     if (n < need) {
         return 0u;
     }
-    buf[k++] = rtr ? (ext ? 'R' : 'r') : (ext ? 'T' : 't');
+    buf[k] = rtr ? (ext ? 'R' : 'r') : (ext ? 'T' : 't');
+    k++;
     for (i = idlen; i > 0u; --i) {
-        buf[k++] = HEX_DIGITS[(f->id >> (4u * (i - 1u))) & 0xFu];
+        buf[k] = HEX_DIGITS[(f->id >> (4u * (i - 1u))) & 0xFu];
+        k++;
     }
     buf[k++] = (char)('0' + f->len);
     if (!rtr) {
         for (i = 0u; i < f->len; ++i) {
-            buf[k++] = HEX_DIGITS[(f->data[i] >> 4) & 0xFu];
-            buf[k++] = HEX_DIGITS[f->data[i] & 0xFu];
+            buf[k] = HEX_DIGITS[(f->data[i] >> 4) & 0xFu];
+            k++;
+            buf[k] = HEX_DIGITS[f->data[i] & 0xFu];
+            k++;
         }
     }
     if (with_ts != 0) {
         for (i = 4u; i > 0u; --i) {
-            buf[k++] = HEX_DIGITS[(ts >> (4u * (i - 1u))) & 0xFu];
+            buf[k] = HEX_DIGITS[(ts >> (4u * (i - 1u))) & 0xFu];
+            k++;
         }
     }
-    buf[k++] = '\r';
+    buf[k] = '\r';
+    k++;
     buf[k] = '\0';
     return k;
 }
@@ -313,7 +319,8 @@ int marv_slcan_rx_feed(marv_slcan_rx *rx, const uint8_t *data, size_t n, size_t 
                 rx->discarding = 0; /* a frame start: the new line begins with it */
             }
         }
-        rx->line[rx->len++] = c;
+        rx->line[rx->len] = c;
+        rx->len++;
     }
     *used = n;
     return MARV_SLCAN_RX_NONE;
@@ -348,31 +355,32 @@ int marv_slcan_device_default_config(marv_slcan_device_config *cfg)
 
 int marv_slcan_device_init(marv_slcan_device *d, const marv_slcan_device_config *cfg)
 {
+    const marv_slcan_device_config *conf = cfg;
     marv_slcan_device_config def;
     if (d == NULL) {
         return MARV_E_NULL;
     }
-    if (cfg == NULL) {
+    if (conf == NULL) {
         (void)marv_slcan_device_default_config(&def);
-        cfg = &def;
+        conf = &def;
     }
-    if (!serial_ok(cfg->serial)) {
+    if (!serial_ok(conf->serial)) {
         return MARV_SLCAN_E_SERIAL;
     }
-    if (cfg->bitrate_code < -1 || cfg->bitrate_code > 8) {
+    if (conf->bitrate_code < -1 || conf->bitrate_code > 8) {
         return MARV_SLCAN_E_BITRATE;
     }
-    if ((cfg->options & ~(MARV_SLCAN_DEV_ACK_FRAMES | MARV_SLCAN_DEV_START_OPEN)) != 0u) {
+    if ((conf->options & ~(MARV_SLCAN_DEV_ACK_FRAMES | MARV_SLCAN_DEV_START_OPEN)) != 0u) {
         return MARV_SLCAN_E_OPTIONS;
     }
-    if ((cfg->options & MARV_SLCAN_DEV_START_OPEN) != 0u && cfg->bitrate_code < 0) {
+    if ((conf->options & MARV_SLCAN_DEV_START_OPEN) != 0u && conf->bitrate_code < 0) {
         return MARV_SLCAN_E_BITRATE;
     }
     (void)memset(d, 0, sizeof *d);
-    d->cfg = *cfg;
-    d->bitrate_code = cfg->bitrate_code;
+    d->cfg = *conf;
+    d->bitrate_code = conf->bitrate_code;
     d->acceptance_mask = 0xFFFFFFFFu;
-    d->state = (cfg->options & MARV_SLCAN_DEV_START_OPEN) != 0u ? MARV_SLCAN_OPEN
+    d->state = (conf->options & MARV_SLCAN_DEV_START_OPEN) != 0u ? MARV_SLCAN_OPEN
                                                                  : MARV_SLCAN_CLOSED;
     return MARV_OK;
 }

@@ -82,37 +82,39 @@ static inline marv_real marv_clamp(marv_real x, marv_real lo, marv_real hi)
  *  0 (clamped into [lo, hi]). For engineering units on the bus (mm/s, mrad/s, milli-units). */
 static inline int32_t marv_round_sat_i32(marv_real x, int32_t lo, int32_t hi)
 {
+    marv_real v = x;
     int32_t r;
-    if (!(x == x)) {
-        x = MARV_R(0.0);
+    if (!(v == v)) {
+        v = MARV_R(0.0);
     }
-    if (x <= (marv_real)lo) {
+    if (v <= (marv_real)lo) {
         return lo;
     }
-    if (x >= (marv_real)hi) {
+    if (v >= (marv_real)hi) {
         return hi;
     }
-    r = (int32_t)(x < MARV_R(0.0) ? x - MARV_R(0.5) : x + MARV_R(0.5));
+    r = (int32_t)(v < MARV_R(0.0) ? v - MARV_R(0.5) : v + MARV_R(0.5));
     return (r < lo) ? lo : ((r > hi) ? hi : r);
 }
 
 /** Wrap an angle to (-pi, pi]. Non-finite input gives 0. */
 static inline marv_real marv_wrap_angle(marv_real a)
 {
-    if (!marv_isfinite(a)) {
+    marv_real w = a;
+    if (!marv_isfinite(w)) {
         return MARV_R(0.0);
     }
-    if (a > MARV_PI || a <= -MARV_PI) {
-        a = fmodf(a + MARV_PI, MARV_TWO_PI);
-        if (a < MARV_R(0.0)) {
-            a += MARV_TWO_PI;
+    if (w > MARV_PI || w <= -MARV_PI) {
+        w = fmodf(w + MARV_PI, MARV_TWO_PI);
+        if (w < MARV_R(0.0)) {
+            w += MARV_TWO_PI;
         }
-        a -= MARV_PI;
-        if (a <= -MARV_PI) {
-            a = MARV_PI;
+        w -= MARV_PI;
+        if (w <= -MARV_PI) {
+            w = MARV_PI;
         }
     }
-    return a;
+    return w;
 }
 
 /** floor(n / d) of unsigned integers by shift and subtract, UINT64_MAX for d == 0: the node's

@@ -68,26 +68,30 @@ void marv_line_clear(marv_line *l)
 static void put_char(marv_line *l, char ch)
 {
     if (l->len + 1u < (uint32_t)sizeof(l->buf)) {
-        l->buf[l->len++] = ch;
+        l->buf[l->len] = ch;
+        l->len++;
         l->buf[l->len] = '\0';
     }
 }
 
 void marv_line_str(marv_line *l, const char *s)
 {
-    while (*s != '\0') {
-        put_char(l, *s++);
+    const char *p = s;
+    while (*p != '\0') {
+        put_char(l, *p);
+        p++;
     }
 }
 
 void marv_line_u64(marv_line *l, uint64_t v)
 {
+    uint64_t rest = v;
     char tmp[21];
     int n = 0;
     do {
-        tmp[n++] = (char)('0' + (int)(v % 10u));
-        v /= 10u;
-    } while (v != 0u);
+        tmp[n++] = (char)('0' + (int)(rest % 10u));
+        rest /= 10u;
+    } while (rest != 0u);
     while (n > 0) {
         put_char(l, tmp[--n]);
     }
@@ -95,12 +99,13 @@ void marv_line_u64(marv_line *l, uint64_t v)
 
 void marv_line_u32(marv_line *l, uint32_t v)
 {
+    uint32_t rest = v;
     char tmp[11];
     int n = 0;
     do {
-        tmp[n++] = (char)('0' + (int)(v % 10u));
-        v /= 10u;
-    } while (v != 0u);
+        tmp[n++] = (char)('0' + (int)(rest % 10u));
+        rest /= 10u;
+    } while (rest != 0u);
     while (n > 0) {
         put_char(l, tmp[--n]);
     }
@@ -131,37 +136,38 @@ static int special(marv_line *l, float v)
 
 void marv_line_e(marv_line *l, float v)
 {
+    float av = v;
     int32_t e = 0;
     uint32_t m;
-    if (special(l, v) != 0) {
+    if (special(l, av) != 0) {
         return;
     }
-    if (v < 0.0f) {
+    if (av < 0.0f) {
         put_char(l, '-');
-        v = -v;
+        av = -av;
     }
-    if (v == 0.0f) {
+    if (av == 0.0f) {
         marv_line_str(l, "0.000e+00");
         return;
     }
     /* normalise to [1, 10): coarse steps first (float, enough for 4 digits) */
-    while (v >= 1e8f) {
-        v *= 1e-8f;
+    while (av >= 1e8f) {
+        av *= 1e-8f;
         e += 8;
     }
-    while (v >= 10.0f) {
-        v *= 0.1f;
+    while (av >= 10.0f) {
+        av *= 0.1f;
         e += 1;
     }
-    while (v < 1e-7f) {
-        v *= 1e8f;
+    while (av < 1e-7f) {
+        av *= 1e8f;
         e -= 8;
     }
-    while (v < 1.0f) {
-        v *= 10.0f;
+    while (av < 1.0f) {
+        av *= 10.0f;
         e -= 1;
     }
-    m = (uint32_t)(v * 1000.0f + 0.5f);
+    m = (uint32_t)(av * 1000.0f + 0.5f);
     if (m >= 10000u) {
         m /= 10u;
         e += 1;
@@ -182,33 +188,35 @@ void marv_line_e(marv_line *l, float v)
 
 void marv_line_f(marv_line *l, float v, uint32_t decimals)
 {
+    uint32_t nd = decimals;
+    float av = v;
     uint32_t scale = 1u;
     uint32_t i;
     uint32_t ip;
     uint32_t fp;
     float r;
-    if (special(l, v) != 0) {
+    if (special(l, av) != 0) {
         return;
     }
-    if (decimals > 6u) {
-        decimals = 6u;
+    if (nd > 6u) {
+        nd = 6u;
     }
-    for (i = 0u; i < decimals; ++i) {
+    for (i = 0u; i < nd; ++i) {
         scale *= 10u;
     }
-    if (v < 0.0f) {
+    if (av < 0.0f) {
         put_char(l, '-');
-        v = -v;
+        av = -av;
     }
-    r = v * (float)scale + 0.5f;
+    r = av * (float)scale + 0.5f;
     if (r >= 4.0e9f) {
-        marv_line_e(l, v);
+        marv_line_e(l, av);
         return;
     }
     ip = (uint32_t)r / scale;
     fp = (uint32_t)r % scale;
     marv_line_u32(l, ip);
-    if (decimals > 0u) {
+    if (nd > 0u) {
         put_char(l, '.');
         for (i = scale / 10u; i > 0u; i /= 10u) {
             put_char(l, (char)('0' + (int)((fp / i) % 10u)));

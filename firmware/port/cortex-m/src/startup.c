@@ -39,11 +39,17 @@ void Reset_Handler(void)
     volatile uint32_t *dst = &__data_start__;
     /* volatile: keeps the compiler from turning the loops into memcpy/memset calls, which
      * would run before .data/.bss exist (harmless for newlib's, but not guaranteed). */
+    /* cppcheck-suppress comparePointers ; dst walks .data from __data_start__ up to __data_end__, both linker symbols bounding the one .data region (firmware/port/cortex-m/ld/sections.ld) */
     while (dst < &__data_end__) {
-        *dst++ = *src++;
+        *dst = *src;
+        dst++;
+        src++;
     }
-    for (dst = &__bss_start__; dst < &__bss_end__;) {
-        *dst++ = 0u;
+    dst = &__bss_start__;
+    /* cppcheck-suppress comparePointers ; dst walks .bss from __bss_start__ up to __bss_end__, both linker symbols bounding the one .bss region (firmware/port/cortex-m/ld/sections.ld) */
+    while (dst < &__bss_end__) {
+        *dst = 0u;
+        dst++;
     }
 #if defined(__ARM_FP)
     MARV_CPACR |= (0xFu << 20); /* CP10, CP11: full access */
@@ -91,13 +97,19 @@ void marv_uart_nrf51_irq(void) __attribute__((weak, alias("Default_Handler")));
 #endif
 
 /* One entry: the initial stack pointer (entry 0) or a handler. */
+/* cppcheck-suppress misra-c2012-19.2 ; the Armv6-M/v7-M vector table holds a data address (initial SP, entry 0) and code addresses (handlers): the union stores each as its own type, with no function-to-object pointer conversion (11.1) */
 typedef union {
     void (*handler)(void);
     const void *sp;
 } marv_vector;
 
+/* declared for rule 8.4; nothing else refers to it by name (the linker script places it) */
+/* cppcheck-suppress misra-c2012-19.2 ; the vector table, of the union type marv_vector (reason above) */
+extern const marv_vector marv_vectors[48];
+
 /* 16 system entries + 32 external interrupts (only the board's UART lines have handlers; a
  * stray interrupt on another line ends the run). */
+/* cppcheck-suppress misra-c2012-19.2 ; the vector table, of the union type marv_vector (reason above) */
 __attribute__((section(".isr_vector"), used)) const marv_vector marv_vectors[48] = {
     {.sp = &__stack_top__},
     {.handler = Reset_Handler},

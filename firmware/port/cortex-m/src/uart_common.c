@@ -107,7 +107,8 @@ size_t marv_uart_read(uint8_t *buf, size_t max)
     }
     MARV_UART_BARRIER(); /* the bytes up to head were written before head */
     while (k < max && tail != head) {
-        buf[k++] = marv_uart_g.rx[tail & (MARV_UART_RX_RING - 1u)];
+        buf[k] = marv_uart_g.rx[tail & (MARV_UART_RX_RING - 1u)];
+        k++;
         ++tail;
     }
     MARV_UART_BARRIER();
