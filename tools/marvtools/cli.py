@@ -208,6 +208,14 @@ COMMANDS: tuple[Command, ...] = (
             "runs: frames lost, memory growth per process, timing percentiles (DIR/soak.json).",
             handler="marvtools.soak:main", needs_env=True,
             add_arguments=lambda p: _module_args(p, "marvtools.soak")),
+    Command("lint", "static analysis of firmware/: cppcheck + MISRA C:2012, clang-tidy",
+            "cppcheck with its MISRA C:2012 addon on the core and the Cortex-M port (rules\n"
+            "disapplied: firmware/misra-deviations.txt), cppcheck on the Linux port and the\n"
+            "mission loader, clang-tidy (firmware/.clang-tidy) on every firmware/ file of the\n"
+            "host tree. Exit 0: no finding; 1: findings (printed); 2: a checker is missing.\n"
+            "docs/static-analysis.md.",
+            handler="marvtools.lint:main", needs_env=True,
+            add_arguments=lambda p: _module_args(p, "marvtools.lint")),
     Command("bench", "performance figures: speed, step cost, timing",
             "Measure and print (and with --json write) the performance figures: batch real-time\n"
             "factor at 1 kHz RK4, controller step cost, a 1,000-case sweep's wall time and the\n"

@@ -7,7 +7,8 @@ the failed tests, every skipped test with its reason, and one closing line exact
     N passed, N failed            (", N skipped" appended when something was skipped)
 
 Exit 0 only if nothing failed and at least one test ran. The XML files stay in
-build/<preset>/test-results/ (ctest.xml, pytest.xml, ctest-fuzz.xml) for CI tools.
+build/<preset>/test-results/ (ctest.xml, pytest.xml, ctest-fuzz.xml, ctest-asan.xml) for CI
+tools.
 
 The libFuzzer tests (fuzz.node, fuzz.slcan, fuzz.mission: 30 s each, docs/fuzzing.md) need
 clang, and the preset's tree is built with the default compiler: after the preset's ctest they
@@ -16,6 +17,13 @@ configured once, built every time like the preset), as `ctest -L fuzz` there; th
 the summary (suite fuzz, with the regression replays fuzz.*_replay of the preset's tree).
 Without clang or its libFuzzer runtime that part is one skipped case saying so;
 MARV_NO_FUZZ=1 skips it too, MARV_FUZZ_SECONDS=N sets the seconds per target.
+
+The whole C suite then runs once more under the `asan` preset (AddressSanitizer +
+UndefinedBehaviorSanitizer, no recovery: build/asan, built like the preset), as
+`ctest --preset asan`; its cases join the summary as suite asan (names `asan:<test>`). In the
+Linux guest the two guest.* tests run UBSan-only twins of their programs (tests/port: the
+guest has no room for ASan's shadow memory). MARV_NO_ASAN=1 skips that part (one skipped case);
+with `--preset asan` it is the preset's own run.
 
 Conventions for tests (C and Python):
 
@@ -344,6 +352,33 @@ def run_fuzz(xml: Path, regex: str | None, jobs: int) -> list[Case]:
     return read_report(xml, "ctest", rc)
 
 
+ASAN_PRESET = "asan"
+ASAN_SUITE_CASE = "asan (the C suite under ASan + UBSan, build/asan)"
+
+
+def run_asan(xml: Path, regex: str | None, jobs: int) -> list[Case]:
+    """The C suite under the asan preset (build/asan), its cases as suite asan."""
+    from marvtools import setup_env
+
+    if os.environ.get("MARV_NO_ASAN", "") not in ("", "0"):
+        reason = "MARV_NO_ASAN is set"
+        print(f"== asan: SKIP: {reason}", flush=True)
+        return [Case("ctest", "asan", ASAN_SUITE_CASE, SKIPPED, reason)]
+    try:
+        setup_env.build(ASAN_PRESET)
+    except setup_env.SetupError as err:
+        setup_env.report(err)
+        return [Case("ctest", "asan", ASAN_SUITE_CASE, FAILED,
+                     f"the asan tree did not build: {err.message}")]
+    cmd = ["ctest", "--preset", ASAN_PRESET, "--output-junit", str(xml), "-j", str(jobs)]
+    if regex:
+        cmd += ["-R", regex]
+    print(f"== ctest --preset {ASAN_PRESET} (ASan + UBSan)", flush=True)
+    rc = subprocess.call(cmd, cwd=ROOT)
+    return [Case(c.runner, "asan", f"asan:{c.name}", c.outcome, c.reason, c.time_s)
+            for c in read_report(xml, "ctest", rc)]
+
+
 def _fuzz_summaries(xml: Path) -> list[str]:
     """The one-line results of the fuzz tests (runs, exec/s, coverage, corpus) in a report."""
     try:
@@ -385,7 +420,8 @@ def main(args: argparse.Namespace) -> int:
     results.mkdir(parents=True, exist_ok=True)
     ctest_xml, pytest_xml = results / "ctest.xml", results / "pytest.xml"
     fuzz_xml = results / "ctest-fuzz.xml"
-    for f in (ctest_xml, pytest_xml, fuzz_xml):
+    asan_xml = results / "ctest-asan.xml"
+    for f in (ctest_xml, pytest_xml, fuzz_xml, asan_xml):
         f.unlink(missing_ok=True)
 
     summary = Summary()
@@ -394,6 +430,8 @@ def main(args: argparse.Namespace) -> int:
         rc = run_ctest(preset, ctest_xml, args.ctest_regex, jobs)
         summary.cases += read_report(ctest_xml, "ctest", rc)
         summary.cases += run_fuzz(fuzz_xml, args.ctest_regex, jobs)
+        if preset != ASAN_PRESET:
+            summary.cases += run_asan(asan_xml, args.ctest_regex, jobs)
     if not args.no_pytest:
         rc = run_pytest(preset, pytest_xml, args.pytest_k)
         # pytest exit 5 = no test collected: with -k that is the user's choice, not a failure.

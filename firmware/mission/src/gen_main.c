@@ -48,9 +48,12 @@ static int is_identifier(const char *s)
 static void put_real(FILE *f, marv_real v)
 {
     char b[48];
-    snprintf(b, sizeof(b), "%.9g", (double)v);
+    (void)snprintf(b, sizeof(b), "%.9g", (double)v);
     if (strpbrk(b, ".eEn") == NULL) {
-        strcat(b, ".0");
+        const size_t n = strlen(b);
+        if (n + 3u <= sizeof(b)) {
+            memcpy(b + n, ".0", 3u); /* with its NUL */
+        }
     }
     fprintf(f, "%sf", b);
 }
@@ -374,7 +377,7 @@ int main(int argc, char **argv)
     write_source(f, &p, symbol, file, m.name);
     if (ferror(f) != 0 || fclose(f) != 0) {
         fprintf(stderr, "marv_mission_gen: writing %s failed\n", out);
-        remove(out);
+        (void)remove(out);
         return 1;
     }
     return 0;

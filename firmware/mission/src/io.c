@@ -21,7 +21,7 @@ void marv_mission_rd_init(marv_mission_reader *r, const char *source, const char
     r->errlen = errlen;
     r->source = source;
     if (prefix != NULL && prefix[0] != '\0') {
-        snprintf(r->path, sizeof(r->path), "%s", prefix);
+        (void)snprintf(r->path, sizeof(r->path), "%s", prefix);
         r->plen = strlen(r->path);
     }
     if (err != NULL && errlen > 0) {
@@ -36,9 +36,12 @@ static void verror(marv_mission_reader *r, const char *fmt, va_list ap)
         return;
     }
     r->failed = 1;
-    vsnprintf(msg, sizeof(msg), fmt, ap);
+    /* ap is started just above (or by the caller, which passes it on started);
+     * clang-analyzer 14 loses the va_start across the call (a false positive) */
+    /* NOLINTNEXTLINE(clang-analyzer-valist.Uninitialized) */
+    (void)vsnprintf(msg, sizeof(msg), fmt, ap);
     if (r->err != NULL && r->errlen > 0) {
-        snprintf(r->err, r->errlen, "scenario error: %s%s%s: %s",
+        (void)snprintf(r->err, r->errlen, "scenario error: %s%s%s: %s",
                  r->source != NULL ? r->source : "", r->source != NULL ? ": " : "",
                  r->plen > 0 ? r->path : "(top level)", msg);
     }
@@ -58,7 +61,7 @@ static void path_append(marv_mission_reader *r, const char *s, size_t n)
     size_t i;
     for (i = 0; i < n && r->plen + 1 < sizeof(r->path); ++i) {
         unsigned char ch = (unsigned char)s[i];
-        r->path[r->plen++] = (ch >= 0x20u && ch < 0x7Fu) ? (char)ch : '?';
+        r->path[r->plen++] = (char)((ch >= 0x20u && ch < 0x7Fu) ? ch : (unsigned char)'?');
     }
     r->path[r->plen] = '\0';
 }
@@ -90,7 +93,7 @@ size_t marv_mission_rd_push_index(marv_mission_reader *r, size_t i)
 {
     char b[32];
     size_t saved = r->plen;
-    snprintf(b, sizeof(b), "[%lu]", (unsigned long)i);
+    (void)snprintf(b, sizeof(b), "[%lu]", (unsigned long)i);
     path_append(r, b, strlen(b));
     return saved;
 }
@@ -270,8 +273,8 @@ int marv_mission_rd_enum(marv_mission_reader *r, const marv_json_value *obj, con
     size_t i;
     char list[160];
     int rc = marv_mission_rd_string(r, obj, key, 0, &v);
-    if (rc <= 0) {
-        return rc;
+    if (rc <= 0 || v == NULL) {
+        return rc <= 0 ? rc : marv_mission_rd_fail(r, key, "must be a string");
     }
     for (i = 0; i < count; ++i) {
         if (strlen(names[i]) == v->u.string.len && strcmp(names[i], v->u.string.s) == 0) {
@@ -323,7 +326,7 @@ int marv_mission_rd_number_array(marv_mission_reader *r, const marv_json_value *
 static void too_large(char *err, size_t errlen, const char *source, const marv_arena *arena)
 {
     if (err != NULL && errlen > 0) {
-        snprintf(err, errlen, "scenario error: %s%stoo large: needs more than %lu bytes of "
+        (void)snprintf(err, errlen, "scenario error: %s%stoo large: needs more than %lu bytes of "
                               "parser memory",
                  source != NULL ? source : "", source != NULL ? ": " : "",
                  (unsigned long)(arena != NULL ? arena->cap : 0u));
@@ -359,7 +362,7 @@ int marv_mission_parse_document(const char *text, size_t len, const char *source
             return MARV_MISSION_E_NOMEM;
         }
         if (err != NULL && errlen > 0) {
-            snprintf(err, errlen, "scenario error: %s%s%d:%d: %s", source != NULL ? source : "",
+            (void)snprintf(err, errlen, "scenario error: %s%s%d:%d: %s", source != NULL ? source : "",
                      source != NULL ? ":" : "", jerr.line, jerr.col, jerr.message);
         }
         return MARV_MISSION_E_SYNTAX;
@@ -412,7 +415,7 @@ int marv_mission_parse_document(const char *text, size_t len, const char *source
     } else {
         for (i = 0; i < count && rc == 0; ++i) {
             char pre[48];
-            snprintf(pre, sizeof(pre), "cases[%lu]", (unsigned long)i);
+            (void)snprintf(pre, sizeof(pre), "cases[%lu]", (unsigned long)i);
             marv_mission_rd_pop(&c, 0);
             marv_mission_rd_append(&c, pre);
             if (parse(&c, cases->u.array.items[i], out + i * case_size) != 0) {
@@ -456,14 +459,14 @@ int marv_mission_read_file(const char *filename, marv_arena *arena, char **text,
     }
     if (filename == NULL || text == NULL || len_out == NULL) {
         if (err != NULL && errlen > 0) {
-            snprintf(err, errlen, "scenario error: no file name");
+            (void)snprintf(err, errlen, "scenario error: no file name");
         }
         return MARV_MISSION_E_IO;
     }
     f = fopen(filename, "rb");
     if (f == NULL) {
         if (err != NULL && errlen > 0) {
-            snprintf(err, errlen, "scenario error: %s: cannot open: %s", filename,
+            (void)snprintf(err, errlen, "scenario error: %s: cannot open: %s", filename,
                      strerror(errno));
         }
         return MARV_MISSION_E_IO;
@@ -477,15 +480,15 @@ int marv_mission_read_file(const char *filename, marv_arena *arena, char **text,
     over = room == NULL || (len == most && !ferror(f) && fgetc(f) != EOF);
     if (ferror(f)) {
         if (err != NULL && errlen > 0) {
-            snprintf(err, errlen, "scenario error: %s: read error", filename);
+            (void)snprintf(err, errlen, "scenario error: %s: read error", filename);
         }
-        fclose(f);
+        (void)fclose(f);
         return MARV_MISSION_E_IO;
     }
-    fclose(f);
+    (void)fclose(f);
     if (over) {
         if (err != NULL && errlen > 0) {
-            snprintf(err, errlen, "scenario error: %s: file too large (> %lu bytes)", filename,
+            (void)snprintf(err, errlen, "scenario error: %s: file too large (> %lu bytes)", filename,
                      (unsigned long)most);
         }
         return MARV_MISSION_E_NOMEM;
@@ -524,6 +527,9 @@ void marv_mission_wr_put(marv_mission_writer *w, const char *fmt, ...)
     }
     room = w->cap - w->len; /* >= 1: the NUL always fits */
     va_start(ap, fmt);
+    /* ap is started just above (or by the caller, which passes it on started);
+     * clang-analyzer 14 loses the va_start across the call (a false positive) */
+    /* NOLINTNEXTLINE(clang-analyzer-valist.Uninitialized) */
     n = vsnprintf(w->buf + w->len, room, fmt, ap);
     va_end(ap);
     if (n < 0 || (size_t)n >= room) {
@@ -539,12 +545,13 @@ void marv_mission_wr_num(marv_mission_writer *w, double v)
     char b[40];
     int prec;
     const struct lconv *lc = localeconv();
-    char point = (lc != NULL && lc->decimal_point != NULL && lc->decimal_point[0] != '\0')
-                     ? lc->decimal_point[0]
-                     : '.';
+    char point = '.';
     char *q;
+    if (lc != NULL && lc->decimal_point != NULL && lc->decimal_point[0] != '\0') {
+        point = lc->decimal_point[0];
+    }
     for (prec = 15; prec <= 17; ++prec) {
-        snprintf(b, sizeof(b), "%.*g", prec, v);
+        (void)snprintf(b, sizeof(b), "%.*g", prec, v);
         if (strtod(b, NULL) == v) {
             break;
         }

@@ -56,7 +56,10 @@ static void fail_at(parser *p, int line, int col, size_t offset, const char *fmt
         p->err->col = col;
         p->err->offset = offset;
         va_start(ap, fmt);
-        vsnprintf(p->err->message, sizeof(p->err->message), fmt, ap);
+        /* ap is started just above (or by the caller, which passes it on started);
+         * clang-analyzer 14 loses the va_start across the call (a false positive) */
+        /* NOLINTNEXTLINE(clang-analyzer-valist.Uninitialized) */
+        (void)vsnprintf(p->err->message, sizeof(p->err->message), fmt, ap);
         va_end(ap);
     }
 }
@@ -112,11 +115,11 @@ static void describe(const parser *p, char *out, size_t n)
 {
     int c = peek(p);
     if (c < 0) {
-        snprintf(out, n, "end of input");
+        (void)snprintf(out, n, "end of input");
     } else if (c >= 0x20 && c < 0x7F) {
-        snprintf(out, n, "'%c'", (char)c);
+        (void)snprintf(out, n, "'%c'", (char)c);
     } else {
-        snprintf(out, n, "byte 0x%02X", (unsigned)c);
+        (void)snprintf(out, n, "byte 0x%02X", (unsigned)c);
     }
 }
 
@@ -549,6 +552,9 @@ static int pending_finish(parser *p, pending *q, void **out)
     return 0;
 }
 
+/* A JSON value nests; parse_value bounds the depth at MARV_JSON_MAX_DEPTH levels (a deeper
+ * document is an error), so the recursion and the stack are bounded. */
+/* NOLINTNEXTLINE(misc-no-recursion) */
 static marv_json_value *parse_array(parser *p)
 {
     marv_json_value *arr = new_value(p, MARV_JSON_ARRAY, p->line, p->col);
@@ -600,6 +606,9 @@ static marv_json_value *parse_array(parser *p)
     }
 }
 
+/* A JSON value nests; parse_value bounds the depth at MARV_JSON_MAX_DEPTH levels (a deeper
+ * document is an error), so the recursion and the stack are bounded. */
+/* NOLINTNEXTLINE(misc-no-recursion) */
 static marv_json_value *parse_object(parser *p)
 {
     marv_json_value *obj = new_value(p, MARV_JSON_OBJECT, p->line, p->col);
@@ -700,6 +709,9 @@ static marv_json_value *parse_literal(parser *p, const char *word, marv_json_typ
     return v;
 }
 
+/* A JSON value nests; parse_value bounds the depth at MARV_JSON_MAX_DEPTH levels (a deeper
+ * document is an error), so the recursion and the stack are bounded. */
+/* NOLINTNEXTLINE(misc-no-recursion) */
 static marv_json_value *parse_value(parser *p)
 {
     int c;

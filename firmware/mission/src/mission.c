@@ -711,7 +711,7 @@ int marv_mission_parse_case(marv_mission_reader *c, const marv_json_value *v, ma
             for (i = 1; i <= n; ++i) {
                 if (tmp[i - 1] != 1.0 && tmp[i - 1] != -1.0) {
                     char key[40];
-                    snprintf(key, sizeof(key), "hitch_sign[%d]", i - 1);
+                    (void)snprintf(key, sizeof(key), "hitch_sign[%d]", i - 1);
                     return marv_mission_rd_fail(c, key, "must be 1 or -1 (got %.17g)",
                                                 tmp[i - 1]);
                 }
@@ -807,7 +807,7 @@ int marv_mission_check(marv_mission_reader *c, const marv_mission *m)
                                         m->path.n_points);
         }
         for (i = 0; i < m->path.n_points; ++i) {
-            snprintf(key, sizeof(key), "path.points[%d]", i);
+            (void)snprintf(key, sizeof(key), "path.points[%d]", i);
             if (!finite_d(m->path.points[i][0]) || !finite_d(m->path.points[i][1])) {
                 return marv_mission_rd_fail(c, key, "must be finite");
             }
@@ -852,7 +852,7 @@ int marv_mission_check(marv_mission_reader *c, const marv_mission *m)
         return -1;
     }
     for (i = 1; i <= n; ++i) {
-        snprintf(key, sizeof(key), "initial.gamma%d_deg", i);
+        (void)snprintf(key, sizeof(key), "initial.gamma%d_deg", i);
         if (!finite_d(m->initial.gamma_deg[i]) ||
             !(fabs(m->initial.gamma_deg[i]) < m->limits.jackknife_deg)) {
             return marv_mission_rd_fail(c, key, "must be within +-%.17g deg (limits.jackknife_deg,"
@@ -872,7 +872,7 @@ int marv_mission_check(marv_mission_reader *c, const marv_mission *m)
     }
     /* vehicle */
     for (i = 1; i <= n; ++i) {
-        snprintf(key, sizeof(key), "vehicle.L_m[%d]", i - 1);
+        (void)snprintf(key, sizeof(key), "vehicle.L_m[%d]", i - 1);
         if (check_pos(c, key, m->vehicle.L[i]) != 0) {
             return -1;
         }
@@ -881,7 +881,7 @@ int marv_mission_check(marv_mission_reader *c, const marv_mission *m)
         return -1;
     }
     for (i = 1; i < n; ++i) {
-        snprintf(key, sizeof(key), "vehicle.Lh_m[%d]", i - 1);
+        (void)snprintf(key, sizeof(key), "vehicle.Lh_m[%d]", i - 1);
         if (check_nonneg(c, key, m->vehicle.Lh[i]) != 0) {
             return -1;
         }
@@ -892,7 +892,7 @@ int marv_mission_check(marv_mission_reader *c, const marv_mission *m)
         return -1;
     }
     for (i = 0; i < 6; ++i) {
-        snprintf(key, sizeof(key), "vehicle.model_theta[%d]", i);
+        (void)snprintf(key, sizeof(key), "vehicle.model_theta[%d]", i);
         if (i < 2) {
             if (!finite_d(m->vehicle.model_theta[i]) || !(m->vehicle.model_theta[i] > 0.0)) {
                 return marv_mission_rd_fail(c, key, "must be > 0 (theta%d divides eq. 12)", i + 1);
@@ -961,13 +961,13 @@ int marv_mission_check(marv_mission_reader *c, const marv_mission *m)
         return marv_mission_rd_fail(c, "encoders.hitch_counts_per_rev", "must be in 2..16777216");
     }
     for (i = 1; i <= n; ++i) {
-        snprintf(key, sizeof(key), "encoders.hitch_offset_deg[%d]", i - 1);
+        (void)snprintf(key, sizeof(key), "encoders.hitch_offset_deg[%d]", i - 1);
         if (check_finite(c, key, m->encoders.hitch_offset_deg[i]) != 0) {
             return -1;
         }
     }
     for (i = 1; i <= n; ++i) {
-        snprintf(key, sizeof(key), "encoders.hitch_sign[%d]", i - 1);
+        (void)snprintf(key, sizeof(key), "encoders.hitch_sign[%d]", i - 1);
         if (m->encoders.hitch_sign[i] != 1 && m->encoders.hitch_sign[i] != -1) {
             return marv_mission_rd_fail(c, key, "must be 1 or -1 (got %d)",
                                         m->encoders.hitch_sign[i]);
@@ -1006,7 +1006,7 @@ int marv_mission_parse(const char *text, size_t len, const char *source, marv_ar
     int rc;
     if (out == NULL) {
         if (err != NULL && errlen > 0) {
-            snprintf(err, errlen, "scenario error: (top level): NULL output");
+            (void)snprintf(err, errlen, "scenario error: (top level): NULL output");
         }
         return MARV_MISSION_E_INVALID;
     }
@@ -1026,7 +1026,7 @@ int marv_mission_load_file(const char *filename, const char *case_name, marv_are
     int rc;
     if (out == NULL) {
         if (err != NULL && errlen > 0) {
-            snprintf(err, errlen, "scenario error: (top level): NULL output");
+            (void)snprintf(err, errlen, "scenario error: (top level): NULL output");
         }
         return MARV_MISSION_E_INVALID;
     }
@@ -1050,17 +1050,17 @@ int marv_mission_load_file(const char *filename, const char *case_name, marv_are
     }
     if (err != NULL && errlen > 0) {
         size_t used;
-        snprintf(err, errlen, "scenario error: %s: no case '%s' (cases:", filename, case_name);
+        (void)snprintf(err, errlen, "scenario error: %s: no case '%s' (cases:", filename, case_name);
         for (i = 0; i < set.count; ++i) {
             used = strlen(err);
             if (used + 1 < errlen) {
-                snprintf(err + used, errlen - used, "%s %s", i > 0 ? "," : "",
+                (void)snprintf(err + used, errlen - used, "%s %s", i > 0 ? "," : "",
                          set.cases[i].name);
             }
         }
         used = strlen(err);
         if (used + 1 < errlen) {
-            snprintf(err + used, errlen - used, ")");
+            (void)snprintf(err + used, errlen - used, ")");
         }
     }
     marv_arena_release(arena, mark);
@@ -1333,7 +1333,7 @@ int marv_mission_to_json(const marv_mission *m, const marv_mission_json_options 
     marv_mission_wr_key_num(&w, "heading_deg", m->initial.heading_deg, 1);
     for (i = 1; i <= n; ++i) {
         char key[24];
-        snprintf(key, sizeof(key), "gamma%d_deg", i);
+        (void)snprintf(key, sizeof(key), "gamma%d_deg", i);
         marv_mission_wr_key_num(&w, key, m->initial.gamma_deg[i], 1);
     }
     marv_mission_wr_put(&w, "},\"method\":\"%s\"", mi != NULL ? mi->name : "unknown");
@@ -1417,26 +1417,26 @@ int marv_mission_describe(const marv_mission *m, char *buf, size_t n)
     }
     switch (m->path.type) {
     case MARV_PATH_LEMNISCATE:
-        snprintf(path, sizeof(path), "lemniscate a=%.2f m", m->path.a_m);
+        (void)snprintf(path, sizeof(path), "lemniscate a=%.2f m", m->path.a_m);
         break;
     case MARV_PATH_CIRCLE:
-        snprintf(path, sizeof(path), "circle r=%.2f m", m->path.r_m);
+        (void)snprintf(path, sizeof(path), "circle r=%.2f m", m->path.r_m);
         break;
     case MARV_PATH_LINE:
-        snprintf(path, sizeof(path), "line through (%.2f, %.2f) m heading %.1f deg",
+        (void)snprintf(path, sizeof(path), "line through (%.2f, %.2f) m heading %.1f deg",
                  m->path.x0_m, m->path.y0_m, m->path.heading_deg);
         break;
     case MARV_PATH_POLYLINE:
-        snprintf(path, sizeof(path), "polyline %d points", m->path.n_points);
+        (void)snprintf(path, sizeof(path), "polyline %d points", m->path.n_points);
         break;
     case MARV_PATH_NONE:
     default:
-        snprintf(path, sizeof(path), "unknown path");
+        (void)snprintf(path, sizeof(path), "unknown path");
         break;
     }
     drive[0] = '\0';
     if (m->drive != MARV_DRIVE_AUTO) {
-        snprintf(drive, sizeof(drive), " %s", marv_mission_drive_name(m->drive));
+        (void)snprintf(drive, sizeof(drive), " %s", marv_mission_drive_name(m->drive));
     }
     mi = marv_mission_method_info_get(m->method);
     return snprintf(buf, n, "%s (%s, speed %.2f m/s%s, %.1f s, method %s)", m->name, path,

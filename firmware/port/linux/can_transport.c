@@ -25,7 +25,7 @@ int marv_can_fail(marv_can_transport *t, int code, const char *fmt, ...)
     va_list ap;
     if (t != NULL) {
         va_start(ap, fmt);
-        vsnprintf(t->error, sizeof t->error, fmt, ap);
+        (void)vsnprintf(t->error, sizeof t->error, fmt, ap);
         va_end(ap);
     }
     return code;

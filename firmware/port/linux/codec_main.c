@@ -27,8 +27,8 @@ typedef enum { T_I32, T_U32, T_U8, T_BIT } ftype;
 
 typedef struct {
     const char *name;
-    ftype type;
     size_t off;
+    ftype type;
     unsigned bit; /* T_BIT: bit of the uint8_t at off */
 } field;
 
@@ -50,8 +50,9 @@ typedef struct {
     int (*unpack)(const marv_can_frame *f, any_msg *m);
 } msgdef;
 
-#define FLD(n, t, s, member) {n, t, offsetof(any_msg, s.member), 0u}
-#define BIT(n, s, member, b) {n, T_BIT, offsetof(any_msg, s.member), b}
+/* s.member is a member designator inside offsetof, which cannot be parenthesised */
+#define FLD(n, t, s, member) {(n), offsetof(any_msg, s.member), (t), 0u} /* NOLINT(bugprone-macro-parentheses) */
+#define BIT(n, s, member, b) {(n), offsetof(any_msg, s.member), T_BIT, (b)} /* NOLINT(bugprone-macro-parentheses) */
 
 static const field F_STOP[] = {FLD("StopRequest", T_U8, stop, request)};
 static const field F_CMD[] = {FLD("LeftSpeed", T_I32, cmd, left_mm_s),
@@ -397,7 +398,7 @@ static int cmd_decode(int argc, char **argv)
         idbuf[il] = '\0';
         hex = hash + 1;
     } else if (argc == 2) {
-        snprintf(idbuf, sizeof idbuf, "%s", argv[0]);
+        (void)snprintf(idbuf, sizeof idbuf, "%s", argv[0]);
         hex = argv[1];
     } else {
         print_error("decode", "usage: decode ID#HEX | ID HEX", NULL);

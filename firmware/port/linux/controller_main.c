@@ -396,7 +396,6 @@ int main(int argc, char **argv)
             exit_code = 1;
             if (!shut) {
                 marv_node_shutdown(&p.node);
-                shut = 1;
             }
             /* try to send the end frames once, then stop */
             k = marv_node_poll(&p.node, (uint64_t)mono_us(), out, MARV_NODE_OUTBOX, &next);
@@ -407,7 +406,12 @@ int main(int argc, char **argv)
         }
     }
     if (timing != NULL) {
-        fclose(timing);
+        /* the step timing is a measurement: a truncated file must not pass for a whole one */
+        const int werr = ferror(timing);
+        if (fclose(timing) != 0 || werr != 0) {
+            fprintf(stderr, "marv_controller: writing %s failed\n", o.timing);
+            exit_code = 2;
+        }
     }
     {
         const marv_proto_rx_stats *a = marv_node_rx_stats(&p.node, 0);

@@ -111,7 +111,7 @@ int marv_can_open_slcan_fd(marv_can_transport *t, int fd, const char *name,
         marv_can_default_options(&def);
         o = &def;
     }
-    snprintf(t->name, sizeof t->name, "%s", name ? name : "slcan");
+    (void)snprintf(t->name, sizeof t->name, "%s", name ? name : "slcan");
     if (fd < 0) {
         return marv_can_fail(t, MARV_CAN_E_PARAM, "slcan: invalid descriptor");
     }
@@ -186,7 +186,7 @@ int marv_can_open_slcan_fd(marv_can_transport *t, int fd, const char *name,
         if (t->have_termios) {
             (void)tcflush(fd, TCIOFLUSH);
         }
-        snprintf(cmd, sizeof cmd, "S%d\r", code);
+        (void)snprintf(cmd, sizeof cmd, "S%d\r", code);
         rc = reply(t, "C\r");
         if (rc == 0) {
             rc = reply(t, cmd);
@@ -196,7 +196,7 @@ int marv_can_open_slcan_fd(marv_can_transport *t, int fd, const char *name,
         }
         if (rc != 0) {
             char msg[256];
-            snprintf(msg, sizeof msg, "%s", t->error);
+            (void)snprintf(msg, sizeof msg, "%s", t->error);
             marv_slcan_close(t);
             t->kind = MARV_CAN_NONE;
             return marv_can_fail(t, rc, "slcan open commands: %s", msg);
@@ -222,7 +222,7 @@ int marv_can_open_slcan(marv_can_transport *t, const char *path, const marv_can_
         const int err = errno;
         memset(t, 0, sizeof *t);
         t->fd = -1;
-        snprintf(t->name, sizeof t->name, "%s", path);
+        (void)snprintf(t->name, sizeof t->name, "%s", path);
         if (err == ENOENT || err == ENXIO || err == ENODEV) {
             return marv_can_fail(t, MARV_CAN_E_NODEV, "no serial device %s (%s)", path,
                                  strerror(err));
@@ -429,7 +429,7 @@ static int process(marv_can_transport *t, marv_can_msg *m)
             break;
         case MARV_SLCAN_RX_BEL:
             t->stats.slcan_nak++;
-            snprintf(t->status, sizeof t->status,
+            (void)snprintf(t->status, sizeof t->status,
                      "%s: adapter answered BEL (error: command refused or frame not sent)",
                      t->name);
             memset(m, 0, sizeof *m);
@@ -502,7 +502,7 @@ int marv_slcan_openpty(int *master, int *slave, char *slave_path, size_t n, char
 #define PTY_FAIL(what)                                                                           \
     do {                                                                                         \
         if (err != NULL && errlen > 0u) {                                                        \
-            snprintf(err, errlen, "pty: %s: %s", what, strerror(errno));                         \
+            (void)snprintf(err, errlen, "pty: %s: %s", what, strerror(errno));                         \
         }                                                                                        \
         return MARV_CAN_E_IO;                                                                    \
     } while (0)
@@ -541,7 +541,7 @@ int marv_slcan_openpty(int *master, int *slave, char *slave_path, size_t n, char
         }
     }
     if (slave_path != NULL && n > 0u) {
-        snprintf(slave_path, n, "%s", path);
+        (void)snprintf(slave_path, n, "%s", path);
     }
     *master = mfd;
     *slave = sfd;

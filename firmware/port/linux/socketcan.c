@@ -55,7 +55,7 @@ int marv_can_open_socketcan(marv_can_transport *t, const char *ifname, const mar
         return marv_can_fail(t, MARV_CAN_E_PARAM, "invalid CAN interface name '%s'",
                              ifname ? ifname : "(null)");
     }
-    snprintf(t->name, sizeof t->name, "%s", ifname);
+    (void)snprintf(t->name, sizeof t->name, "%s", ifname);
     rc = marv_can_apply_options(t, o);
     if (rc != 0) {
         return rc;
@@ -76,7 +76,7 @@ int marv_can_open_socketcan(marv_can_transport *t, const char *ifname, const mar
     }
 
     memset(&ifr, 0, sizeof ifr);
-    snprintf(ifr.ifr_name, sizeof ifr.ifr_name, "%s", ifname);
+    (void)snprintf(ifr.ifr_name, sizeof ifr.ifr_name, "%s", ifname);
     if (ioctl(fd, SIOCGIFINDEX, &ifr) < 0) {
         const int err = errno;
         close(fd);
@@ -93,14 +93,14 @@ int marv_can_open_socketcan(marv_can_transport *t, const char *ifname, const mar
     addr.can_ifindex = ifr.ifr_ifindex;
 
     memset(&ifr, 0, sizeof ifr);
-    snprintf(ifr.ifr_name, sizeof ifr.ifr_name, "%s", ifname);
+    (void)snprintf(ifr.ifr_name, sizeof ifr.ifr_name, "%s", ifname);
     if (ioctl(fd, SIOCGIFHWADDR, &ifr) == 0 && ifr.ifr_hwaddr.sa_family != ARPHRD_CAN) {
         close(fd);
         return marv_can_fail(t, MARV_CAN_E_NOTCAN, "%s is not a CAN interface (type %u)", ifname,
                              (unsigned)ifr.ifr_hwaddr.sa_family);
     }
     memset(&ifr, 0, sizeof ifr);
-    snprintf(ifr.ifr_name, sizeof ifr.ifr_name, "%s", ifname);
+    (void)snprintf(ifr.ifr_name, sizeof ifr.ifr_name, "%s", ifname);
     if (ioctl(fd, SIOCGIFFLAGS, &ifr) < 0) {
         const int err = errno;
         close(fd);
@@ -435,7 +435,7 @@ int marv_socketcan_recv(marv_can_transport *t, marv_can_msg *m, int64_t deadline
             {
                 char text[200];
                 marv_can_describe_error(cls, cf.data, text, sizeof text);
-                snprintf(t->status, sizeof t->status, "%.40s: %.200s", t->name, text);
+                (void)snprintf(t->status, sizeof t->status, "%.40s: %.200s", t->name, text);
             }
             return 2;
         }
