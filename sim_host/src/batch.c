@@ -344,44 +344,67 @@ static void json_str(char *dst, size_t n, const char *s)
     dst[o] = '\0';
 }
 
+/* A JSON number with printf format fmt, or null when v is not finite (JSON has no inf/nan;
+ * e.g. the gains' minimum of a run that never stepped). */
+static const char *json_num(char *dst, size_t n, const char *fmt, double v)
+{
+    if (isfinite(v)) {
+        (void)snprintf(dst, n, fmt, v);
+    } else {
+        (void)snprintf(dst, n, "null");
+    }
+    return dst;
+}
+
 int marv_sim_result_json(const marv_sim_result *r, char *buf, size_t n)
 {
     char name[2 * MARV_SIM_SCENARIO_NAME_MAX + 8], g[160], jt[32], ft[32];
+    char v[10][32];
     size_t used = 0;
     int i;
     json_str(name, sizeof(name), r->name);
     g[0] = '\0';
     for (i = 0; i < r->n_trailers && used < sizeof(g); ++i) {
-        int w = snprintf(g + used, sizeof(g) - used, "%s%.4f", i ? ", " : "", r->max_abs_gamma_deg[i]);
+        char one[32];
+        int w = snprintf(g + used, sizeof(g) - used, "%s%s", i ? ", " : "",
+                         json_num(one, sizeof(one), "%.4f", r->max_abs_gamma_deg[i]));
         if (w < 0) {
             break;
         }
         used += (size_t)w;
     }
     if (r->jackknife) {
-        snprintf(jt, sizeof(jt), "%.3f", r->jackknife_time_s);
+        json_num(jt, sizeof(jt), "%.3f", r->jackknife_time_s);
     } else {
         snprintf(jt, sizeof(jt), "null");
     }
     if (r->fault_time_s >= 0.0) {
-        snprintf(ft, sizeof(ft), "%.3f", r->fault_time_s);
+        json_num(ft, sizeof(ft), "%.3f", r->fault_time_s);
     } else {
         snprintf(ft, sizeof(ft), "null");
     }
     return snprintf(
         buf, n,
         "{\"name\": \"%s\", \"method\": \"%s\", \"jackknife\": %s, \"jackknife_time_s\": %s, "
-        "\"max_abs_gamma_deg\": [%s], \"rms_cross_track_m\": %.6f, \"final_cross_track_m\": %.6f, "
-        "\"progress_m\": %.4f, \"sim_time_s\": %.3f, "
-        "\"max_cross_track_m\": %.6f, \"final_mode\": \"%s\", \"faults\": %u, "
+        "\"max_abs_gamma_deg\": [%s], \"rms_cross_track_m\": %s, \"final_cross_track_m\": %s, "
+        "\"progress_m\": %s, \"sim_time_s\": %s, "
+        "\"max_cross_track_m\": %s, \"final_mode\": \"%s\", \"faults\": %u, "
         "\"fault_time_s\": %s, \"control_steps\": %u, \"saturated_steps\": %u, "
-        "\"gain_active_steps\": %u, \"min_K1\": %.5f, \"min_ku\": %.5f, \"min_kw\": %.5f, "
-        "\"mean_abs_u0_mps\": %.5f, \"completed\": %s, \"forward_steps\": %u, "
-        "\"recoveries\": %u, \"mean_speed_scale\": %.4f}",
-        name, r->method, r->jackknife ? "true" : "false", jt, g, r->rms_cross_track_m,
-        r->final_cross_track_m, r->progress_m, r->sim_time_s, r->max_cross_track_m,
+        "\"gain_active_steps\": %u, \"min_K1\": %s, \"min_ku\": %s, \"min_kw\": %s, "
+        "\"mean_abs_u0_mps\": %s, \"completed\": %s, \"forward_steps\": %u, "
+        "\"recoveries\": %u, \"mean_speed_scale\": %s}",
+        name, r->method, r->jackknife ? "true" : "false", jt, g,
+        json_num(v[0], sizeof(v[0]), "%.6f", r->rms_cross_track_m),
+        json_num(v[1], sizeof(v[1]), "%.6f", r->final_cross_track_m),
+        json_num(v[2], sizeof(v[2]), "%.4f", r->progress_m),
+        json_num(v[3], sizeof(v[3]), "%.3f", r->sim_time_s),
+        json_num(v[4], sizeof(v[4]), "%.6f", r->max_cross_track_m),
         mode_name(r->final_mode), (unsigned)r->faults, ft,
         (unsigned)r->control_steps, (unsigned)r->saturated_steps, (unsigned)r->gain_active_steps,
-        r->min_K1, r->min_ku, r->min_kw, r->mean_abs_u0_mps, r->completed ? "true" : "false",
-        (unsigned)r->forward_steps, (unsigned)r->recoveries, r->mean_speed_scale);
+        json_num(v[5], sizeof(v[5]), "%.5f", r->min_K1),
+        json_num(v[6], sizeof(v[6]), "%.5f", r->min_ku),
+        json_num(v[7], sizeof(v[7]), "%.5f", r->min_kw),
+        json_num(v[8], sizeof(v[8]), "%.5f", r->mean_abs_u0_mps), r->completed ? "true" : "false",
+        (unsigned)r->forward_steps, (unsigned)r->recoveries,
+        json_num(v[9], sizeof(v[9]), "%.4f", r->mean_speed_scale));
 }

@@ -259,6 +259,16 @@ START_TEST(test_result_json_contract)
     r.completed = 0;
     ck_assert_int_gt(marv_sim_result_json(&r, buf, sizeof(buf)), 0);
     ck_assert_msg(strstr(buf, "\"completed\": false,") != NULL, "%s", buf);
+    /* JSON has no inf or nan: a non-finite figure is null, and the rest stays as it was */
+    r.min_K1 = INFINITY;
+    r.rms_cross_track_m = NAN;
+    r.max_abs_gamma_deg[0] = -INFINITY;
+    ck_assert_int_gt(marv_sim_result_json(&r, buf, sizeof(buf)), 0);
+    ck_assert_msg(strstr(buf, "\"min_K1\": null,") != NULL, "%s", buf);
+    ck_assert_msg(strstr(buf, "\"rms_cross_track_m\": null,") != NULL, "%s", buf);
+    ck_assert_msg(strstr(buf, "\"max_abs_gamma_deg\": [null, ") != NULL, "%s", buf);
+    ck_assert_msg(strstr(buf, "inf") == NULL && strstr(buf, "nan") == NULL, "%s", buf);
+    ck_assert_msg(strstr(buf, "\"sim_time_s\": 80.000") != NULL, "%s", buf);
 }
 END_TEST
 
