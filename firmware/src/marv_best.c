@@ -154,7 +154,6 @@ static int predict_max_gamma(const marv_chain_params *chain, const marv_real *ga
     const marv_real h = horizon / (marv_real)PREDICT_STEPS;
     int i;
     int k;
-    int rc;
     const int n = chain->n_trailers;
     marv_real m = MARV_R(0.0);
     g[0] = MARV_R(0.0);
@@ -163,7 +162,7 @@ static int predict_max_gamma(const marv_chain_params *chain, const marv_real *ga
         m = marv_max(m, marv_fabs(g[i]));
     }
     for (k = 0; k < PREDICT_STEPS; ++k) {
-        rc = marv_chain_vel_backward(chain, g, uN, wN, &v);
+        const int rc = marv_chain_vel_backward(chain, g, uN, wN, &v);
         if (rc != MARV_OK) {
             return rc;
         }
@@ -365,6 +364,7 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
         /* back to reversing once the reverse law can take the chain from here: facing the
          * path within fwd_done_heading (the same error that started the recovery, so there is
          * a hysteresis of fwd_heading_on - fwd_done_heading), and the margin whole */
+        /* cppcheck-suppress misra-c2012-10.3 ; the value of a C99 comparison (int 0 or 1) stored unchanged in an int flag: marv keeps its flags as int 0/1 throughout its interfaces, not bool */
         const int aligned = marv_fabs(e_theta) < p->fwd_done_heading &&
                             margin >= p->margin_full && max_gamma_now < p->fwd_done_gamma;
         if ((aligned && b->t_mode >= p->fwd_min_s) || b->t_mode >= p->fwd_max_s) {

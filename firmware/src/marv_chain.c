@@ -208,7 +208,6 @@ int marv_chain_vel_backward(const marv_chain_params *p, const marv_real gamma[],
                             marv_real wN, marv_chain_vel *out)
 {
     int i;
-    marv_real num;
     const int rc = vel_prologue(p, gamma, uN, wN, out);
     if (rc != MARV_OK) {
         return rc;
@@ -218,6 +217,7 @@ int marv_chain_vel_backward(const marv_chain_params *p, const marv_real gamma[],
     for (i = p->n_trailers; i >= 1; --i) {
         marv_real cg;
         marv_real sg;
+        marv_real num;
         const marv_real ui = out->u[i];
         const marv_real wl = out->w[i] * p->L[i];
         marv_sincos(gamma[i], &sg, &cg);
@@ -247,7 +247,6 @@ int marv_chain_vel_forward(const marv_chain_params *p, const marv_real gamma[], 
                            marv_real w0, marv_chain_vel *out)
 {
     int i;
-    marv_real num;
     const int rc = vel_prologue(p, gamma, u0, w0, out);
     if (rc != MARV_OK) {
         return rc;
@@ -257,6 +256,7 @@ int marv_chain_vel_forward(const marv_chain_params *p, const marv_real gamma[], 
     for (i = 1; i <= p->n_trailers; ++i) {
         marv_real cg;
         marv_real sg;
+        marv_real num;
         const marv_real up = out->u[i - 1];
         const marv_real wl = out->w[i - 1] * p->Lh[i - 1];
         marv_sincos(gamma[i], &sg, &cg);

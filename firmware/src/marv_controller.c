@@ -246,12 +246,12 @@ static int update_estimate(marv_controller *c, uint32_t now_ms, const marv_contr
     }
     if (in->have_wheel || in->have_hitch) {
         /* The estimator takes both together; a missing half repeats the last known counts. */
-        int i;
         if (in->have_wheel != 0) {
             c->last_ticks[0] = in->left_ticks;
             c->last_ticks[1] = in->right_ticks;
         }
         if (in->have_hitch != 0) {
+            int i;
             for (i = 1; i <= c->cfg.chain.n_trailers; ++i) {
                 c->last_hitch[i] = in->hitch_counts[i];
             }

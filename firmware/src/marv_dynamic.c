@@ -8,7 +8,7 @@
 
 #include "marv/marv_math.h"
 
-static int positive(marv_real v)
+static int dyn_positive(marv_real v)
 {
     return (marv_isfinite(v) && v > MARV_R(0.0)) ? 1 : 0;
 }
@@ -37,10 +37,10 @@ int marv_dyn_validate(const marv_dyn_params *p)
     if (p == NULL) {
         return MARV_E_NULL;
     }
-    if (!positive(p->theta1)) {
+    if (!dyn_positive(p->theta1)) {
         return MARV_DYN_E_THETA1;
     }
-    if (!positive(p->theta2)) {
+    if (!dyn_positive(p->theta2)) {
         return MARV_DYN_E_THETA2;
     }
     if (!marv_isfinite(p->theta3)) {
@@ -55,13 +55,13 @@ int marv_dyn_validate(const marv_dyn_params *p)
     if (!marv_isfinite(p->theta6)) {
         return MARV_DYN_E_THETA6;
     }
-    if (!positive(p->ku)) {
+    if (!dyn_positive(p->ku)) {
         return MARV_DYN_E_KU;
     }
-    if (!positive(p->kw)) {
+    if (!dyn_positive(p->kw)) {
         return MARV_DYN_E_KW;
     }
-    if (!positive(p->dt)) {
+    if (!dyn_positive(p->dt)) {
         return MARV_DYN_E_DT;
     }
     if (!marv_isfinite(p->deriv_tau) || !(p->deriv_tau >= MARV_R(0.0))) {
@@ -115,10 +115,10 @@ int marv_dyn_law(const marv_dyn_params *p, marv_real du_ref, marv_real dw_ref,
     if (rc != MARV_OK) {
         return rc;
     }
-    if (!positive(ku)) {
+    if (!dyn_positive(ku)) {
         return MARV_DYN_E_KU;
     }
-    if (!positive(kw)) {
+    if (!dyn_positive(kw)) {
         return MARV_DYN_E_KW;
     }
     if (!marv_isfinite(du_ref) || !marv_isfinite(dw_ref) || !marv_isfinite(u_ref_k) ||

@@ -23,7 +23,7 @@ static marv_real sinc(marv_real h)
 
 static uint32_t counter_mask(uint32_t bits)
 {
-    return (bits >= 32u) ? UINT32_MAX : ((1u << bits) - 1u);
+    return (bits >= 32u) ? UINT32_MAX : (((uint32_t)1u << bits) - 1u);
 }
 
 void marv_estimator_default_params(marv_estimator_params *p)
@@ -193,7 +193,6 @@ MARV_COLD int marv_estimator_init(marv_estimator *est, const marv_estimator_para
                         uint32_t left_ticks, uint32_t right_ticks,
                         const uint32_t *hitch_counts)
 {
-    uint32_t k;
     int rc = common_init(est, prm, x0_m, y0_m, psi0_rad);
     if (rc != MARV_OK) {
         return rc;
@@ -208,6 +207,7 @@ MARV_COLD int marv_estimator_init(marv_estimator *est, const marv_estimator_para
     est->left = left_ticks & est->mask;
     est->right = right_ticks & est->mask;
     if (hitch_counts != NULL) {
+        uint32_t k;
         for (k = 0u; k < prm->n_hitches; ++k) {
             est->st.gamma[k + 1u] = hitch_angle(prm, k, hitch_counts[k]);
         }
@@ -220,7 +220,6 @@ int marv_estimator_init_ideal(marv_estimator *est, const marv_estimator_params *
                               uint32_t now_ms, marv_real x_m, marv_real y_m, marv_real psi0_rad,
                               const marv_real *gamma_rad)
 {
-    uint32_t k;
     int rc = common_init(est, prm, x_m, y_m, psi0_rad);
     if (rc != MARV_OK) {
         return rc;
@@ -233,6 +232,7 @@ int marv_estimator_init_ideal(marv_estimator *est, const marv_estimator_params *
     }
     common_set(est, prm, now_ms, x_m, y_m, psi0_rad);
     if (gamma_rad != NULL) {
+        uint32_t k;
         for (k = 0u; k < prm->n_hitches; ++k) {
             est->st.gamma[k + 1u] = marv_wrap_angle(gamma_rad[k]);
         }
@@ -251,7 +251,6 @@ static int time_backwards(const marv_estimator *est, uint32_t now_ms)
  * psi[0] and the gammas must already be set; computes the trailer headings. */
 static void step_rates(marv_estimator *est, uint32_t now_ms, marv_real ds, marv_real dpsi)
 {
-    uint32_t i;
     const uint32_t dt_ms = now_ms - est->rate_ms;
     marv_est_state *st = &est->st;
     chain_headings(st);
@@ -259,6 +258,7 @@ static void step_rates(marv_estimator *est, uint32_t now_ms, marv_real ds, marv_
     est->pend_dpsi += dpsi;
     if (dt_ms > 0u) {
         const marv_real dt = (marv_real)dt_ms * MARV_R(1e-3);
+        uint32_t i;
         st->u0 = marv_div(est->pend_ds, dt, st->u0);
         st->omega0 = marv_div(est->pend_dpsi, dt, st->omega0);
         st->psi_dot[0] = st->omega0;

@@ -8,7 +8,7 @@
 
 #include "marv/marv_math.h"
 
-static int positive(marv_real v)
+static int gains_positive(marv_real v)
 {
     return (marv_isfinite(v) && v > MARV_R(0.0)) ? 1 : 0;
 }
@@ -72,16 +72,16 @@ MARV_COLD int marv_gains_validate(const marv_gains_params *p)
         (int)p->update != (int)MARV_GAINS_UPDATE_COMPOUND) {
         return MARV_GAINS_E_UPDATE;
     }
-    if (!positive(p->K1)) {
+    if (!gains_positive(p->K1)) {
         return MARV_GAINS_E_K1;
     }
-    if (!positive(p->K2)) {
+    if (!gains_positive(p->K2)) {
         return MARV_GAINS_E_K2;
     }
-    if (!positive(p->ku)) {
+    if (!gains_positive(p->ku)) {
         return MARV_GAINS_E_KU;
     }
-    if (!positive(p->kw)) {
+    if (!gains_positive(p->kw)) {
         return MARV_GAINS_E_KW;
     }
     if (!non_negative(p->lambda_K1)) {
@@ -104,7 +104,7 @@ MARV_COLD int marv_gains_validate(const marv_gains_params *p)
             return MARV_GAINS_E_PSIDOT_THR(i);
         }
     }
-    if (!positive(p->gain_floor) || p->gain_floor > MARV_R(1.0)) {
+    if (!gains_positive(p->gain_floor) || p->gain_floor > MARV_R(1.0)) {
         return MARV_GAINS_E_FLOOR;
     }
     return MARV_OK;
@@ -208,6 +208,7 @@ int marv_gains_update(marv_gains *g, marv_real w0ref, const marv_real psi_dot[],
     }
 
     /* activation condition (paper sec. 3.3), generalised to elements 0..N */
+    /* cppcheck-suppress misra-c2012-10.6 ; the operands are the int constants 1 and 0 (cppcheck types them signed char); the int cond gets exactly 1 or 0 */
     cond = (marv_fabs(w0ref) > g->p.w0ref_threshold) ? 1 : 0;
     for (i = 0; i <= g->p.n_trailers; ++i) {
         if (marv_fabs(psi_dot[i]) > g->p.psi_dot_threshold[i]) {

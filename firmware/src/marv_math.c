@@ -171,9 +171,10 @@ marv_real marv_tanh(marv_real x)
         const marv_real y = MARV_R(2.0) * ax * LOG2E;
         const int32_t k = (int32_t)(y + MARV_R(0.5));
         const marv_real f = y - (marv_real)k;
-        const uint32_t bits = (uint32_t)(k + 127) << 23;
+        const uint32_t bits = ((uint32_t)k + 127u) << 23; /* k in [2, 26] */
         marv_real p2k;
         marv_real e;
+        /* cppcheck-suppress misra-c2012-21.15 ; copies the bits of a uint32_t into a float of the same size (4 bytes): the defined way to build 2^k from its IEEE-754 exponent field (a pointer cast would break 11.3 and strict aliasing) */
         (void)memcpy(&p2k, &bits, sizeof(p2k));
         e = p2k * (MARV_R(1.0) +
                    f * (EXP2_E1 +
@@ -197,13 +198,14 @@ uint64_t marv_u64_div(uint64_t n, uint32_t d)
         return 0u;
     }
     if (n <= 0xFFFFFFFFu) {
-        return (uint64_t)((uint32_t)n / d); /* a 32-bit division (one instruction on the M4) */
+        const uint32_t q32 = (uint32_t)n / d; /* a 32-bit division (one instruction on the M4) */
+        return (uint64_t)q32;
     }
     for (i = 63; i >= 0; --i) {
-        r = (r << 1) | ((n >> i) & 1u);
+        r = (r << 1) | ((n >> (uint32_t)i) & 1u);
         if (r >= d) {
             r -= d;
-            q |= (uint64_t)1u << i;
+            q |= (uint64_t)1u << (uint32_t)i;
         }
     }
     return q;

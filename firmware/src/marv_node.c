@@ -205,7 +205,7 @@ int marv_node_init(marv_node *node, const marv_node_config *cfg, uint64_t now_us
 {
     static const uint32_t zero_ticks[2] = {0u, 0u};
     uint32_t zero_hitch[MARV_MAX_TRAILERS + 1];
-    const uint32_t half = 1u << (MARV_PROTO_TICKS_BITS - 1u);
+    const uint32_t half = (uint32_t)1u << (MARV_PROTO_TICKS_BITS - 1u);
     int rc;
     int i;
     if (node == NULL || cfg == NULL) {
@@ -376,7 +376,7 @@ static int take_hitch(marv_node *n, const marv_can_frame *f, uint64_t rx)
         return rc;
     }
     for (i = 1; i <= nt && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
-        if ((((unsigned)h.valid >> (unsigned)(i - 1)) & 1u) == 0u) {
+        if ((((unsigned)h.valid >> ((unsigned)i - 1u)) & 1u) == 0u) {
             /* an invalid reading is no reading: it goes stale and the supervisor stops */
             n->st.hitch_invalid++;
             return MARV_NODE_E_HITCH_INVALID;
@@ -538,12 +538,14 @@ static void follow_phase(marv_node *n, uint64_t d)
         if (p - d > n->cfg.sync_window_us) {
             return;
         }
-        e = (int64_t)(p - d);
+        const uint64_t ahead = p - d;
+        e = (int64_t)ahead;
     } else {
         if (d - p > n->cfg.sync_lead_us) {
             return;
         }
-        e = -(int64_t)(d - p);
+        const uint64_t behind = d - p;
+        e = -(int64_t)behind;
     }
     c = e / 4;
     if (c > (int64_t)MAX_PHASE_STEP_US) {
@@ -562,7 +564,7 @@ static void follow_phase(marv_node *n, uint64_t d)
 }
 
 /* Runs what is due at now_us; returns the time of the next event of the state machine. */
-static uint64_t advance(marv_node *n, uint64_t now_us)
+static uint64_t node_advance(marv_node *n, uint64_t now_us)
 {
     uint64_t d;
     if (n->shutdown && n->st.state != MARV_NODE_ENDED) {
@@ -622,6 +624,7 @@ static uint64_t advance(marv_node *n, uint64_t now_us)
     } else {
         const uint64_t open = d - n->cfg.sync_lead_us;
         const uint64_t close = d + n->cfg.sync_window_us;
+        /* cppcheck-suppress misra-c2012-10.3 ; the value of a C99 comparison (int 0 or 1) stored unchanged in an int flag: marv keeps its flags as int 0/1 throughout its interfaces, not bool */
         const int fresh = n->odom_rx_us >= open && n->hitch_rx_us >= open && n->n_odom > 0u &&
                           n->n_hitch > 0u;
         if (now_us >= close || (now_us >= open && fresh)) {
@@ -654,7 +657,7 @@ int marv_node_poll(marv_node *node, uint64_t now_us, marv_can_frame *out, size_t
     if (!node->ready) {
         return MARV_NODE_E_NOT_INIT;
     }
-    next = advance(node, now_us);
+    next = node_advance(node, now_us);
     if (now_us >= node->next_hb_us) {
         push_heartbeat(node, now_us);
         node->next_hb_us += MARV_NODE_HEARTBEAT_US;

@@ -418,6 +418,7 @@ static marv_real newton(const marv_path *p, marv_real lo, marv_real hi, marv_rea
     marv_real hi_v = hi;
     marv_real lo_v = lo;
     int i;
+    /* cppcheck-suppress misra-c2012-15.4 ; two early exits, both with t_v final: an exact root (f == 0) and convergence; a flag in the loop condition would add a test to every Newton iteration */
     for (i = 0; i < MARV_PATH_NEWTON_ITERS; ++i) {
         marv_path_point e;
         marv_real f;
@@ -481,7 +482,8 @@ static int lem_window(const marv_path *p, marv_real c, marv_real h, marv_real qx
     int best = 0;
     marv_real d2_best = MARV_R(0.0);
     const int n = MARV_PATH_LOCAL_SAMPLES;
-    const marv_real step = MARV_R(2.0) * h / (marv_real)(n - 1);
+    const int n_gaps = n - 1;
+    const marv_real step = MARV_R(2.0) * h / (marv_real)n_gaps;
     const marv_real t0 = c - h;
     marv_real tb;
     for (j = 0; j < n; ++j) {
@@ -567,9 +569,11 @@ static int poly_search(const marv_path *p, marv_real lo, marv_real hi, marv_real
         tau = raw;
         if (raw < a) {
             tau = a;
+            /* cppcheck-suppress misra-c2012-10.6 ; the operands are the int constants -1 and 0 (cppcheck types them signed char); the int clip gets exactly -1 or 0 */
             clip = (a > MARV_R(0.0)) ? -1 : 0;
         } else if (raw > b) {
             tau = b;
+            /* cppcheck-suppress misra-c2012-10.6 ; the operands are the int constants 1 and 0 (cppcheck types them signed char); the int clip gets exactly 1 or 0 */
             clip = (b < len) ? 1 : 0;
         } else {
             /* the projection lies on the segment: tau = raw, no clip */
@@ -659,7 +663,8 @@ static int local_search(const marv_path *p, const marv_path_tracker_config *cfg,
 static marv_real lem_arc(marv_real a, marv_real t0, marv_real dt)
 {
     uint32_t i;
-    uint32_t m = (uint32_t)(marv_fabs(dt) / LEM_ARC_STEP) + 1u; /* pairs of sub-intervals */
+    const marv_real arcs = marv_fabs(dt) / LEM_ARC_STEP;
+    uint32_t m = (uint32_t)arcs + 1u; /* pairs of sub-intervals */
     uint32_t n;
     marv_real h;
     marv_real sum;

@@ -71,7 +71,8 @@ static uint32_t get_bits(const uint8_t d[8], unsigned start, unsigned len)
     uint64_t x = 0u;
     unsigned k;
     for (k = 0u; k < nb; ++k) {
-        x |= (uint64_t)d[i + k] << (8u * k);
+        const unsigned sh = 8u * k;
+        x |= (uint64_t)d[i + k] << sh;
     }
     return (uint32_t)((x >> (start & 7u)) & field_mask(len));
 }
@@ -108,13 +109,18 @@ static uint32_t enc_gain(int32_t milli)
     return (uint32_t)sat_i32(raw, 0, 4095);
 }
 
-static int32_t dec_gain(uint32_t raw) { return (int32_t)(raw & 0xFFFu) * 2; }
+static int32_t dec_gain(uint32_t raw)
+{
+    const uint32_t g12 = raw & 0xFFFu;
+    return (int32_t)g12 * 2;
+}
 
 /* ---------------------------------------------------------------- CRC and counters */
 /* CRC-8/SAE-J1850 by table: entry i is the register after shifting byte i through the 8 steps
  * of the polynomial 0x1D (MSB first) from 0; crc' = T[crc ^ byte]. 256 bytes of flash instead
  * of 8 shift steps per byte (about 12 times fewer instructions on a Cortex-M). The unit tests
  * check every entry against the bitwise definition and the catalogue's check value. */
+/* cppcheck-suppress misra-c2012-8.9 ; the generated 256-byte CRC-8 table stays at file scope beside its polynomial's description; only marv_crc8_j1850 reads it, at block scope it would be the same static const object */
 static const uint8_t crc8_table[256] = {
     0x00u, 0x1Du, 0x3Au, 0x27u, 0x74u, 0x69u, 0x4Eu, 0x53u, 0xE8u, 0xF5u, 0xD2u, 0xCFu,
     0x9Cu, 0x81u, 0xA6u, 0xBBu, 0xCDu, 0xD0u, 0xF7u, 0xEAu, 0xB9u, 0xA4u, 0x83u, 0x9Eu,
@@ -486,7 +492,6 @@ int marv_proto_checker_init_default(marv_proto_checker *c, uint32_t id)
 int marv_proto_checker_check(marv_proto_checker *c, const marv_can_frame *f, uint32_t now_ms)
 {
     uint8_t counter;
-    unsigned d;
     if (c == NULL || f == NULL) {
         return MARV_E_NULL;
     }
@@ -514,7 +519,7 @@ int marv_proto_checker_check(marv_proto_checker *c, const marv_can_frame *f, uin
     if (!c->have_last || (uint32_t)(now_ms - c->last_ms) >= c->timeout_ms) {
         c->stats.resyncs++;
     } else {
-        d = ((unsigned)counter - (unsigned)c->last_counter) & 0x0Fu;
+        const unsigned d = ((unsigned)counter - (unsigned)c->last_counter) & 0x0Fu;
         if (d == 0u) {
             c->stats.repeated++;
             return MARV_PROTO_E_REPEATED;
@@ -593,7 +598,8 @@ uint32_t marv_proto_stamper_update(marv_proto_stamper *s, const marv_can_frame *
     /* signed difference modulo 2^32, without relying on implementation-defined conversion */
     {
         const uint32_t u = rx_ms - predicted;
-        lag = (u & 0x80000000u) != 0u ? -(int32_t)(~u) - 1 : (int32_t)u;
+        const uint32_t nu = ~u;
+        lag = (u & 0x80000000u) != 0u ? -(int32_t)nu - 1 : (int32_t)u;
     }
     if (lag > (int32_t)s->max_lag_ms || lag < -(int32_t)s->max_lag_ms) {
         t = rx_ms;
@@ -603,7 +609,8 @@ uint32_t marv_proto_stamper_update(marv_proto_stamper *s, const marv_can_frame *
          * is small (up to two periods): enough to follow any real clock drift; a frame later
          * than that was delayed, and does not move the grid. (An early frame needs no pull:
          * the clip to the reception below already moves the grid back.) */
-        const int32_t two_p = (int32_t)(2u * s->period_ms);
+        const uint32_t two_pu = 2u * s->period_ms;
+        const int32_t two_p = (int32_t)two_pu;
         t = predicted + ((lag >= 8 && lag <= two_p) ? 1u : 0u);
     }
     if (((rx_ms - t) & 0x80000000u) != 0u) {

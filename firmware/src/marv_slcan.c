@@ -54,9 +54,12 @@ static size_t format_impl(const marv_can_frame *f, uint32_t flags, int with_ts, 
         (with_ts && ts > 0xFFFFu)) {
         return 0u;
     }
+    /* cppcheck-suppress misra-c2012-10.3 ; the value of a C99 comparison (int 0 or 1) stored unchanged in an int flag: marv keeps its flags as int 0/1 throughout its interfaces, not bool */
     ext = (flags & MARV_SLCAN_F_EXT) != 0u || f->id > 0x7FFu;
+    /* cppcheck-suppress misra-c2012-10.3 ; the value of a C99 comparison (int 0 or 1) stored unchanged in an int flag: marv keeps its flags as int 0/1 throughout its interfaces, not bool */
     rtr = (flags & MARV_SLCAN_F_RTR) != 0u;
     idlen = ext ? 8u : 3u;
+    /* cppcheck-suppress misra-c2012-10.7 ; every term is small and non-negative (idlen 3 or 8, f->len <= 8, checked above): the unsigned int terms widen to size_t exactly */
     need = 1u + idlen + 1u + (rtr ? 0u : 2u * (size_t)f->len) + (with_ts ? 4u : 0u) + 2u;
     if (n < need) {
         return 0u;
@@ -67,7 +70,9 @@ static size_t format_impl(const marv_can_frame *f, uint32_t flags, int with_ts, 
         buf[k] = HEX_DIGITS[(f->id >> (4u * (i - 1u))) & 0xFu];
         k++;
     }
-    buf[k++] = (char)('0' + f->len);
+    /* cppcheck-suppress misra-c2012-10.2 ; '0' + f->len (f->len <= 8, checked above) is the DLC digit: a character plus an unsigned integer, which rule 10.2 permits; the addon flags the unsigned operand */
+    buf[k] = (char)('0' + f->len);
+    k++;
     if (!rtr) {
         for (i = 0u; i < f->len; ++i) {
             buf[k] = HEX_DIGITS[(f->data[i] >> 4) & 0xFu];
@@ -104,7 +109,6 @@ int marv_slcan_decode(const char *line, size_t len, marv_can_frame *f, uint32_t 
 {
     size_t idlen;
     size_t base;
-    size_t i;
     uint32_t id;
     uint32_t v;
     uint32_t ts = 0u;
@@ -139,11 +143,12 @@ int marv_slcan_decode(const char *line, size_t len, marv_can_frame *f, uint32_t 
     default:
         return MARV_SLCAN_E_TYPE;
     }
+    /* cppcheck-suppress misra-c2012-10.6 ; the operands are the unsigned constants 8 and 3: the size_t gets exactly 8 or 3 */
     idlen = ext ? 8u : 3u;
     if (len < 1u + idlen + 1u) {
         return MARV_SLCAN_E_LENGTH;
     }
-    if (!hexn(line + 1, idlen, &id)) {
+    if (!hexn(&line[1], idlen, &id)) {
         return MARV_SLCAN_E_HEX;
     }
     if ((!ext && id > 0x7FFu) || (ext && id > 0x1FFFFFFFu)) {
@@ -152,21 +157,24 @@ int marv_slcan_decode(const char *line, size_t len, marv_can_frame *f, uint32_t 
     if (line[1u + idlen] < '0' || line[1u + idlen] > '8') {
         return MARV_SLCAN_E_DLC;
     }
+    /* cppcheck-suppress misra-c2012-10.8 ; line[1u + idlen] is '0'..'8' (checked just above): the difference is 0..8 and converts to size_t exactly */
     dlc = (size_t)(line[1u + idlen] - '0');
     base = 1u + idlen + 1u + (rtr ? 0u : 2u * dlc);
     if (len != base && len != base + 4u) {
         return MARV_SLCAN_E_LENGTH;
     }
+    /* cppcheck-suppress misra-c2012-10.3 ; the value of a C99 comparison (int 0 or 1) stored unchanged in an int flag: marv keeps its flags as int 0/1 throughout its interfaces, not bool */
     has_ts = len == base + 4u;
-    if (has_ts && !hexn(line + base, 4u, &ts)) {
+    if (has_ts && !hexn(&line[base], 4u, &ts)) {
         return MARV_SLCAN_E_HEX;
     }
     (void)memset(&out, 0, sizeof out);
     out.id = id;
     out.len = (uint8_t)dlc;
     if (!rtr) {
+        size_t i;
         for (i = 0u; i < dlc; ++i) {
-            if (!hexn(line + 2u + idlen + 2u * i, 2u, &v)) {
+            if (!hexn(&line[2u + idlen + 2u * i], 2u, &v)) {
                 return MARV_SLCAN_E_HEX;
             }
             out.data[i] = (uint8_t)v;
@@ -204,7 +212,7 @@ int marv_slcan_scan(const char *line, size_t len, marv_can_frame *f, uint32_t *f
     }
     for (off = 1u; off < len; ++off) {
         if (is_frame_start(line[off]) &&
-            marv_slcan_decode(line + off, len - off, f, flags, NULL) == MARV_OK) {
+            marv_slcan_decode(&line[off], len - off, f, flags, NULL) == MARV_OK) {
             if (skipped != NULL) {
                 *skipped = off;
             }
@@ -255,7 +263,7 @@ static void overflow(marv_slcan_rx *rx)
     if (k > 1u) {
         --k; /* index of that letter */
         rx->garbage_bytes += (uint32_t)k;
-        (void)memmove(rx->line, rx->line + k, rx->len - k);
+        (void)memmove(rx->line, &rx->line[k], rx->len - k);
         rx->len -= k;
     } else {
         rx->garbage_bytes += (uint32_t)rx->len;
@@ -380,6 +388,7 @@ int marv_slcan_device_init(marv_slcan_device *d, const marv_slcan_device_config 
     d->cfg = *conf;
     d->bitrate_code = conf->bitrate_code;
     d->acceptance_mask = 0xFFFFFFFFu;
+    /* cppcheck-suppress misra-c2012-10.6 ; the operands are the int constants MARV_SLCAN_OPEN / MARV_SLCAN_CLOSED (cppcheck types them signed char); the int state gets one of them exactly */
     d->state = (conf->options & MARV_SLCAN_DEV_START_OPEN) != 0u ? MARV_SLCAN_OPEN
                                                                  : MARV_SLCAN_CLOSED;
     return MARV_OK;
@@ -430,7 +439,7 @@ static void ok(marv_slcan_device *d, marv_slcan_event *ev)
 static int closed_cmd_arg(marv_slcan_device *d, const char *l, size_t n, size_t digits,
                           uint32_t *v, marv_slcan_event *ev)
 {
-    if (n != 1u + digits || !hexn(l + 1, digits, v)) {
+    if (n != 1u + digits || !hexn(&l[1], digits, v)) {
         refuse(d, ev, MARV_SLCAN_E_COMMAND);
         return 0;
     }
@@ -470,6 +479,7 @@ static void command(marv_slcan_device *d, const char *l, size_t n, marv_slcan_ev
         } else if (d->state != MARV_SLCAN_CLOSED || d->bitrate_code < 0) {
             refuse(d, ev, MARV_SLCAN_E_STATE);
         } else {
+            /* cppcheck-suppress misra-c2012-10.6 ; the operands are the int constants MARV_SLCAN_OPEN / MARV_SLCAN_LISTEN (cppcheck types them signed char); the int state gets one of them exactly */
             d->state = l[0] == 'O' ? MARV_SLCAN_OPEN : MARV_SLCAN_LISTEN;
             ok(d, ev);
         }
@@ -497,7 +507,7 @@ static void command(marv_slcan_device *d, const char *l, size_t n, marv_slcan_ev
         } else {
             ok(d, ev);
             ev->reply[0] = 'N';
-            (void)memcpy(ev->reply + 1, d->cfg.serial, 4u);
+            (void)memcpy(&ev->reply[1], d->cfg.serial, 4u);
             ev->reply[5] = '\r';
             ev->reply[6] = '\0';
             ev->reply_len = 6u;

@@ -24,14 +24,14 @@ void marv_supervisor_default_params(marv_supervisor_params *p)
     p->hitch_residual_rad = MARV_R(0.15);
 }
 
-static int positive(marv_real x) { return marv_isfinite(x) && x > MARV_R(0.0); }
+static int sup_positive(marv_real x) { return marv_isfinite(x) && x > MARV_R(0.0); }
 
 int marv_supervisor_init(marv_supervisor *s, const marv_supervisor_params *p)
 {
     if (s == NULL || p == NULL) {
         return MARV_E_NULL;
     }
-    if (!positive(p->jackknife_limit_rad) || p->jackknife_limit_rad > MARV_PI) {
+    if (!sup_positive(p->jackknife_limit_rad) || p->jackknife_limit_rad > MARV_PI) {
         return MARV_SUP_E_JACKKNIFE_LIMIT;
     }
     if (!marv_isfinite(p->predict_horizon_s) || p->predict_horizon_s < MARV_R(0.0)) {
@@ -46,16 +46,16 @@ int marv_supervisor_init(marv_supervisor *s, const marv_supervisor_params *p)
     if (p->saturation != MARV_SAT_CURVATURE && p->saturation != MARV_SAT_OFF) {
         return MARV_SUP_E_SATURATION;
     }
-    if (!positive(p->u_max_mps)) {
+    if (!sup_positive(p->u_max_mps)) {
         return MARV_SUP_E_U_MAX;
     }
-    if (!positive(p->w_max_rps)) {
+    if (!sup_positive(p->w_max_rps)) {
         return MARV_SUP_E_W_MAX;
     }
-    if (!positive(p->u_plausible_mps) || !positive(p->w_plausible_rps)) {
+    if (!sup_positive(p->u_plausible_mps) || !sup_positive(p->w_plausible_rps)) {
         return MARV_SUP_E_PLAUSIBLE;
     }
-    if (!positive(p->u_standstill_mps) || !positive(p->w_standstill_rps)) {
+    if (!sup_positive(p->u_standstill_mps) || !sup_positive(p->w_standstill_rps)) {
         return MARV_SUP_E_STANDSTILL;
     }
     if (!marv_isfinite(p->hitch_residual_rad) || p->hitch_residual_rad < MARV_R(0.0)) {
@@ -204,6 +204,7 @@ int marv_supervisor_saturate(const marv_supervisor *s, marv_real *u0, marv_real 
          * output is still bounded, each component at its plausibility limit */
         const marv_real u = marv_clamp(*u0, -s->p.u_plausible_mps, s->p.u_plausible_mps);
         const marv_real w = marv_clamp(*w0, -s->p.w_plausible_rps, s->p.w_plausible_rps);
+        /* cppcheck-suppress misra-c2012-10.3 ; the value of a C99 comparison (int 0 or 1) stored unchanged in an int flag: marv keeps its flags as int 0/1 throughout its interfaces, not bool */
         const int limited = (u != *u0) || (w != *w0);
         *u0 = u;
         *w0 = w;

@@ -24,6 +24,7 @@
 typedef float marv_real;
 
 /** Literal of the scalar type: MARV_R(0.5) is 0.5f. */
+/* cppcheck-suppress misra-c2012-20.10 ; pastes the f suffix onto the decimal literal argument: MARV_R(0.5) is the float constant 0.5f, no double constant converted at run time (-Wdouble-promotion) */
 #define MARV_R(x) ((marv_real)(x##f))
 
 /** Marks a function that runs once or seldom (initialisation, validation): GCC and Clang

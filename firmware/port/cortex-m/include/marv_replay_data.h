@@ -17,6 +17,8 @@
 #include "marv/marv_types.h"
 
 /** Float outputs recorded per step, in this order (names for reports in the same order). */
+/* cppcheck-suppress misra-c2012-5.7 ; an untagged type: it has no tag name to clash; cppcheck's addon gives anonymous types generated names (Anonymous0, ...) that repeat from file to file */
+/* cppcheck-suppress misra-c2012-2.4 ; an untagged enum declares no tag, so none is unused (its constants MARV_RP_* are); the addon reports the generated name it gives anonymous types */
 enum {
     MARV_RP_U0_CMD = 0, /**< u0 command (after the dynamic compensator and saturation) */
     MARV_RP_W0_CMD,     /**< w0 command */
@@ -77,7 +79,9 @@ typedef struct {
 } marv_replay_header;
 
 extern const marv_replay_header marv_replay_hdr;
+/* cppcheck-suppress misra-c2012-8.11 ; the length is the recording's: the replay data are generated per recording (replay_empty.c: one entry), marv_replay_hdr.n_steps gives it and bounds every index */
 extern const marv_replay_input marv_replay_in[];
+/* cppcheck-suppress misra-c2012-8.11 ; the length is the recording's: the replay data are generated per recording (replay_empty.c: one entry), marv_replay_hdr.n_steps gives it and bounds every index */
 extern const marv_replay_output marv_replay_out[];
 
 /** Exit status of the replay image (semihosting SYS_EXIT_EXTENDED -> qemu's exit status). */

@@ -140,7 +140,7 @@ static int pump(marv_can_hal_frame *out)
                 return 0;
             }
         }
-        ev = marv_slcan_rx_feed(&g_hal.rx, g_hal.pending + g_hal.pending_off,
+        ev = marv_slcan_rx_feed(&g_hal.rx, &g_hal.pending[g_hal.pending_off],
                                 g_hal.pending_n - g_hal.pending_off, &used);
         g_hal.pending_off += used;
         if (ev == MARV_SLCAN_RX_LINE) {

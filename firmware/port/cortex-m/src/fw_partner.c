@@ -77,11 +77,12 @@ void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
             z += g_p.res;
         }
         g_p.zero[i] = z;
+        /* cppcheck-suppress misra-c2012-10.6 ; the operands are the int constants -1 and 1 (cppcheck types them signed char); the int32_t gets exactly -1 or 1 */
         g_p.sign[i] = m->calib.hitch_sign[i] < 0 ? -1 : 1;
         g_p.L[i] = m->chain.L[i];
         g_p.Lh[i - 1] = m->chain.Lh[i - 1];
         g_p.gamma[i] = m->start.gamma_rad[i];
-        g_p.valid = (uint8_t)(g_p.valid | (1u << (i - 1)));
+        g_p.valid = (uint8_t)(g_p.valid | (1u << ((uint32_t)i - 1u)));
     }
 }
 
@@ -132,7 +133,7 @@ static uint32_t hitch_count(int i)
     return (uint32_t)c;
 }
 
-static uint32_t advance(uint32_t ticks, marv_real v, marv_real *rem)
+static uint32_t partner_advance(uint32_t ticks, marv_real v, marv_real *rem)
 {
     const marv_real d = v * MARV_R(0.004) * g_p.ticks_per_m + *rem;
     const int32_t whole = marv_round_sat_i32(d, -1000000, 1000000);
@@ -164,8 +165,8 @@ void marv_fw_partner_poll(uint64_t now_us)
         int sub;
         for (sub = 0; sub < 5; ++sub) {
             chain_step(MARV_R(0.004));
-            g_p.ticks_left = advance(g_p.ticks_left, g_p.v_left, &g_p.rem_left);
-            g_p.ticks_right = advance(g_p.ticks_right, g_p.v_right, &g_p.rem_right);
+            g_p.ticks_left = partner_advance(g_p.ticks_left, g_p.v_left, &g_p.rem_left);
+            g_p.ticks_right = partner_advance(g_p.ticks_right, g_p.v_right, &g_p.rem_right);
         }
         (void)memset(&od, 0, sizeof(od));
         od.left_ticks = g_p.ticks_left;

@@ -5,4 +5,4 @@ const marv_replay_header marv_replay_hdr = {0u, MARV_MAX_TRAILERS, 0u, 0.0f, 0.0
                                             {0.0f, 0.0f, 0.0f, 0.0f, 0.0f}, 0u};
 const marv_replay_input marv_replay_in[1] = {{0u, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
                                               {0.0f, 0.0f, 0.0f, 0.0f, 0.0f}}};
-const marv_replay_output marv_replay_out[1] = {{0, 0u, 0u, 0u, {0.0f}}};
+const marv_replay_output marv_replay_out[1] = {{0, 0u, 0u, 0u, {0}}};

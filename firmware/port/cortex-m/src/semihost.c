@@ -18,6 +18,7 @@ static int sh_call(int op, const void *arg)
     return 0;
 }
 #else
+/* cppcheck-suppress misra-c2012-2.7 ; op and arg are the asm statement's input operands (moved to r0 and r1 for the semihosting call); cppcheck does not read asm operands */
 static int sh_call(int op, const void *arg)
 {
     int ret;
@@ -89,7 +90,9 @@ void marv_line_u64(marv_line *l, uint64_t v)
     char tmp[21];
     int n = 0;
     do {
-        tmp[n++] = (char)('0' + (int)(rest % 10u));
+        /* cppcheck-suppress misra-c2012-10.8 ; a decimal digit: the unsigned remainder/quotient is 0..9, so the int cast and '0' + digit are exact */
+        tmp[n] = (char)('0' + (int)(rest % 10u));
+        n++;
         rest /= 10u;
     } while (rest != 0u);
     while (n > 0) {
@@ -103,7 +106,9 @@ void marv_line_u32(marv_line *l, uint32_t v)
     char tmp[11];
     int n = 0;
     do {
-        tmp[n++] = (char)('0' + (int)(rest % 10u));
+        /* cppcheck-suppress misra-c2012-10.8 ; a decimal digit: the unsigned remainder/quotient is 0..9, so the int cast and '0' + digit are exact */
+        tmp[n] = (char)('0' + (int)(rest % 10u));
+        n++;
         rest /= 10u;
     } while (rest != 0u);
     while (n > 0) {
@@ -151,31 +156,40 @@ void marv_line_e(marv_line *l, float v)
         return;
     }
     /* normalise to [1, 10): coarse steps first (float, enough for 4 digits) */
+    /* cppcheck-suppress misra-c2012-14.1 ; float loop condition: scales the finite, non-zero |v| (special() and the zero test above took NaN, infinities and 0) by 1e-8; at most 5 passes below FLT_MAX */
     while (av >= 1e8f) {
         av *= 1e-8f;
         e += 8;
     }
+    /* cppcheck-suppress misra-c2012-14.1 ; float loop condition: scales |v| (< 1e8 here) into [1, 10) by 0.1; at most 8 passes */
     while (av >= 10.0f) {
         av *= 0.1f;
         e += 1;
     }
+    /* cppcheck-suppress misra-c2012-14.1 ; float loop condition: scales the non-zero |v| by 1e8; at most 6 passes above the smallest subnormal (1.4e-45) */
     while (av < 1e-7f) {
         av *= 1e8f;
         e -= 8;
     }
+    /* cppcheck-suppress misra-c2012-14.1 ; float loop condition: scales |v| (>= 1e-7 here) into [1, 10) by 10; at most 7 passes */
     while (av < 1.0f) {
         av *= 10.0f;
         e -= 1;
     }
+    /* cppcheck-suppress misra-c2012-10.8 ; av is in about [1, 10) after the loops above: av * 1000 + 0.5 fits uint32_t, the conversion truncates it to the rounded four-digit mantissa (10000 is handled below) */
     m = (uint32_t)(av * 1000.0f + 0.5f);
     if (m >= 10000u) {
         m /= 10u;
         e += 1;
     }
+    /* cppcheck-suppress misra-c2012-10.8 ; m is in [1000, 9999] here: m / 1000u is a decimal digit, the int cast and '0' + digit are exact */
     put_char(l, (char)('0' + (int)(m / 1000u)));
     put_char(l, '.');
+    /* cppcheck-suppress misra-c2012-10.8 ; a decimal digit: the unsigned remainder/quotient is 0..9, so the int cast and '0' + digit are exact */
     put_char(l, (char)('0' + (int)((m / 100u) % 10u)));
+    /* cppcheck-suppress misra-c2012-10.8 ; a decimal digit: the unsigned remainder/quotient is 0..9, so the int cast and '0' + digit are exact */
     put_char(l, (char)('0' + (int)((m / 10u) % 10u)));
+    /* cppcheck-suppress misra-c2012-10.8 ; a decimal digit: the unsigned remainder/quotient is 0..9, so the int cast and '0' + digit are exact */
     put_char(l, (char)('0' + (int)(m % 10u)));
     put_char(l, 'e');
     put_char(l, e < 0 ? '-' : '+');
@@ -219,6 +233,7 @@ void marv_line_f(marv_line *l, float v, uint32_t decimals)
     if (nd > 0u) {
         put_char(l, '.');
         for (i = scale / 10u; i > 0u; i /= 10u) {
+            /* cppcheck-suppress misra-c2012-10.8 ; a decimal digit: the unsigned remainder/quotient is 0..9, so the int cast and '0' + digit are exact */
             put_char(l, (char)('0' + (int)((fp / i) % 10u)));
         }
     }

@@ -58,12 +58,12 @@ static void bus_answer(const marv_slcan_device *dev, const marv_can_frame *in, u
     marv_can_frame out;
     char line[MARV_SLCAN_OUT_MAX];
     size_t n = 0u;
-    size_t i;
     const uint32_t mask = (flags & MARV_SLCAN_F_EXT) != 0u ? 0x1FFFFFFFu : 0x7FFu;
     (void)memset(&out, 0, sizeof out);
     out.id = (in->id + 1u) & mask;
     out.len = in->len;
     if ((flags & MARV_SLCAN_F_RTR) == 0u) {
+        size_t i;
         for (i = 0u; i < in->len; ++i) {
             out.data[i] = (uint8_t)~in->data[i];
         }
@@ -156,7 +156,7 @@ int main(void)
         }
         if (cpos < clen && marv_uart_tx_free() >= ANSWER_ROOM) {
             size_t used = 0u;
-            const int e = marv_slcan_rx_feed(&rx, chunk + cpos, clen - cpos, &used);
+            const int e = marv_slcan_rx_feed(&rx, &chunk[cpos], clen - cpos, &used);
             cpos += used;
             if (e == MARV_SLCAN_RX_LINE) {
                 handle_line(&dev, rx.line, rx.len);
@@ -170,6 +170,8 @@ int main(void)
         }
         /* nothing to do until an interrupt: bytes arrive, or the TX ring drains */
         __asm__ volatile("cpsid i" ::: "memory");
+        /* cppcheck-suppress misra-c2012-10.6 ; both operands of the conditional are such comparisons (int 0 or 1); the int flag gets exactly 0 or 1 */
+        /* cppcheck-suppress misra-c2012-10.3 ; the value of a C99 comparison (int 0 or 1) stored unchanged in an int flag: marv keeps its flags as int 0/1 throughout its interfaces, not bool */
         ready = (cpos < clen) ? (marv_uart_tx_free() >= ANSWER_ROOM)
                               : (marv_uart_rx_available() > 0u);
         if (!ready) {

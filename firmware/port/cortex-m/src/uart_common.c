@@ -166,15 +166,19 @@ void marv_uart_get_stats(marv_uart_stats *out)
 void marv_uart_nvic_enable(uint32_t irq, uint8_t priority)
 {
     /* IPR is word-accessed (armv6-m allows nothing else); the top bits hold the priority */
-    volatile uint32_t *ipr = NVIC_IPR0 + (irq >> 2);
+    /* cppcheck-suppress misra-c2012-11.4 ; NVIC register of the Armv6-M/Armv7-M System Control Space (fixed address from the Architecture Reference Manual) */
+    volatile uint32_t *ipr = &NVIC_IPR0[irq >> 2];
     const uint32_t shift = 8u * (irq & 3u);
     *ipr = (*ipr & ~(0xFFu << shift)) | ((uint32_t)priority << shift);
+    /* cppcheck-suppress misra-c2012-11.4 ; NVIC register of the Armv6-M/Armv7-M System Control Space (fixed address from the Architecture Reference Manual) */
     NVIC_ICPR0[irq >> 5] = 1u << (irq & 31u);
+    /* cppcheck-suppress misra-c2012-11.4 ; NVIC register of the Armv6-M/Armv7-M System Control Space (fixed address from the Architecture Reference Manual) */
     NVIC_ISER0[irq >> 5] = 1u << (irq & 31u);
 }
 
 void marv_uart_nvic_disable(uint32_t irq)
 {
+    /* cppcheck-suppress misra-c2012-11.4 ; NVIC register of the Armv6-M/Armv7-M System Control Space (fixed address from the Architecture Reference Manual) */
     NVIC_ICER0[irq >> 5] = 1u << (irq & 31u);
     __asm__ volatile("dsb\n\tisb" ::: "memory");
 }

@@ -43,6 +43,7 @@ static inline uint32_t marv_uart_irq_save(void)
     return primask;
 }
 
+/* cppcheck-suppress misra-c2012-2.7 ; primask is the asm statement's input operand (msr primask, %0); cppcheck does not read asm operands */
 static inline void marv_uart_irq_restore(uint32_t primask)
 {
     __asm__ volatile("msr primask, %0" : : "r"(primask) : "memory");

@@ -52,9 +52,9 @@
 #define BAUDRATE UREG(0x524u)
 #define CONFIG UREG(0x56Cu)
 
-#define INT_RXDRDY (1u << 2)
-#define INT_TXDRDY (1u << 7)
-#define INT_ERROR (1u << 9)
+#define INT_RXDRDY ((uint32_t)1u << 2)
+#define INT_TXDRDY ((uint32_t)1u << 7)
+#define INT_ERROR ((uint32_t)1u << 9)
 #define ENABLE_ON 4u
 #define ERRORSRC_OVERRUN 0x1u
 #define ERRORSRC_OTHERS 0xEu /* parity, framing, break */
@@ -73,9 +73,11 @@
 #define UART_IRQ_PRIORITY 0x40u /* above SysTick (0x80) */
 
 /* BAUDRATE register values of the reference manual (not a formula: Nordic rounds them). */
+/* cppcheck-suppress misra-c2012-5.7 ; an untagged type: it has no tag name to clash; cppcheck's addon gives anonymous types generated names (Anonymous0, ...) that repeat from file to file */
 static const struct {
     uint32_t baud;
     uint32_t reg;
+/* cppcheck-suppress misra-c2012-8.9 ; the reference manual's BAUDRATE table stays at file scope beside the register map; only marv_uart_init reads it, at block scope it would be the same static const object */
 } BAUD_TABLE[] = {
     {1200u, 0x0004F000u},   {2400u, 0x0009D000u},   {4800u, 0x0013B000u},
     {9600u, 0x00275000u},   {14400u, 0x003B0000u},  {19200u, 0x004EA000u},
@@ -118,7 +120,7 @@ int marv_uart_init(uint32_t baud)
     TASKS_STOPRX = 1u;
     ENABLE = 0u;
     /* pins: TXD idles high as an output, RXD an input */
-    GPIO_OUTSET = 1u << MICROBIT_TX_PIN;
+    GPIO_OUTSET = (uint32_t)1u << MICROBIT_TX_PIN;
     GPIO_PIN_CNF(MICROBIT_TX_PIN) = PIN_CNF_OUTPUT_DISCONNECTED_INPUT;
     GPIO_PIN_CNF(MICROBIT_RX_PIN) = PIN_CNF_INPUT;
     PSELTXD = MICROBIT_TX_PIN;
