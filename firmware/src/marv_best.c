@@ -407,12 +407,10 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     /* the tractor's speed keeps U_ROOM of the drive's limit for the compensator, unless the
      * requested speed itself needs more (then DRIVE_HEADROOM) */
     u_cap = marv_max(U_ROOM * in->u_max, marv_min(DRIVE_HEADROOM * in->u_max, marv_fabs(in->speed)));
-    if (off(p, MARV_BEST_OFF_DRIVE) != 0) {
-        /* the controller's final saturation clips (keeping the curvature) */
-    } else if (marv_fabs(u0) > u_cap) {
+    /* with the drive part off, the controller's final saturation clips (keeping the
+     * curvature); otherwise a tractor speed above u_cap scales the whole step down */
+    if ((off(p, MARV_BEST_OFF_DRIVE) == 0) && (marv_fabs(u0) > u_cap)) {
         scale = marv_min(scale, marv_div(u_cap, marv_fabs(u0), MARV_R(1.0)));
-    } else {
-        /* the tractor's speed is within u_cap: no scaling */
     }
     if (!off(p, MARV_BEST_OFF_DRIVE) && marv_fabs(w0) > DRIVE_HEADROOM * in->w_max) {
         scale = marv_min(scale, marv_div(DRIVE_HEADROOM * in->w_max, marv_fabs(w0), MARV_R(1.0)));

@@ -171,7 +171,8 @@ static int check_config(const marv_node_config *cfg)
     /* the window and the lead fit in a period, with room for two phase moves: a step that
      * waited for the window's end is then still in its own period (not an overrun) */
     period_us = (uint64_t)cfg->ctrl.period_ms * US_PER_MS;
-    if ((uint64_t)cfg->sync_window_us + cfg->sync_lead_us + 2u * MAX_PHASE_STEP_US >= period_us) {
+    if ((uint64_t)cfg->sync_window_us + cfg->sync_lead_us + (uint64_t)2u * MAX_PHASE_STEP_US >=
+        period_us) {
         return MARV_NODE_E_SYNC;
     }
     if (cfg->lock_timeout_us == 0u || cfg->startup_timeout_us == 0u) {

@@ -44,6 +44,8 @@ static int is_frame_start(char c) { return c == 't' || c == 'T' || c == 'r' || c
 static size_t format_impl(const marv_can_frame *f, uint32_t flags, int with_ts, uint32_t ts,
                           char *buf, size_t n)
 {
+    /* the frame's first character by (RTR, extended): t T r R */
+    static const char FRAME_KIND[4] = {'t', 'T', 'r', 'R'};
     size_t k = 0u;
     size_t i;
     size_t need;
@@ -64,7 +66,7 @@ static size_t format_impl(const marv_can_frame *f, uint32_t flags, int with_ts, 
     if (n < need) {
         return 0u;
     }
-    buf[k] = rtr ? (ext ? 'R' : 'r') : (ext ? 'T' : 't');
+    buf[k] = FRAME_KIND[(rtr ? 2u : 0u) + (ext ? 1u : 0u)];
     k++;
     for (i = idlen; i > 0u; --i) {
         buf[k] = HEX_DIGITS[(f->id >> (4u * (i - 1u))) & 0xFu];

@@ -343,7 +343,7 @@ int marv_mission_parse_document(const char *text, size_t len, const char *source
     const marv_json_value *cases;
     marv_mission_reader c;
     unsigned char *out = NULL;
-    size_t count = 0, i, j, mark;
+    size_t count = 0, i, mark;
     int rc = 0;
 
     marv_mission_rd_init(&c, source, NULL, err, errlen);
@@ -422,7 +422,7 @@ int marv_mission_parse_document(const char *text, size_t len, const char *source
                 rc = MARV_MISSION_E_INVALID;
                 break;
             }
-            for (j = 0; j < i; ++j) {
+            for (size_t j = 0; j < i; ++j) {
                 const char *a = name_of(out + j * case_size);
                 const char *b = name_of(out + i * case_size);
                 if (strcmp(a, b) == 0) {

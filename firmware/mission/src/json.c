@@ -20,17 +20,24 @@ typedef struct {
     marv_arena *a;
 } parser;
 
-/* The alignments of what the parser allocates (C99 has no alignof). */
+/* The alignments of what the parser allocates (C99 has no alignof): the members are read
+ * through offsetof below, which cppcheck does not count as a use (unusedStructMember). */
 typedef struct {
+    /* cppcheck-suppress unusedStructMember */
     char c;
+    /* cppcheck-suppress unusedStructMember */
     marv_json_value *p;
 } align_ptr;
 typedef struct {
+    /* cppcheck-suppress unusedStructMember */
     char c;
+    /* cppcheck-suppress unusedStructMember */
     marv_json_value v;
 } align_value;
 typedef struct {
+    /* cppcheck-suppress unusedStructMember */
     char c;
+    /* cppcheck-suppress unusedStructMember */
     marv_json_member m;
 } align_member;
 #define ALIGN_PTR offsetof(align_ptr, p)
@@ -46,12 +53,12 @@ typedef struct {
 
 static void fail_at(parser *p, int line, int col, size_t offset, const char *fmt, ...)
 {
-    va_list ap;
     if (p->failed) {
         return;
     }
     p->failed = 1;
     if (p->err != NULL) {
+        va_list ap;
         p->err->line = line;
         p->err->col = col;
         p->err->offset = offset;
@@ -298,7 +305,7 @@ static char *parse_string_raw(parser *p, size_t *out_len)
             case 'r': ch = '\r'; break;
             case 't': ch = '\t'; break;
             case 'u': {
-                long cu, lo;
+                long cu;
                 unsigned long cp;
                 advance(p);
                 cu = read_hex4(p);
@@ -319,7 +326,7 @@ static char *parse_string_raw(parser *p, size_t *out_len)
                     }
                     advance(p);
                     advance(p);
-                    lo = read_hex4(p);
+                    const long lo = read_hex4(p);
                     if (lo < 0) {
                         return NULL;
                     }
@@ -535,7 +542,6 @@ static void *pending_push(parser *p, pending *q)
 static int pending_finish(parser *p, pending *q, void **out)
 {
     unsigned char *dst;
-    size_t i;
     *out = NULL;
     if (q->count > 0u) {
         dst = (unsigned char *)marv_arena_alloc(p->a, q->count * q->size, q->align);
@@ -543,7 +549,7 @@ static int pending_finish(parser *p, pending *q, void **out)
             oom(p);
             return -1;
         }
-        for (i = 0; i < q->count; ++i) {
+        for (size_t i = 0; i < q->count; ++i) {
             memcpy(dst + i * q->size, pending_slot(q, i), q->size);
         }
         *out = dst;
@@ -627,7 +633,6 @@ static marv_json_value *parse_object(parser *p)
     for (;;) {
         marv_json_member m;
         marv_json_member *slot;
-        size_t i;
         skip_ws(p);
         if (peek(p) == '}') {
             FAIL(p, "trailing comma before '}'");
@@ -646,7 +651,7 @@ static marv_json_value *parse_object(parser *p)
             if (m.key == NULL) {
                 return NULL;
             }
-            for (i = 0; i < q.count; ++i) {
+            for (size_t i = 0; i < q.count; ++i) {
                 const marv_json_member *o = (const marv_json_member *)pending_slot(&q, i);
                 if (o->key_len == m.key_len && memcmp(o->key, m.key, m.key_len) == 0) {
                     fail_at(p, m.line, m.col, kpos, "duplicate key \"%.60s\"", m.key);

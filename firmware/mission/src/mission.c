@@ -1218,7 +1218,6 @@ int marv_mission_core_check(const marv_mission *m, const char *source, const cha
     marv_mission_params p;
     marv_controller_config cfg;
     marv_pose tractor;
-    marv_real gamma[MARV_MAX_TRAILERS + 1];
     marv_mission_reader c;
     int rc;
     marv_mission_rd_init(&c, source, prefix, err, errlen);
@@ -1228,6 +1227,7 @@ int marv_mission_core_check(const marv_mission *m, const char *source, const cha
     }
     rc = marv_mission_controller_config(&p, &cfg);
     if (rc == MARV_OK) {
+        marv_real gamma[MARV_MAX_TRAILERS + 1];
         rc = marv_mission_start_pose(&p, &cfg, &tractor, gamma);
     }
     if (rc != MARV_OK) {

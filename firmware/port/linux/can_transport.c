@@ -22,9 +22,11 @@ void marv_can_default_options(marv_can_options *o)
 
 int marv_can_fail(marv_can_transport *t, int code, const char *fmt, ...)
 {
-    va_list ap;
     if (t != NULL) {
+        va_list ap;
         va_start(ap, fmt);
+        /* ap is started on the line above; clang-analyzer 14 misses it (a false positive) */
+        /* NOLINTNEXTLINE(clang-analyzer-valist.Uninitialized) */
         (void)vsnprintf(t->error, sizeof t->error, fmt, ap);
         va_end(ap);
     }

@@ -382,7 +382,7 @@ static int cmd_decode(int argc, char **argv)
     const char *hash;
     char *end = NULL;
     unsigned long id;
-    size_t n = 0u, k;
+    size_t n = 0u;
     marv_can_frame f;
     const marv_proto_frame_info *fi;
     const msgdef *md;
@@ -430,7 +430,7 @@ static int cmd_decode(int argc, char **argv)
            md->name, id, (unsigned)f.len, status_name(rc));
     if (rc == MARV_OK) {
         printf(",\"fields\":{");
-        for (k = 0u; k < md->n_fields; ++k) {
+        for (size_t k = 0u; k < md->n_fields; ++k) {
             printf("%s\"%s\":%lld", k ? "," : "", md->fields[k].name,
                    get_field(&m, &md->fields[k]));
         }

@@ -44,7 +44,6 @@ int marv_can_open_socketcan(marv_can_transport *t, const char *ifname, const mar
     struct can_filter filters[MARV_CAN_MAX_IDS];
     int fd, rc, one = 1;
     can_err_mask_t err_mask;
-    size_t i;
 
     if (t == NULL) {
         return MARV_CAN_E_PARAM;
@@ -113,7 +112,7 @@ int marv_can_open_socketcan(marv_can_transport *t, const char *ifname, const mar
     }
 
     if (!t->accept_all) {
-        for (i = 0u; i < t->n_ids; ++i) {
+        for (size_t i = 0u; i < t->n_ids; ++i) {
             filters[i].can_id = t->ids[i];
             filters[i].can_mask = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG;
         }
@@ -179,14 +178,13 @@ int marv_socketcan_send(marv_can_transport *t, const marv_can_frame *f)
     struct can_frame cf;
     const int64_t deadline = marv_can_mono_ms() + t->send_timeout_ms;
     long backoff_us = 100;
-    ssize_t n;
 
     memset(&cf, 0, sizeof cf);
     cf.can_id = (f->id > CAN_SFF_MASK) ? ((f->id & CAN_EFF_MASK) | CAN_EFF_FLAG) : f->id;
     cf.len = f->len;
     memcpy(cf.data, f->data, f->len);
     for (;;) {
-        n = write(t->fd, &cf, sizeof cf);
+        const ssize_t n = write(t->fd, &cf, sizeof cf);
         if (n == (ssize_t)sizeof cf) {
             t->stats.tx_frames++;
             return 0;
