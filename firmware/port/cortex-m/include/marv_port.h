@@ -2,14 +2,19 @@
  * @file marv_port.h
  * @brief Board support of the Cortex-M port: SysTick time base, idle, stack measurement.
  *
- * The time base is SysTick at 1 kHz, clocked from the processor clock (CLKSOURCE = 1). It gives
+ * The time base is a free-running hardware counter of the processor clock, read (never
+ * counted in an interrupt, which loses time when ticks fall due faster than they are taken):
+ * on MPS2 the FPGA system control block's COUNTER (25 MHz), on the nRF51 TIMER0 (16 MHz,
+ * 32 bit). SysTick runs at 1 kHz only to wake the loop. It gives
  *  - marv_port_millis(): milliseconds since marv_port_init() (the controller's clock, wraps
  *    after 49.7 days, which the core handles: every time difference is unsigned);
- *  - marv_port_clock(): SysTick input clock ticks since marv_port_init() (64 bit). On silicon
- *    that is core clock cycles. Under `qemu-system-arm -icount shift=0` guest time advances
+ *  - marv_port_clock(): counter ticks since marv_port_init() (64 bit). On silicon that is
+ *    core clock cycles. Under `qemu-system-arm -icount shift=0` guest time advances
  *    exactly 1 ns per executed instruction, so one tick is MARV_BOARD_CPU_HZ^-1 s = 1e9 /
  *    MARV_BOARD_CPU_HZ instructions (40 on MPS2 at 25 MHz, 62.5 on the nRF51 at 16 MHz):
  *    a deterministic instruction count with that resolution.
+ * Every reading is from the main loop (not from an interrupt handler), at least once a
+ * control period (the 32-bit counters wrap after 171.8 s / 268.4 s).
  * The application's loop sleeps (WFI) between interrupts; the SysTick interrupt wakes it every
  * millisecond, so it sees its next deadline within 1 ms.
  *
@@ -26,7 +31,8 @@
 #error "MARV_BOARD_CPU_HZ must be defined by the build"
 #endif
 
-/** Start SysTick at 1 kHz with its interrupt enabled. Call once, first thing in main(). */
+/** Start the time base's counter and SysTick at 1 kHz with its interrupt enabled. Call once,
+ *  first thing in main(). */
 void marv_port_init(void);
 
 /** Milliseconds since marv_port_init(). */

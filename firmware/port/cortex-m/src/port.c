@@ -1,4 +1,5 @@
-/* SysTick time base, idle, calibration loop and stack measurement. See marv_port.h. */
+/* Time base (a free-running counter read, SysTick for the 1 ms wake-up), idle, calibration
+ * loop and stack measurement. See marv_port.h. */
 #include "marv_port.h"
 
 #include <stdint.h>
@@ -7,8 +8,6 @@
 #define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
 #define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
 #define SCB_SHPR3 (*(volatile uint32_t *)0xE000ED20u)
-#define SCB_ICSR (*(volatile uint32_t *)0xE000ED04u)
-#define SCB_ICSR_PENDSTSET 0x04000000u /* SysTick exception pending */
 
 #define SYST_CSR_ENABLE 0x1u
 #define SYST_CSR_TICKINT 0x2u
@@ -23,83 +22,109 @@ extern uint32_t __stack_top__;
 
 void SysTick_Handler(void);
 
-static volatile uint32_t g_millis;
-static volatile uint32_t g_millis_hi; /* wraps of g_millis (every 49.7 days) */
-
 void SysTick_Handler(void)
 {
-    const uint32_t m = g_millis + 1u;
-    if (m == 0u) {
-        g_millis_hi = g_millis_hi + 1u;
-    }
-    g_millis = m;
+    /* Only wakes the loop from WFI every millisecond: the time is read from the board's
+     * free-running counter (read_time), never counted here. */
 }
+
+static void time_init(void);
 
 void marv_port_init(void)
 {
-    g_millis = 0u;
-    g_millis_hi = 0u;
     SYST_CSR = 0u;
     SYST_RVR = TICKS_PER_MS - 1u;
     SYST_CVR = 0u;
     SCB_SHPR3 = (SCB_SHPR3 & 0x00FFFFFFu) | 0x80000000u; /* SysTick: middle priority */
+    time_init();
     SYST_CSR = SYST_CSR_ENABLE | SYST_CSR_TICKINT | SYST_CSR_CLKSOURCE;
     __asm__ volatile("cpsie i" ::: "memory");
 }
 
-uint32_t marv_port_millis(void)
+/* The time comes from a free-running hardware counter of the processor clock, read rather than
+ * counted: MPS2 (AN385/AN386) the FPGA system control block's COUNTER (25 MHz reference clock,
+ * PRESCALE 0: one count a clock), nRF51 TIMER0 in 32-bit timer mode at 16 MHz (PRESCALER 0),
+ * read through its CAPTURE task. Counting SysTick interrupts instead loses time: a tick taken
+ * late is still counted once, but two that fall due while the core cannot take them (a long
+ * critical section, or qemu's timer thread starved by a loaded host) are taken as one. Under
+ * qemu on a loaded host that made the firmware's clock 10-15 % slow (257 control steps in 30 s
+ * of real time, test_pil). SysTick still wakes the loop every millisecond. The 32-bit counters
+ * wrap every 171.8 s (MPS2) / 268.4 s (nRF51): the clock is read at least every control period,
+ * far more often, and the difference of two readings is exact across a wrap. */
+#if defined(MARV_BOARD_MPS2)
+#define FPGAIO_COUNTER (*(volatile uint32_t *)0x40028018u)
+#define FPGAIO_PRESCALE (*(volatile uint32_t *)0x4002801Cu)
+
+static void counter_start(void)
 {
-    return g_millis;
+    FPGAIO_PRESCALE = 0u;
 }
 
-/* The last reading (main loop only): a wrap of the counter whose interrupt has not been taken
- * yet shows as a count above the last one within the same millisecond. */
-static uint32_t g_last_ms, g_last_cvr, g_wrapped_ms;
-static uint8_t g_wrapped;
-static uint64_t g_last_ms64;
-static uint32_t g_last_elapsed;
+static uint32_t counter_read(void)
+{
+    return FPGAIO_COUNTER;
+}
+#elif defined(MARV_BOARD_NRF51)
+#define TIMER0_TASKS_START (*(volatile uint32_t *)0x40008000u)
+#define TIMER0_TASKS_CLEAR (*(volatile uint32_t *)0x4000800Cu)
+#define TIMER0_TASKS_CAPTURE0 (*(volatile uint32_t *)0x40008040u)
+#define TIMER0_MODE (*(volatile uint32_t *)0x40008504u)
+#define TIMER0_BITMODE (*(volatile uint32_t *)0x40008508u)
+#define TIMER0_PRESCALER (*(volatile uint32_t *)0x40008510u)
+#define TIMER0_CC0 (*(volatile uint32_t *)0x40008540u)
 
-/* Milliseconds (64 bit) and the SysTick ticks elapsed in the current millisecond, never
- * earlier than the previous reading. */
+static void counter_start(void)
+{
+    TIMER0_MODE = 0u;      /* timer */
+    TIMER0_BITMODE = 3u;   /* 32 bit */
+    TIMER0_PRESCALER = 0u; /* 16 MHz */
+    TIMER0_TASKS_CLEAR = 1u;
+    TIMER0_TASKS_START = 1u;
+}
+
+static uint32_t counter_read(void)
+{
+    TIMER0_TASKS_CAPTURE0 = 1u;
+    return TIMER0_CC0;
+}
+#else
+#error "port.c: no free-running counter for this board (MARV_BOARD_MPS2 or MARV_BOARD_NRF51)"
+#endif
+
+static uint32_t g_cnt_last; /* the counter at the last reading */
+static uint64_t g_cnt_ms;   /* whole milliseconds since marv_port_init() */
+static uint32_t g_cnt_el;   /* ticks past g_cnt_ms, < TICKS_PER_MS */
+
+static void time_init(void)
+{
+    counter_start();
+    g_cnt_last = counter_read();
+    g_cnt_ms = 0u;
+    g_cnt_el = 0u;
+}
+
+/* Milliseconds (64 bit) and the ticks elapsed in the current millisecond (main loop only). */
 static void read_time(uint64_t *ms64, uint32_t *elapsed)
 {
-    uint32_t ms, hi, cvr, pend, el;
-    uint64_t m;
-    do {
-        hi = g_millis_hi;
-        ms = g_millis;
-        cvr = SYST_CVR;
-        pend = SCB_ICSR & SCB_ICSR_PENDSTSET;
-    } while (ms != g_millis || hi != g_millis_hi); /* the interrupt ran in between: again */
-    m = ((uint64_t)hi << 32) | ms;
-    /* The counter runs down from TICKS_PER_MS - 1 to 0 and reloads; the interrupt that counts
-     * the millisecond may not have been taken yet. When it is pending (read before the
-     * re-check, so an interrupt taken after it repeats the reading) and the count is near the
-     * top, the reading belongs to the next millisecond. qemu's timer model can show the
-     * reloaded count before it raises the exception: that is seen when an earlier reading of
-     * the same millisecond had a lower count; otherwise (the first reading after a long gap)
-     * the reading can be up to 1 ms early, and the clamp below keeps the clock monotonic. */
-    if (g_wrapped && g_wrapped_ms == ms) {
-        m += 1u;
-    } else if ((pend != 0u && cvr > TICKS_PER_MS / 2u) ||
-               (ms == g_last_ms && cvr > g_last_cvr)) {
-        g_wrapped = 1u;
-        g_wrapped_ms = ms;
-        m += 1u;
-    } else {
-        g_wrapped = 0u;
-        g_last_ms = ms;
-        g_last_cvr = cvr;
+    const uint32_t raw = counter_read();
+    uint32_t el = g_cnt_el + (raw - g_cnt_last); /* unsigned: exact across the counter's wrap */
+    g_cnt_last = raw;
+    if (el >= TICKS_PER_MS) {
+        const uint32_t whole = el / TICKS_PER_MS;
+        g_cnt_ms += whole;
+        el -= whole * TICKS_PER_MS;
     }
-    el = TICKS_PER_MS - 1u - cvr;
-    if (m < g_last_ms64 || (m == g_last_ms64 && el < g_last_elapsed)) {
-        m = g_last_ms64; /* never backwards */
-        el = g_last_elapsed;
-    }
-    g_last_ms64 = m;
-    g_last_elapsed = el;
-    *ms64 = m;
+    g_cnt_el = el;
+    *ms64 = g_cnt_ms;
     *elapsed = el;
+}
+
+uint32_t marv_port_millis(void)
+{
+    uint64_t ms;
+    uint32_t el;
+    read_time(&ms, &el);
+    return (uint32_t)ms;
 }
 
 uint64_t marv_port_clock(void)
