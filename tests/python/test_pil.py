@@ -123,6 +123,10 @@ def check_matches_batch(live: dict, batch: dict, duration: float,
         assert abs(g_live - g_batch) <= gamma_tol_deg, why
     assert abs(live["final_cross_track_m"] - batch["final_cross_track_m"]) <= 0.05, why
     assert live["sim_time_s"] == pytest.approx(duration, abs=0.05)
+    # the firmware's clock keeps real time: one control step per 100 ms of the simulator's
+    # (the host's) clock, within the start and the end (a clock that lost ticks under a loaded
+    # host made 257 steps in 30 s)
+    assert abs(live["control_steps"] - round(duration * 10)) <= 3, why
     print(f"max|gamma| live {live['max_abs_gamma_deg']} batch {batch['max_abs_gamma_deg']}; "
           f"final cross-track live {live['final_cross_track_m']:.4f} batch "
           f"{batch['final_cross_track_m']:.4f} m; sensor-to-command {lat}")
