@@ -17,9 +17,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 from marvtools import HOST_PRESETS, ROOT, VENV, __version__, inspect_args, venv_python
 
@@ -285,6 +286,15 @@ def _run_handler(cmd: Command, args: argparse.Namespace) -> int:
     return int(rc or 0)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread (a KeyboardInterrupt, so that the code that cleans up
+    after Ctrl-C cleans up after a SIGTERM too)."""
+
+
+def _sigterm(signum: int, frame: Any) -> None:
+    raise Terminated()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -302,8 +312,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             print("tools/marv test: the set-up failed, nothing was tested")
             print("0 passed, 1 failed")
         return rc
+    # SIGTERM (a `kill`, a CI timeout, a service stop) ends the command like Ctrl-C: as an
+    # exception in the main thread, so every `finally` runs and stops the processes a command
+    # started in sessions of their own (marv_sim, marv_controller, lcm-logger, qemu), instead of
+    # Python's default of dying at once and leaving them running.
+    signal.signal(signal.SIGTERM, _sigterm)
     try:
         return _run_handler(cmd, args)
+    except Terminated:
+        print(f"tools/marv {cmd.name}: terminated (SIGTERM)", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print(f"tools/marv {cmd.name}: interrupted", file=sys.stderr)
         return 130
