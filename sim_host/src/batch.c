@@ -344,12 +344,15 @@ static void json_str(char *dst, size_t n, const char *s)
     dst[o] = '\0';
 }
 
-/* A JSON number with printf format fmt, or null when v is not finite (JSON has no inf/nan;
- * e.g. the gains' minimum of a run that never stepped). */
+/* A JSON number with printf format fmt (fixed point: below 1e15 in magnitude, so that it fits
+ * dst whole; beyond that in exponent form), or null when v is not finite (JSON has no
+ * inf/nan; e.g. the gains' minimum of a run that never stepped). */
 static const char *json_num(char *dst, size_t n, const char *fmt, double v)
 {
-    if (isfinite(v)) {
+    if (isfinite(v) && fabs(v) < 1e15) {
         (void)snprintf(dst, n, fmt, v);
+    } else if (isfinite(v)) {
+        (void)snprintf(dst, n, "%.9e", v);
     } else {
         (void)snprintf(dst, n, "null");
     }

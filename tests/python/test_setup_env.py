@@ -251,3 +251,22 @@ def test_pip_run_is_followed_by_the_marvtools_install(monkeypatch, tmp_path, cap
     out = capsys.readouterr().out
     assert "[setup] python venv: marvtools installed (" in out
     assert _import_from(py, tmp_path).returncode == 0
+
+
+def test_a_tree_configured_with_another_build_type_is_configured_again(tmp_path, monkeypatch):
+    """A tree configured before the preset changed (the default preset was Debug until
+    2026-12-18, -O2 -g since) keeps its old cache unless the set-up sees the difference."""
+    from marvtools import setup_env
+
+    assert setup_env.preset_cache_variables("default")["CMAKE_BUILD_TYPE"] == "RelWithDebInfo"
+    assert setup_env.preset_cache_variables("asan")["CMAKE_BUILD_TYPE"] == "Debug"
+    assert setup_env.preset_cache_variables("default")["MARV_WERROR"] == "ON"  # inherited
+    tree = tmp_path / "tree"
+    tree.mkdir()
+    monkeypatch.setattr(setup_env, "build_dir", lambda preset=None: tree)
+    (tree / "CMakeCache.txt").write_text("// comment\nCMAKE_BUILD_TYPE:STRING=Debug\n"
+                                         "MARV_WERROR:BOOL=ON\nOTHER:STRING=x\n")
+    assert setup_env.stale_cache_variables("default") == ["CMAKE_BUILD_TYPE"]
+    (tree / "CMakeCache.txt").write_text("CMAKE_BUILD_TYPE:STRING=RelWithDebInfo\n"
+                                         "MARV_WERROR:BOOL=ON\n")
+    assert setup_env.stale_cache_variables("default") == []

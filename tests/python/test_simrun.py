@@ -216,6 +216,69 @@ def test_sweep_runs_chunks_of_cases_with_the_same_results_as_each_case_alone(tmp
     assert one == {"cases": [cases["cases"][3]]}
 
 
+@needs_sim
+def test_a_chunk_of_several_cases_gives_each_cases_own_result(tmp_path: Path) -> None:
+    """Several cases in one marv_sim process (workers=1: chunks of 2, and a shard's chunk of
+    3 selected cases run directly): each result equals that case run alone, index by index, so
+    nothing of one case leaks into the next in the same process."""
+    cases = simrun.random_cases(12, seed=5, duration=6.0)
+    f = tmp_path / "cases.json"
+    f.write_text(json.dumps(cases))
+    assert simrun.chunk_size(12, 1) == 2
+    swept = simrun.run_sweep(str(f), ["best"], workers=1, progress=False)
+    assert [r["index"] for r in swept] == list(range(12))
+    for r in swept:
+        assert r == simrun.run_case(str(f), r["index"], "best"), r["index"]
+    idx = simrun.shard_indices(12, (2, 4))                       # 1, 5, 9
+    (file, group), = simrun.write_chunks(f, idx, 3, tmp_path)
+    got = simrun.run_chunk(file, group, "paper", None, str(simrun.sim_binary()))
+    assert [r["index"] for r in got] == [1, 5, 9]
+    for r in got:
+        assert r == simrun.run_case(str(f), r["index"], "paper"), r["index"]
+
+
+def test_a_chunk_whose_program_prints_no_result_is_a_sim_error(tmp_path: Path) -> None:
+    """A line that is JSON but no result object (42, null, an object without the result's
+    keys) is a SimError with exit code 2, never a traceback or a record without its keys."""
+    for line in ("42", "null", '{"name": "x"}', "not json"):
+        fake = tmp_path / "fake_sim"
+        fake.write_text(f"#!/bin/sh\necho '{line}'\n")
+        fake.chmod(0o755)
+        with pytest.raises(simrun.SimError) as e:
+            simrun.run_chunk(str(tmp_path / "any.json"), [0], "paper", None, str(fake))
+        assert e.value.code == 2 and "no result" in str(e.value), line
+
+
+def test_a_failing_chunk_stops_the_other_chunks_at_once(tmp_path: Path) -> None:
+    """When one chunk fails, the sweep kills the marv_sim processes still running (as after
+    Ctrl-C or SIGTERM) instead of waiting for their chunks: here a 30-s one."""
+    import time as _time
+
+    f = tmp_path / "cases.json"
+    f.write_text(json.dumps({"cases": [{"name": "slow"}, {"name": "bad"}]}))
+    fake = tmp_path / "fake_sim"
+    fake.write_text('#!/bin/sh\nif grep -q slow "$2"; then exec sleep 30; fi\necho broken\n')
+    fake.chmod(0o755)
+    t0 = _time.monotonic()
+    with pytest.raises(simrun.SimError):
+        simrun._sweep_here(str(f), [(0, "paper"), (1, "paper")], 2, None, fake,
+                           lambda: simrun._NoProgress(), 2)
+    assert _time.monotonic() - t0 < 10
+
+
+def test_summaries_leave_out_figures_marv_sim_could_not_give() -> None:
+    """marv_sim writes null for a non-finite figure: the summary and the summary line take
+    them as missing, not as a crash."""
+    r = {"name": "c", "method": "paper", "jackknife": False, "jackknife_time_s": None,
+         "max_abs_gamma_deg": [None, 12.0], "rms_cross_track_m": None,
+         "final_cross_track_m": 0.01, "progress_m": -1.0, "sim_time_s": 5.0, "completed": True}
+    s = simrun.summarise([r, dict(r, max_abs_gamma_deg=[20.0, 30.0], rms_cross_track_m=0.02)])
+    assert s["paper"]["max_abs_gamma_deg_median"] == pytest.approx(21.0)
+    assert s["paper"]["rms_cross_track_m_median"] == pytest.approx(0.02)
+    line = simrun.summary_line(r)
+    assert "max|gamma| n/a/12.0 deg" in line and "rms cross-track n/a m" in line
+
+
 def test_chunks_hold_the_selected_cases_in_order(tmp_path: Path) -> None:
     """A shard's indices (every N-th case) cut into chunks of `size`: each chunk file holds
     exactly its cases, keys unchanged, and the top-level keys of the file."""

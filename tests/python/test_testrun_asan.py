@@ -2,6 +2,7 @@
 build/asan, its cases as suite asan; the guest's twins carry UBSan but not ASan."""
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 
@@ -23,6 +24,8 @@ def _libs(path) -> str:
 
 
 @pytest.mark.skipif(shutil.which("ldd") is None, reason="no ldd")
+@pytest.mark.skipif(os.environ.get("MARV_NO_ASAN", "") not in ("", "0"),
+                    reason="MARV_NO_ASAN is set: the asan tree is not built")
 def test_one_c_test_runs_under_asan_and_joins_the_summary(monkeypatch, tmp_path):
     """A real run of one test of the asan tree (built by run_asan like the preset): the case
     is asan:unit.test_math, passed; that tree's programs link the sanitizer runtimes, and the

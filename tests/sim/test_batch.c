@@ -269,6 +269,10 @@ START_TEST(test_result_json_contract)
     ck_assert_msg(strstr(buf, "\"max_abs_gamma_deg\": [null, ") != NULL, "%s", buf);
     ck_assert_msg(strstr(buf, "inf") == NULL && strstr(buf, "nan") == NULL, "%s", buf);
     ck_assert_msg(strstr(buf, "\"sim_time_s\": 80.000") != NULL, "%s", buf);
+    /* a huge finite figure is written whole (exponent form), not cut off */
+    r.progress_m = -1.5e300;
+    ck_assert_int_gt(marv_sim_result_json(&r, buf, sizeof(buf)), 0);
+    ck_assert_msg(strstr(buf, "\"progress_m\": -1.500000000e+300,") != NULL, "%s", buf);
 }
 END_TEST
 

@@ -66,6 +66,22 @@ def embedded_sources() -> list[Path]:
         sorted((FIRMWARE / "port" / "cortex-m" / "src").glob("*.c"))
 
 
+#: The boards the Cortex-M port is built for (firmware/port/cortex-m/CMakeLists.txt): each
+#: configuration is checked with the macros that build defines, and each without the other
+#: board's UART driver (one driver is linked per board). Without them cppcheck skips every
+#: configuration that uses an undefined value (ConfigurationNotChecked): a file checked in
+#: no configuration would pass unseen, so a skipped configuration is an error (exit 2).
+BOARD_CONFIGS = {
+    "mps2": (("MARV_BOARD_CPU_HZ=25000000u", "MARV_BOARD_MPS2=1", 'MARV_BOARD_NAME="mps2-an386"',
+              'MARV_CPU_NAME="cortex-m4"', "MARV_FW_UART_BAUD=115200u", "__ARM_ARCH_7EM__=1"),
+             "uart_nrf51.c"),
+    "nrf51": (("MARV_BOARD_CPU_HZ=16000000u", "MARV_BOARD_NRF51=1", 'MARV_BOARD_NAME="microbit"',
+               'MARV_CPU_NAME="cortex-m0plus"', "MARV_FW_UART_BAUD=115200u",
+               "__ARM_ARCH_6M__=1"),
+              "uart_cmsdk.c"),
+}
+
+
 def hosted_sources() -> list[Path]:
     """The hosted C files of firmware/: the Linux port and the mission loader."""
     return sorted((FIRMWARE / "port" / "linux").glob("*.c")) + \
@@ -112,6 +128,9 @@ def _parse_cppcheck(text: str, checker: str) -> list[Finding]:
         if not m:
             continue
         f, ln, sev, rule, msg = m.groups()
+        if rule in ("ConfigurationNotChecked", "noValidConfiguration"):
+            raise LintError(f"cppcheck did not check {_rel(f)}:{ln} in some configuration "
+                            f"({msg.strip()}); the lint must define that macro")
         if rule in ("missingIncludeSystem", "checkersReport", "unmatchedSuppression") or \
                 sev == "information":
             continue
@@ -122,7 +141,7 @@ def _parse_cppcheck(text: str, checker: str) -> list[Finding]:
 def _cppcheck(files: Sequence[Path], includes: Sequence[Path], std: str, misra: bool,
               cache: Path | None, defines: Sequence[str] = ()) -> list[Finding]:
     exe = _tool("cppcheck")
-    cmd = [exe, f"--std={std}", "--enable=warning,style,performance,portability",
+    cmd = [exe, f"--std={std}", "--enable=warning,style,performance,portability,information",
            "--inline-suppr", "--suppress=missingIncludeSystem", "--quiet",
            f"--template={TEMPLATE}", "--max-configs=1", "--error-exitcode=0"]
     cmd += [f"-I{p}" for p in includes]
@@ -144,11 +163,21 @@ def _cppcheck(files: Sequence[Path], includes: Sequence[Path], std: str, misra: 
 
 def cppcheck_embedded(files: Sequence[Path] | None = None,
                       cache: Path | None = None) -> list[Finding]:
-    """cppcheck + MISRA C:2012 on the core and the Cortex-M port (or on `files`)."""
+    """cppcheck + MISRA C:2012 on the core and the Cortex-M port (or on `files`), once per
+    board configuration (BOARD_CONFIGS); a finding of both configurations is reported once."""
     includes = [FIRMWARE / "include", FIRMWARE / "port" / "cortex-m" / "include",
                 FIRMWARE / "port" / "cortex-m" / "src"]
-    return _cppcheck(files if files is not None else embedded_sources(), includes, "c99",
-                     True, cache)
+    seen: set[tuple[str, int, str]] = set()
+    out: list[Finding] = []
+    for board, (defines, other_uart) in BOARD_CONFIGS.items():
+        todo = [f for f in (files if files is not None else embedded_sources())
+                if Path(f).name != other_uart or files is not None]
+        for f in _cppcheck(todo, includes, "c99", True,
+                           None if cache is None else cache / board, defines):
+            if (f.file, f.line, f.rule) not in seen:
+                seen.add((f.file, f.line, f.rule))
+                out.append(f)
+    return out
 
 
 def cppcheck_hosted(files: Sequence[Path] | None = None,

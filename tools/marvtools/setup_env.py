@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import json
 import os
 import shutil
 import subprocess
@@ -360,9 +361,52 @@ def is_configured(preset: str) -> bool:
     return (b / "CMakeCache.txt").exists() and (b / "build.ninja").exists()
 
 
+def preset_cache_variables(preset: str) -> dict[str, str]:
+    """The cache variables CMakePresets.json gives the configure preset (with what it
+    inherits); values that are not plain strings are left out."""
+    try:
+        doc = json.loads((ROOT / "CMakePresets.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return {}
+    presets = {p.get("name"): p for p in doc.get("configurePresets", [])}
+    out: dict[str, str] = {}
+
+    def visit(name: str, depth: int = 0) -> None:
+        p = presets.get(name)
+        if p is None or depth > 8:
+            return
+        inh = p.get("inherits", [])
+        for parent in ([inh] if isinstance(inh, str) else inh):
+            visit(parent, depth + 1)
+        for k, v in (p.get("cacheVariables") or {}).items():
+            if isinstance(v, str):
+                out[k] = v
+    visit(preset)
+    return out
+
+
+def stale_cache_variables(preset: str) -> list[str]:
+    """The preset's cache variables whose value in the tree's CMakeCache.txt differs (a tree
+    configured before the preset changed, e.g. the default preset's build type)."""
+    try:
+        cache = (build_dir(preset) / "CMakeCache.txt").read_text(errors="replace")
+    except OSError:
+        return []
+    have: dict[str, str] = {}
+    for line in cache.splitlines():
+        if ":" in line and "=" in line and not line.startswith(("#", "//")):
+            key, _, rest = line.partition(":")
+            have[key] = rest.partition("=")[2]
+    return [k for k, v in preset_cache_variables(preset).items() if k in have and have[k] != v]
+
+
 def configure(preset: str = "default", force: bool = False, quiet: bool = True) -> None:
     step = "cmake configure"
-    if not force and is_configured(preset):
+    stale = stale_cache_variables(preset) if is_configured(preset) else []
+    if stale and not force:
+        say(step, f"{_rel(build_dir(preset))}: {', '.join(stale)} changed in CMakePresets.json: "
+                  "configuring again")
+    if not force and is_configured(preset) and not stale:
         if quiet:
             say(step, f"ok ({_rel(build_dir(preset))})")
         return

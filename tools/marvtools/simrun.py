@@ -158,7 +158,8 @@ def write_chunks(path: str | os.PathLike[str], indices: Sequence[int], size: int
 
 
 def run_chunk(file: str, indices: Sequence[int], method: str | None, speed: float | None,
-              exe: str, on_result: Any = None) -> list[dict[str, Any]]:
+              exe: str, on_result: Any = None,
+              running: "_Running | None" = None) -> list[dict[str, Any]]:
     """Every case of a chunk file in one `marv_sim batch --jsonl` process; result k gets
     "index" indices[k]. on_result(result) is called as each line arrives (progress). Raises
     SimError when the process fails or gives another number of results than cases."""
@@ -170,6 +171,9 @@ def run_chunk(file: str, indices: Sequence[int], method: str | None, speed: floa
     out: list[dict[str, Any]] = []
     with tempfile.TemporaryFile(mode="w+") as err:
         with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True) as proc:
+            if running is not None and not running.add(proc):
+                proc.kill()
+                raise SimError("the sweep was stopped", 130)
             assert proc.stdout is not None
             for line in proc.stdout:
                 line = line.strip()
@@ -182,14 +186,18 @@ def run_chunk(file: str, indices: Sequence[int], method: str | None, speed: floa
                 try:
                     res = json.loads(line)
                 except json.JSONDecodeError:
+                    res = None
+                if not isinstance(res, dict) or not all(k in res for k in RESULT_KEYS):
                     proc.kill()
-                    raise SimError(f"marv_sim printed a line that is no JSON result: "
-                                   f"{line[:120]!r}", 2) from None
+                    raise SimError(f"marv_sim printed a line that is no result (a JSON object "
+                                   f"with {', '.join(RESULT_KEYS)}): {line[:120]!r}", 2)
                 res["index"] = indices[len(out)]
                 out.append(res)
                 if on_result is not None:
                     on_result(res)
             code = proc.wait()
+            if running is not None:
+                running.discard(proc)
         if code != 0:
             err.seek(0)
             raise SimError(err.read().strip() or f"marv_sim exited {code}", code)
@@ -199,8 +207,22 @@ def run_chunk(file: str, indices: Sequence[int], method: str | None, speed: floa
     return out
 
 
-def summary_line(r: dict[str, Any]) -> str:
-    g = "/".join(f"{x:.1f}" for x in r["max_abs_gamma_deg"])
+class _Fig:
+    """A result's figure for a summary line: marv_sim writes null for a non-finite value
+    (JSON has no inf/nan), which prints as n/a whatever the format."""
+
+    def __init__(self, v: Any) -> None:
+        self.v = v
+
+    def __format__(self, spec: str) -> str:
+        return "n/a" if self.v is None else format(self.v, spec)
+
+
+def summary_line(res: dict[str, Any]) -> str:
+    r = {k: (_Fig(v) if k not in ("name", "method", "final_mode", "faults", "jackknife",
+                                  "completed") and not isinstance(v, (list, dict)) else v)
+         for k, v in res.items()}
+    g = "/".join(f"{_Fig(x):.1f}" for x in res["max_abs_gamma_deg"])
     if r["jackknife"]:
         return (f"{r['name']} [{r['method']}]: JACKKNIFE at {r['jackknife_time_s']:.1f} s; "
                 f"max|gamma| {g} deg; progress {r['progress_m']:.2f} m")
@@ -281,13 +303,17 @@ def summarise(results: Iterable[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         by.setdefault(r["method"], []).append(r)
     out: dict[str, dict[str, Any]] = {}
     for m, rs in by.items():
-        gmax = [max(r["max_abs_gamma_deg"]) for r in rs]
-        rms = [r["rms_cross_track_m"] for r in rs if not r["jackknife"]]
+        # a figure marv_sim could not give (null: non-finite) is left out of the statistics
+        gmax = [max(g) for g in ([x for x in r["max_abs_gamma_deg"] if x is not None]
+                                 for r in rs) if g]
+        rms = [r["rms_cross_track_m"] for r in rs
+               if not r["jackknife"] and r["rms_cross_track_m"] is not None]
         ok = sum(1 for r in rs if not r["jackknife"])
         stopped = sum(1 for r in rs if not r["jackknife"] and r.get("final_mode") == "fault")
         known = all("completed" in r for r in rs)
         done = sum(1 for r in rs if r.get("completed") is True) if known else None
-        rms_done = [r["rms_cross_track_m"] for r in rs if r.get("completed") is True]
+        rms_done = [r["rms_cross_track_m"] for r in rs
+                    if r.get("completed") is True and r["rms_cross_track_m"] is not None]
         out[m] = {
             "cases": len(rs),
             "jackknife_free": ok,
@@ -296,8 +322,8 @@ def summarise(results: Iterable[dict[str, Any]]) -> dict[str, dict[str, Any]]:
             "stopped": stopped,
             "completed": done,
             "completed_rate": done / len(rs) if done is not None else None,
-            "max_abs_gamma_deg_median": _percentile(gmax, 50),
-            "max_abs_gamma_deg_p95": _percentile(gmax, 95),
+            "max_abs_gamma_deg_median": _percentile(gmax, 50) if gmax else None,
+            "max_abs_gamma_deg_p95": _percentile(gmax, 95) if gmax else None,
             "rms_cross_track_m_median": _percentile(rms, 50) if rms else None,
             "rms_cross_track_m_median_completed": (_percentile(rms_done, 50)
                                                    if known and rms_done else None),
@@ -408,6 +434,37 @@ class _NoProgress:
         pass
 
 
+class _Running:
+    """The marv_sim processes of a local sweep that are running: when the sweep stops (a
+    failed run, Ctrl-C, SIGTERM) they are killed at once instead of finishing their chunks."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._procs: set[subprocess.Popen[str]] = set()
+        self._stopped = False
+
+    def add(self, proc: subprocess.Popen[str]) -> bool:
+        with self._lock:
+            if self._stopped:
+                return False
+            self._procs.add(proc)
+            return True
+
+    def discard(self, proc: subprocess.Popen[str]) -> None:
+        with self._lock:
+            self._procs.discard(proc)
+
+    def kill_all(self) -> None:
+        with self._lock:
+            self._stopped = True
+            procs = list(self._procs)
+        for p in procs:
+            try:
+                p.kill()
+            except OSError:
+                pass
+
+
 def _sweep_here(file: str, jobs: list[tuple[int, str]], n_cases: int, speed: float | None,
                 exe: Path, new_bar: Any, workers: int | None) -> list[dict[str, Any]]:
     n = workers or os.cpu_count() or 1
@@ -418,6 +475,7 @@ def _sweep_here(file: str, jobs: list[tuple[int, str]], n_cases: int, speed: flo
     indices = {m: [i for i, mm in jobs if mm == m] for m in methods}
     tmp = tempfile.TemporaryDirectory(prefix="marv-sweep-")
     pool = ThreadPoolExecutor(max_workers=n)
+    running = _Running()
     try:
         with new_bar() as bar:
             lock = threading.Lock()
@@ -432,11 +490,14 @@ def _sweep_here(file: str, jobs: list[tuple[int, str]], n_cases: int, speed: flo
                 folder.mkdir()
                 size = chunk_size(len(indices[m]), n)
                 for f, group in write_chunks(file, indices[m], size, folder):
-                    futs.append(pool.submit(run_chunk, f, group, m, speed, str(exe), tick))
+                    futs.append(pool.submit(run_chunk, f, group, m, speed, str(exe), tick,
+                                            running))
             for fut in as_completed(futs):
                 results.extend(fut.result())
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)   # no new runs after a failure/Ctrl-C
+        running.kill_all()                               # and none left running
+        pool.shutdown(wait=True)
         tmp.cleanup()
         raise
     pool.shutdown(wait=True)
