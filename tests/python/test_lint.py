@@ -98,3 +98,25 @@ def test_the_linted_sources_are_the_embedded_and_hosted_parts_of_firmware() -> N
     assert "firmware/src/marv_node.c" in emb and "firmware/port/cortex-m/src/port.c" in emb
     assert "firmware/port/linux/socketcan.c" in host and "firmware/mission/src/json.c" in host
     assert not emb & host
+
+
+@needs_cppcheck
+def test_a_file_cppcheck_cannot_preprocess_is_never_passed_silently(tmp_path: Path) -> None:
+    """A file that needs a macro the lint does not define is a finding (or an error), not a
+    file skipped in every configuration and counted as clean (four port files once were)."""
+    f = tmp_path / "probe_hz.c"
+    f.write_text('#ifndef PROBE_HZ\n#error "PROBE_HZ must be defined"\n#endif\n'
+                 "unsigned probe(void);\nunsigned probe(void) { return PROBE_HZ / 1000u; }\n")
+    try:
+        rules = {x.rule for x in lint.cppcheck_embedded(files=[f])}
+    except lint.LintError as e:
+        assert "did not check" in str(e)
+    else:
+        assert "preprocessorErrorDirective" in rules
+
+
+def test_both_board_configurations_are_checked() -> None:
+    assert set(lint.BOARD_CONFIGS) == {"mps2", "nrf51"}
+    for defines, other_uart in lint.BOARD_CONFIGS.values():
+        assert any(d.startswith("MARV_BOARD_CPU_HZ=") for d in defines)
+        assert (ROOT / "firmware" / "port" / "cortex-m" / "src" / other_uart).is_file()
