@@ -2,7 +2,10 @@
  * loop and stack measurement. See marv_port.h. */
 #include "marv_port.h"
 
+#include <stddef.h>
 #include <stdint.h>
+
+#include "ld_symbols.h"
 
 #define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
 #define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
@@ -13,12 +16,10 @@
 #define SYST_CSR_TICKINT 0x2u
 #define SYST_CSR_CLKSOURCE 0x4u /* processor clock */
 
-#define TICKS_PER_MS ((uint32_t)(MARV_BOARD_CPU_HZ / 1000u))
+#define TICKS_PER_MS ((uint32_t)MARV_BOARD_CPU_HZ / 1000u)
+#define TICKS_PER_US (TICKS_PER_MS / 1000u)
 #define STACK_PATTERN 0xA5C3A5C3u
 #define STACK_MARGIN 64u /* bytes left unpainted below the caller's stack pointer */
-
-extern uint32_t __stack_limit__;
-extern uint32_t __stack_top__;
 
 void SysTick_Handler(void);
 
@@ -140,8 +141,9 @@ uint64_t marv_port_clock_us(uint64_t *us)
     uint64_t ms;
     uint32_t el;
     read_time(&ms, &el);
-    if (us != 0) {
-        *us = ms * 1000u + el / (TICKS_PER_MS / 1000u);
+    if (us != NULL) {
+        const uint32_t us_in_ms = el / TICKS_PER_US; /* < 1000 */
+        *us = ms * 1000u + us_in_ms;
     }
     return ms * TICKS_PER_MS + el;
 }
@@ -150,8 +152,10 @@ uint64_t marv_port_micros(void)
 {
     uint64_t ms;
     uint32_t el;
+    uint32_t us_in_ms;
     read_time(&ms, &el);
-    return ms * 1000u + el / (TICKS_PER_MS / 1000u);
+    us_in_ms = el / TICKS_PER_US; /* < 1000 */
+    return ms * 1000u + us_in_ms;
 }
 
 void marv_port_irq_disable(void)
@@ -169,6 +173,7 @@ void marv_port_idle(void)
     __asm__ volatile("wfi" ::: "memory");
 }
 
+/* cppcheck-suppress misra-c2012-2.7 ; n is the asm statement's input/output operand (the loop counter in a low register); cppcheck does not read asm operands */
 void marv_port_spin(uint32_t n)
 {
     /* exactly 2 instructions per iteration (GCC hands armv6-m inline assembly to the
@@ -202,7 +207,8 @@ uintptr_t marv_port_stack_paint(void)
     volatile uint32_t *p = &__stack_limit__;
     const uintptr_t sp = marv_port_sp();
     while ((uintptr_t)p + STACK_MARGIN < sp) {
-        *p++ = STACK_PATTERN;
+        *p = STACK_PATTERN;
+        p++;
     }
     return sp;
 }
@@ -210,6 +216,7 @@ uintptr_t marv_port_stack_paint(void)
 uintptr_t marv_port_stack_low_water(void)
 {
     const volatile uint32_t *p = &__stack_limit__;
+    /* cppcheck-suppress comparePointers ; p walks the stack region from __stack_limit__ up to __stack_top__, both linker symbols bounding the one .stack region (firmware/port/cortex-m/ld/sections.ld) */
     while (p < &__stack_top__ && *p == STACK_PATTERN) {
         ++p;
     }

@@ -13,16 +13,9 @@
  */
 #include <stdint.h>
 
+#include "ld_symbols.h" /* the linker-script symbols (ld/sections.ld) */
 #include "marv_semihost.h"
 #include "marv_uart.h"
-
-/* Linker-script symbols (ld/sections.ld). */
-extern uint32_t __data_load__;
-extern uint32_t __data_start__;
-extern uint32_t __data_end__;
-extern uint32_t __bss_start__;
-extern uint32_t __bss_end__;
-extern uint32_t __stack_top__;
 
 int main(void);
 void Reset_Handler(void);

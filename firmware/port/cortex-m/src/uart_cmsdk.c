@@ -63,7 +63,7 @@
 static void tx_pump(void)
 {
     uint8_t b;
-    while ((UART_STATE & STATE_TXFULL) == 0u && marv_uart_tx_get(&b)) {
+    while ((UART_STATE & STATE_TXFULL) == 0u && (marv_uart_tx_get(&b) != 0)) {
         UART_DATA = b;
         marv_uart_g.stats.tx_bytes++;
     }
@@ -82,7 +82,9 @@ static void count_overruns(void)
 
 int marv_uart_init(uint32_t baud)
 {
-    uint32_t div, actual, diff;
+    uint32_t div;
+    uint32_t actual;
+    uint32_t diff;
     if (baud == 0u || baud > PCLK_HZ / BAUDDIV_MIN) {
         return MARV_UART_E_BAUD;
     }
@@ -131,7 +133,7 @@ void marv_uart_cmsdk_rx_irq(void)
     marv_uart_g.stats.irqs++;
     UART_INT = INT_RX; /* first: a byte arriving after the last read raises it again */
     while ((UART_STATE & STATE_RXFULL) != 0u) {
-        if (marv_uart_rx_full()) { /* leave it in DATA until there is room */
+        if (marv_uart_rx_full() != 0) { /* leave it in DATA until there is room */
             UART_CTRL &= ~CTRL_RXIE;
             marv_uart_rx_hold();
             break;
@@ -146,10 +148,10 @@ void marv_uart_hw_rx_resume(void)
     /* The RX interrupt status is only raised for a byte that arrives while RXIE is set, so:
      * enable first, then take the byte that waited (a byte arriving after that interrupts) */
     UART_CTRL |= CTRL_RXIE;
-    while ((UART_STATE & STATE_RXFULL) != 0u && !marv_uart_rx_full()) {
+    while ((UART_STATE & STATE_RXFULL) != 0u && (marv_uart_rx_full() == 0)) {
         (void)marv_uart_rx_put((uint8_t)(UART_DATA & 0xFFu));
     }
-    if ((UART_STATE & STATE_RXFULL) != 0u && marv_uart_rx_full()) { /* full again at once */
+    if ((UART_STATE & STATE_RXFULL) != 0u && (marv_uart_rx_full() != 0)) { /* full again at once */
         UART_CTRL &= ~CTRL_RXIE;
         marv_uart_rx_hold();
     }
