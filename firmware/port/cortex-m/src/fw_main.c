@@ -2,13 +2,14 @@
  *
  * The same marv_node as the Linux program (firmware/include/marv/marv_node.h), the mission
  * compiled in (marv_fw_mission, generated at build time from the mission file given to CMake,
- * -DMARV_MISSION=FILE), the SysTick time base (microseconds from the processor clock) and the
+ * -DMARV_MISSION=FILE), the port's time base (microseconds from a free-running hardware counter
+ * of the processor clock, marv_port.h; SysTick only wakes the loop every 1 ms) and the
  * CAN HAL (marv_can_hal.h): SLCAN over the board's UART (src/can_slcan.c) or, for tests, the
  * loopback emulator (src/can_emu.c, with a scripted drive and hitch encoder, src/fw_partner.c).
  *
  * The loop: take every frame the HAL has (to the node, with its receive time), poll the node
  * and send what it hands out, then sleep (WFI) until an interrupt: a UART byte or the 1-kHz
- * SysTick, which checks the node's next deadline.
+ * SysTick, after which the loop checks the node's next deadline.
  *
  * Figures (semihosting, a report every 5 s and at the end): control steps, the processor
  * clock ticks of each step (the sensor frames that completed its pair: SLCAN decoding and
@@ -46,26 +47,35 @@
 
 typedef struct {
     uint32_t w; /* bin width, ticks (HIST_W for steps, 4 HIST_W for whole periods) */
-    uint32_t n, min, max;
+    uint32_t n;
+    uint32_t min;
+    uint32_t max;
     uint64_t sum;
     uint16_t hist[HIST_N];
 } cost_stats;
 
 typedef struct {
     marv_node node;
-    cost_stats step, period;
-    uint32_t odom_ticks, hitch_ticks; /* receive cost of the newest sensor frames */
-    uint64_t period_busy;             /* ticks busy since the last step */
-    uint64_t sum_in, sum_poll, sum_out; /* the parts of the step figure, summed over steps */
+    cost_stats step;
+    cost_stats period;
+    uint32_t odom_ticks;  /* receive cost of the newest sensor frames */
+    uint32_t hitch_ticks;
+    uint64_t period_busy; /* ticks busy since the last step */
+    uint64_t sum_in;      /* the parts of the step figure, summed over steps */
+    uint64_t sum_poll;
+    uint64_t sum_out;
     uint32_t last_steps;
-    uint32_t rx_frames, rx_ignored, tx_frames, tx_busy, tx_closed, tx_dropped;
+    uint32_t rx_frames;
+    uint32_t rx_ignored;
+    uint32_t tx_frames;
+    uint32_t tx_busy;
+    uint32_t tx_closed;
+    uint32_t tx_dropped;
     uintptr_t stack_ref;
     uint8_t ended;
 } fw_state;
 
 static fw_state g_fw;
-/* The node's configuration is needed once, at init: not on the stack (it is ~0.8 kB). */
-static marv_node_config g_cfg;
 
 static uint64_t now_us(void) { return marv_port_micros(); }
 
@@ -99,7 +109,8 @@ static void cost_add(cost_stats *c, uint32_t ticks)
 /* Upper edge (instructions) of the bin holding the p-th percentile. */
 FW_COLD static uint32_t cost_pct(const cost_stats *c, uint32_t p)
 {
-    uint32_t i, acc = 0u;
+    uint32_t i;
+    uint32_t acc = 0u;
     const uint32_t want = (c->n * p + 99u) / 100u;
     for (i = 0u; i < HIST_N; ++i) {
         acc += c->hist[i];
@@ -190,8 +201,9 @@ FW_COLD static void report(const char *kind)
     marv_line_str(&l, " hitch_bad_crc=");
     marv_line_u32(&l, hi->bad_crc);
     marv_line_flush(&l);
-    if (marv_fw_partner_active()) {
-        uint32_t injected = 0u, refused = 0u;
+    if (marv_fw_partner_active() != 0) {
+        uint32_t injected = 0u;
+        uint32_t refused = 0u;
         marv_fw_partner_stats(&injected, &refused);
         marv_line_str(&l, "marv_fw: ");
         marv_line_str(&l, kind);
@@ -268,7 +280,7 @@ static void receive_all(void)
         }
         f.id = hf.id;
         f.len = hf.dlc;
-        memcpy(f.data, hf.data, sizeof(f.data));
+        (void)memcpy(f.data, hf.data, sizeof(f.data));
         rc = marv_node_on_frame(&g_fw.node, &f, t0_us);
         if (rc == MARV_OK) {
             const uint32_t cost = (uint32_t)(marv_port_clock() - t0);
@@ -276,6 +288,8 @@ static void receive_all(void)
                 g_fw.odom_ticks = cost;
             } else if (f.id == MARV_PROTO_ID_HITCH) {
                 g_fw.hitch_ticks = cost;
+            } else {
+                /* a frame of no sensor: its receive cost is not part of a step */
             }
         }
     }
@@ -287,10 +301,10 @@ static void send_all(const marv_can_frame *out, int n)
     for (i = 0; i < n; ++i) {
         marv_can_hal_frame hf;
         int rc;
-        memset(&hf, 0, sizeof(hf));
+        (void)memset(&hf, 0, sizeof(hf));
         hf.id = out[i].id;
         hf.dlc = out[i].len;
-        memcpy(hf.data, out[i].data, sizeof(hf.data));
+        (void)memcpy(hf.data, out[i].data, sizeof(hf.data));
         rc = marv_can_send(&hf);
         if (rc == MARV_CAN_OK) {
             g_fw.tx_frames++;
@@ -304,8 +318,11 @@ static void send_all(const marv_can_frame *out, int n)
     }
 }
 
+/* cppcheck-suppress misra-c2012-8.6 ; each image links exactly one main (marv_fw*.elf fw_main.c, marv_replay.elf replay_main.c, marv_slcan_echo.elf slcan_echo_main.c; firmware/port/cortex-m/CMakeLists.txt); cppcheck analyses all files as one program and sees three */
 int main(void)
 {
+    /* The node's configuration is needed once, at init: not on the stack (it is ~0.8 kB). */
+    static marv_node_config cfg;
     marv_can_config cc;
     uint64_t next_report;
     int rc;
@@ -314,9 +331,9 @@ int main(void)
     g_fw.stack_ref = marv_port_stack_paint();
     g_fw.step.w = HIST_W;
     g_fw.period.w = 4u * HIST_W;
-    rc = configure(&g_cfg);
+    rc = configure(&cfg);
     if (rc == MARV_OK) {
-        rc = marv_node_init(&g_fw.node, &g_cfg, now_us());
+        rc = marv_node_init(&g_fw.node, &cfg, now_us());
     }
     if (rc != MARV_OK) {
         marv_line l;
@@ -327,7 +344,7 @@ int main(void)
         marv_line_flush(&l);
         return MARV_FW_EXIT_MISSION;
     }
-    memset(&cc, 0, sizeof(cc));
+    (void)memset(&cc, 0, sizeof(cc));
     cc.bitrate = 500000u;
     cc.filter_id = 0u;
     cc.filter_mask = 0u; /* every frame: the node tells its own from others' */
@@ -346,10 +363,16 @@ int main(void)
     next_report = now_us() + STATS_EVERY_US;
     for (;;) {
         marv_can_frame out[MARV_NODE_OUTBOX];
-        uint64_t next = 0u, t_poll_us, t_done_us, t_wake;
-        uint64_t t_poll, t_sent, t_done;
+        uint64_t next = 0u;
+        uint64_t t_poll_us;
+        uint64_t t_done_us;
+        uint64_t t_wake;
+        uint64_t t_poll;
+        uint64_t t_sent;
+        uint64_t t_done;
         const marv_node_status *st = marv_node_get_status(&g_fw.node);
-        int n, i;
+        int n;
+        int i;
         /* the loopback partner's frames first, outside the measured work (not the node's) */
         marv_fw_partner_poll(marv_port_micros());
         t_wake = marv_port_clock();

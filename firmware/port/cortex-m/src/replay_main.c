@@ -1,14 +1,16 @@
 /* marv_replay: the controller core on the microcontroller, fed the host's recorded inputs.
  *
- * A SysTick-driven 10 Hz loop (the same shape as the robot's firmware: wait for the 100 ms
- * deadline, read inputs, step, write the command to the bus) that takes each step's inputs from
- * the recorded tables (marv_replay_data.h) instead of sensors, runs marv_controller_step() with
- * the same configuration and start as the host (marv_controller_default_config(), the recorded
- * start pose), and compares every output with the host's. The inputs are replayed open loop, so
- * a rounding difference in one step cannot grow through the plant.
+ * A 10 Hz loop, woken every 1 ms by SysTick (the same shape as the robot's firmware: wait for
+ * the 100 ms deadline, read inputs, step, write the command to the bus) that takes each step's
+ * inputs from the recorded tables (marv_replay_data.h) instead of sensors, runs
+ * marv_controller_step() with the same configuration and start as the host
+ * (marv_controller_default_config(), the recorded start pose), and compares every output with
+ * the host's. The inputs are replayed open loop, so a rounding difference in one step cannot
+ * grow through the plant.
  *
  * Per step it also measures, outside the comparison:
- *  - SysTick clock ticks spent in marv_controller_step() (instructions under qemu -icount);
+ *  - clock ticks (the port's free-running counter, marv_port_clock()) spent in
+ *    marv_controller_step() (instructions under qemu -icount);
  *  - the stack used by marv_controller_step() (painted stack, low-water mark after the call);
  * and it sends the wheel command as a CAN frame through the HAL (loopback emulator) and checks
  * that it comes back unchanged.
@@ -50,9 +52,6 @@
 #define CAN_ID_WHEEL_CMD 0x120u /* demo identifier of this loopback check, not a protocol */
 
 static marv_controller g_ctrl;
-static uint32_t g_ticks[MARV_REPLAY_MAX_STEPS];
-
-static const char *const g_names[MARV_RP_NF] = MARV_RP_NAMES;
 
 static float absf(float x) { return x < 0.0f ? -x : x; }
 
@@ -78,14 +77,14 @@ static int __attribute__((noinline)) setup(void)
 
 static void fill_inputs(const marv_replay_input *r, marv_controller_inputs *in)
 {
-    memset(in, 0, sizeof(*in));
+    (void)memset(in, 0, sizeof(*in));
     in->ideal = 1;
     in->x0 = r->x0;
     in->y0 = r->y0;
     in->psi0 = r->psi0;
     in->u0 = r->u0;
     in->w0 = r->w0;
-    memcpy(in->gamma, r->gamma, sizeof(in->gamma));
+    (void)memcpy(in->gamma, r->gamma, sizeof(in->gamma));
 }
 
 static void pack_outputs(int rc, const marv_controller_outputs *out, marv_replay_output *o)
@@ -119,16 +118,20 @@ static int16_t to_mm(float v)
         mm = 32767.0f;
     } else if (mm < -32768.0f) {
         mm = -32768.0f;
+    } else {
+        /* in range: rounded below as it is */
     }
     return (int16_t)(mm < 0.0f ? mm - 0.5f : mm + 0.5f);
 }
 
 static int can_roundtrip(const marv_controller_outputs *out)
 {
-    marv_can_hal_frame tx, rx;
-    const int16_t l = to_mm(out->v_left_mps), r = to_mm(out->v_right_mps);
+    marv_can_hal_frame tx;
+    marv_can_hal_frame rx;
+    const int16_t l = to_mm(out->v_left_mps);
+    const int16_t r = to_mm(out->v_right_mps);
     int rc;
-    memset(&tx, 0, sizeof(tx));
+    (void)memset(&tx, 0, sizeof(tx));
     tx.id = CAN_ID_WHEEL_CMD;
     tx.dlc = 5u;
     tx.data[0] = (uint8_t)((uint16_t)l & 0xFFu);
@@ -162,7 +165,8 @@ static int can_timeout_check(void)
 
 static void sort_u32(uint32_t *a, uint32_t n)
 {
-    uint32_t i, j;
+    uint32_t i;
+    uint32_t j;
     for (i = 1u; i < n; ++i) {
         const uint32_t v = a[i];
         for (j = i; j > 0u && a[j - 1u] > v; --j) {
@@ -174,7 +178,8 @@ static void sort_u32(uint32_t *a, uint32_t n)
 
 static uint32_t clock_overhead(void)
 {
-    uint32_t best = 0xFFFFFFFFu, i;
+    uint32_t best = 0xFFFFFFFFu;
+    uint32_t i;
     for (i = 0u; i < 8u; ++i) {
         const uint64_t a = marv_port_clock();
         const uint64_t b = marv_port_clock();
@@ -185,18 +190,35 @@ static uint32_t clock_overhead(void)
     return best;
 }
 
+/* cppcheck-suppress misra-c2012-8.6 ; each image links exactly one main (marv_replay.elf replay_main.c, marv_fw*.elf fw_main.c, marv_slcan_echo.elf slcan_echo_main.c; firmware/port/cortex-m/CMakeLists.txt); cppcheck analyses all files as one program and sees three */
 int main(void)
 {
+    static uint32_t step_ticks[MARV_REPLAY_MAX_STEPS]; /* static: too large for the stack */
+    static const char *const names[MARV_RP_NF] = MARV_RP_NAMES;
     const uint32_t n = marv_replay_hdr.n_steps;
     marv_line ln;
-    float fullscale[MARV_RP_NF], max_abs[MARV_RP_NF], cw_rel[MARV_RP_NF];
+    float fullscale[MARV_RP_NF];
+    float max_abs[MARV_RP_NF];
+    float cw_rel[MARV_RP_NF];
     uint32_t at_abs[MARV_RP_NF];
-    float worst_rel_out = 0.0f, worst_rel_all = 0.0f;
-    uint32_t k, c, discrete = 0u, identical = 0u, stack_max = 0u, late_max = 0u;
-    uint32_t overhead, spin_ticks, first_bad = 0xFFFFFFFFu;
-    int rc, can_fail = 0, code;
-    uint32_t start_ms, deadline;
-    uint64_t t_a, t_b;
+    float worst_rel_out = 0.0f;
+    float worst_rel_all = 0.0f;
+    uint32_t k;
+    uint32_t c;
+    uint32_t discrete = 0u;
+    uint32_t identical = 0u;
+    uint32_t stack_max = 0u;
+    uint32_t late_max = 0u;
+    uint32_t overhead;
+    uint32_t spin_ticks;
+    uint32_t first_bad = 0xFFFFFFFFu;
+    int rc;
+    int can_fail = 0;
+    int code;
+    uint32_t start_ms;
+    uint32_t deadline;
+    uint64_t t_a;
+    uint64_t t_b;
     marv_can_config ccfg;
 
     marv_port_init();
@@ -207,7 +229,7 @@ int main(void)
 #else
                        ", soft float"
 #endif
-                       ", SysTick clock ");
+                       ", clock ");
     marv_line_u32(&ln, (uint32_t)MARV_BOARD_CPU_HZ);
     marv_line_str(&ln, " Hz");
     marv_line_flush(&ln);
@@ -216,7 +238,8 @@ int main(void)
      * call overhead. Under qemu -icount shift=0 this prints 1e9 / MARV_BOARD_CPU_HZ. */
     spin_ticks = 0xFFFFFFFFu;
     for (k = 0u; k < 3u; ++k) { /* the smallest of three: a SysTick interrupt may land inside */
-        uint32_t a, b;
+        uint32_t a;
+        uint32_t b;
         t_a = marv_port_clock();
         marv_port_spin(20000u);
         t_b = marv_port_clock();
@@ -252,7 +275,7 @@ int main(void)
         marv_sh_write("no replay data linked (configure with -DMARV_REPLAY_DATA=<file.c>)\n");
         return MARV_REPLAY_EXIT_NO_DATA;
     }
-    if (n > MARV_REPLAY_MAX_STEPS || marv_replay_hdr.max_trailers != MARV_MAX_TRAILERS) {
+    if (n > MARV_REPLAY_MAX_STEPS || marv_replay_hdr.max_trailers != (uint32_t)MARV_MAX_TRAILERS) {
         marv_sh_write("replay data does not fit this build (steps or MARV_MAX_TRAILERS)\n");
         return MARV_REPLAY_EXIT_INIT;
     }
@@ -263,7 +286,7 @@ int main(void)
         marv_line_flush(&ln);
         return MARV_REPLAY_EXIT_INIT;
     }
-    memset(&ccfg, 0, sizeof(ccfg));
+    (void)memset(&ccfg, 0, sizeof(ccfg));
     ccfg.bitrate = 500000u;
     ccfg.loopback = 1u;
     ccfg.filter_id = CAN_ID_WHEEL_CMD;
@@ -282,7 +305,8 @@ int main(void)
                 fullscale[c] = v;
             }
         }
-        max_abs[c] = cw_rel[c] = 0.0f;
+        max_abs[c] = 0.0f;
+        cw_rel[c] = 0.0f;
         at_abs[c] = 0u;
     }
 
@@ -293,14 +317,21 @@ int main(void)
         marv_controller_outputs out;
         marv_replay_output dev;
         const marv_replay_output *host = &marv_replay_out[k];
-        uintptr_t sp, low;
-        uint64_t t0, t1;
-        uint32_t late, used;
+        uintptr_t sp;
+        uintptr_t low;
+        uint64_t t0;
+        uint64_t t1;
+        uint32_t late;
+        uint32_t used;
         int same = 1;
 
         /* 10 Hz: sleep until the next 100 ms deadline (woken every 1 ms by SysTick) */
         deadline += 100u;
-        while ((int32_t)(marv_port_millis() - deadline) < 0) {
+        for (;;) {
+            const uint32_t since = marv_port_millis() - deadline; /* modulo 2^32 */
+            if ((int32_t)since >= 0) {
+                break;
+            }
             marv_port_idle();
         }
         late = marv_port_millis() - deadline;
@@ -315,7 +346,7 @@ int main(void)
         rc = marv_controller_step(&g_ctrl, marv_replay_in[k].now_ms, &in, &out);
         t1 = marv_port_clock();
         low = marv_port_stack_low_water();
-        g_ticks[k] = (uint32_t)(t1 - t0) - overhead;
+        step_ticks[k] = (uint32_t)(t1 - t0) - overhead;
         used = (uint32_t)(sp - low);
         if (used > stack_max) {
             stack_max = used;
@@ -349,7 +380,8 @@ int main(void)
             same = 0;
         }
         for (c = 0u; c < (uint32_t)MARV_RP_NF; ++c) {
-            const float h = host->f[c], d = dev.f[c];
+            const float h = host->f[c];
+            const float d = dev.f[c];
             float diff = absf(d - h);
             if (d != h) {
                 same = 0;
@@ -377,7 +409,7 @@ int main(void)
             for (c = 0u; c < (uint32_t)MARV_RP_NF; ++c) {
                 if (dev.f[c] != host->f[c]) {
                     marv_line_str(&ln, " ");
-                    marv_line_str(&ln, g_names[c]);
+                    marv_line_str(&ln, names[c]);
                     marv_line_str(&ln, "=");
                     marv_line_e(&ln, dev.f[c] - host->f[c]);
                 }
@@ -395,7 +427,7 @@ int main(void)
     marv_line_u32(&ln, n);
     marv_line_str(&ln, " steps at 10 Hz in ");
     marv_line_u32(&ln, marv_port_millis() - start_ms);
-    marv_line_str(&ln, " ms of SysTick time, worst start lateness ");
+    marv_line_str(&ln, " ms of clock time, worst start lateness ");
     marv_line_u32(&ln, late_max);
     marv_line_str(&ln, " ms; bit-identical steps ");
     marv_line_u32(&ln, identical);
@@ -407,7 +439,7 @@ int main(void)
         const float rel = fullscale[c] > 0.0f ? max_abs[c] / fullscale[c]
                                               : (max_abs[c] > 0.0f ? 3.0e38f : 0.0f);
         uint32_t pad;
-        marv_line_str(&ln, g_names[c]);
+        marv_line_str(&ln, names[c]);
         for (pad = ln.len; pad < 13u; ++pad) {
             marv_line_str(&ln, " ");
         }
@@ -434,17 +466,21 @@ int main(void)
     }
 
     {
-        uint32_t med, mx, mn, ipt_x100, first;
+        uint32_t med;
+        uint32_t mx;
+        uint32_t mn;
+        uint32_t ipt_x100;
+        uint32_t first;
         for (k = 0u; k < n; ++k) {
-            if ((int32_t)g_ticks[k] < 0) {
-                g_ticks[k] = 0u;
+            if ((int32_t)step_ticks[k] < 0) {
+                step_ticks[k] = 0u;
             }
         }
-        first = g_ticks[0]; /* the first step initialises the path tracker (global search) */
-        sort_u32(g_ticks, n);
-        mn = g_ticks[0];
-        med = g_ticks[n / 2u];
-        mx = g_ticks[n - 1u];
+        first = step_ticks[0]; /* the first step initialises the path tracker (global search) */
+        sort_u32(step_ticks, n);
+        mn = step_ticks[0];
+        med = step_ticks[n / 2u];
+        mx = step_ticks[n - 1u];
         /* instructions per tick x 100, from the calibration (exact 4000 / 6250 under icount) */
         ipt_x100 = spin_ticks > 0u ? (20000000u + spin_ticks / 2u) / spin_ticks : 0u;
         marv_line_str(&ln, "marv_controller_step: ticks min/median/max ");
@@ -469,7 +505,7 @@ int main(void)
         marv_line_str(&ln, " ticks_first=");
         marv_line_u32(&ln, first);
         marv_line_str(&ln, " ticks_max_after_first=");
-        marv_line_u32(&ln, n > 1u ? (mx == first ? g_ticks[n - 2u] : mx) : mx);
+        marv_line_u32(&ln, n > 1u ? (mx == first ? step_ticks[n - 2u] : mx) : mx);
         marv_line_str(&ln, " cpu_hz=");
         marv_line_u32(&ln, (uint32_t)MARV_BOARD_CPU_HZ);
         marv_line_str(&ln, " insn_per_tick_x100=");

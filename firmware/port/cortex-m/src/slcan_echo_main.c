@@ -110,6 +110,7 @@ static void report_losses(marv_slcan_device *dev, uint32_t *seen)
     }
 }
 
+/* cppcheck-suppress misra-c2012-8.6 ; each image links exactly one main (marv_slcan_echo.elf slcan_echo_main.c, marv_fw*.elf fw_main.c, marv_replay.elf replay_main.c; firmware/port/cortex-m/CMakeLists.txt); cppcheck analyses all files as one program and sees three */
 int main(void)
 {
     marv_slcan_rx rx;
