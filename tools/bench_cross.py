@@ -14,9 +14,9 @@ For each core (Cortex-M4F hard float, Cortex-M0+ soft float) this
      with the call edges and prologues of the linked image (arm-none-eabi-objdump -d) for the
      library functions and the compiler's run-time calls that the .ci files do not describe;
   4. checks that no allocator is linked (heap 0) and lists what the core needs from libraries;
-  5. takes the instructions per control step measured under qemu -icount (SysTick), and with
-     --profile counts, instruction by instruction (qemu -d exec, one instruction per block),
-     where the instructions of a step go.
+  5. takes the instructions per control step measured under qemu -icount (the port's clock, a
+     free-running counter), and with --profile counts, instruction by instruction (qemu -d exec,
+     one instruction per block), where the instructions of a step go.
 
 Standalone: `python3 tools/bench_cross.py [--json]`; from Python: `measure()` returns a dict.
 Exit status 0 when the measurements were taken (whether or not the goals are met), 1 when a
@@ -610,8 +610,8 @@ def measure(work: str | os.PathLike | None = None, recorder: str | None = None,
         entry["stack"] = stack_budget(elf, entries, build_dir)
         entry["heap"] = heap_check(elf, build_dir)
         rp = entry["replay"]
-        # qemu -icount shift=0: exactly 1e9 / f_SysTick instructions per tick; the image's own
-        # calibration (insn_per_tick_x100, +-1 tick) confirms it
+        # qemu -icount shift=0: exactly 1e9 / f_clock instructions per tick of the clock's
+        # counter; the image's own calibration (insn_per_tick_x100, +-1 tick) confirms it
         ipt = 1e9 / rp["cpu_hz"] if rp.get("cpu_hz") else rp.get("insn_per_tick_x100", 0) / 100.0
         if ipt:
             for k in ("min", "median", "max", "first", "max_after_first"):

@@ -92,7 +92,7 @@ def build_image(target: Target, mission: str, case: str | None = None,
 
 def qemu_command(target: Target, image: Path) -> list[str]:
     """qemu with the board's UART on a new pty, in real time: guest time is the host's clock, so
-    the firmware's SysTick and the simulator's 50 Hz sensors share one time scale. (Not
+    the firmware's clock and the simulator's 50 Hz sensors share one time scale. (Not
     -icount: there guest time advances one nanosecond per executed instruction while the
     processor runs, but the host takes longer than that to emulate it, so the guest clock falls
     behind the host's by the emulation overhead -- measured: 5 % with this firmware, enough to

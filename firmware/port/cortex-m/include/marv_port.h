@@ -1,6 +1,7 @@
 /**
  * @file marv_port.h
- * @brief Board support of the Cortex-M port: SysTick time base, idle, stack measurement.
+ * @brief Board support of the Cortex-M port: time base (a free-running hardware counter; SysTick
+ *        only wakes the loop), idle, stack measurement.
  *
  * The time base is a free-running hardware counter of the processor clock, read (never
  * counted in an interrupt, which loses time when ticks fall due faster than they are taken):
@@ -19,7 +20,8 @@
  * millisecond, so it sees its next deadline within 1 ms.
  *
  * Board constants come from CMake (firmware/port/cortex-m/CMakeLists.txt):
- *   MARV_BOARD_CPU_HZ   SysTick/processor clock in Hz
+ *   MARV_BOARD_CPU_HZ   processor clock in Hz, also the rate of the time base's counter (MPS2
+ *                       FPGAIO COUNTER 25 MHz, nRF51 TIMER0 16 MHz) and SysTick's clock
  *   MARV_BOARD_NAME     "mps2-an386" or "microbit"
  */
 #ifndef MARV_PORT_H
@@ -38,8 +40,10 @@ void marv_port_init(void);
 /** Milliseconds since marv_port_init(). */
 uint32_t marv_port_millis(void);
 
-/** SysTick clock ticks since marv_port_init() (coherent read across the 1 ms reload; never
- *  earlier than the previous reading, also where the reload's interrupt is still pending). */
+/** Ticks of the time base's free-running counter (MARV_BOARD_CPU_HZ) since marv_port_init(),
+ *  64 bit: the 32-bit counter is read and its advance since the previous reading added (exact
+ *  across its wrap, as readings come at least once a wrap period), so a reading is never earlier
+ *  than the previous one. */
 uint64_t marv_port_clock(void);
 
 /** Microseconds since marv_port_init() (no 64-bit division). */
