@@ -53,7 +53,7 @@
 #define IRQ_UART0_RX 0u
 #define IRQ_UART0_TX 1u
 #define IRQ_UART_OVF 12u
-#define UART_IRQ_PRIORITY 0x40u /* above SysTick (0x80): bytes before time ticks */
+#define UART_IRQ_PRIORITY 0x40u /* above SysTick (0x80, the 1 ms wake-up) */
 
 #define PCLK_HZ ((uint32_t)(MARV_BOARD_CPU_HZ))
 #define BAUDDIV_MIN 16u
