@@ -14,7 +14,7 @@
 #            -DMARV_ARM_CPU=CPU; cmake --build build --target marv_slcan_echo
 #   2. EXE -- sh build/firmware/port/cortex-m/run_qemu_slcan_echo.sh
 #      (qemu -M BOARD -nographic -monitor none -serial pty -semihosting-config ... -kernel ELF;
-#      no -icount: the guest runs in real time, SysTick counts host milliseconds)
+#      no -icount: the guest runs in real time, its clock follows the host's)
 # qemu's UART models have no baud timing: the 115200 baud the image programs is not enforced
 # (see slcan_echo_host.c), so the figures printed are those of the emulator and the pty.
 # Exit status: the host program's (0 pass, 1 a check failed, 2 set-up error), 77 when

@@ -146,9 +146,12 @@ def _cppcheck(files: Sequence[Path], includes: Sequence[Path], std: str, misra: 
            f"--template={TEMPLATE}", "--max-configs=1", "--error-exitcode=0"]
     cmd += [f"-I{p}" for p in includes]
     cmd += [f"-D{d}" for d in defines]
+    # No --cppcheck-build-dir: cppcheck 2.10's cache does not redo a file when only the
+    # comments or line numbers of a header it includes change, and its stale line numbers then
+    # read as second declarations (21 false 8.5 findings once). `cache` is kept for a scratch
+    # directory only.
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
-        cmd += [f"--cppcheck-build-dir={cache}"]
     if misra:
         cmd += [f"--addon={misra_addon()}"]
         cmd += [f"--suppress={rule}" for rule in deviations()]
