@@ -209,7 +209,7 @@ COMMANDS: tuple[Command, ...] = (
             "runs: frames lost, memory growth per process, timing percentiles (DIR/soak.json).",
             handler="marvtools.soak:main", needs_env=True,
             add_arguments=lambda p: _module_args(p, "marvtools.soak")),
-    Command("lint", "static analysis of firmware/: cppcheck + MISRA C:2012, clang-tidy",
+    Command("lint", "static analysis of firmware/: cppcheck, MISRA C:2012, tidy",
             "cppcheck with its MISRA C:2012 addon on the core and the Cortex-M port (rules\n"
             "disapplied: firmware/misra-deviations.txt), cppcheck on the Linux port and the\n"
             "mission loader, clang-tidy (firmware/.clang-tidy) on every firmware/ file of the\n"
