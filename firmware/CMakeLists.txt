@@ -21,11 +21,13 @@ target_compile_definitions(marv_core PRIVATE MARV_BEST_ABLATION=$<BOOL:${MARV_BE
 # step's measured path (the SLCAN device's command handling), or orchestrates it (the node,
 # the controller's sequencing, the frame packers) is optimised for size: the flash budget.
 # The numeric parts of the step (path, estimator, kinematic, dynamic, best, math) keep -O2.
-# Measured on the M4F (tools/marv bench, 2026-12-18): flash 48,916 B, RAM 8,120 B, node step
-# 12,358 (paper) / 16,021 (best) instructions, goal <= 49,152 B, 8,192 B, 12,000 / 20,000.
+# The kinematic law's module is small and runs once a step: -Os too (its share of the step is
+# a few hundred instructions; the flash it frees keeps the image in its budget).
+# Measured on the M4F (tools/marv bench, 2026-12-18): flash 49,108 B, RAM 8,120 B, node step
+# 11,954 (paper) / 15,817 (best) instructions, goal <= 49,152 B, 8,192 B, 12,000 / 20,000.
 if(CMAKE_CROSSCOMPILING)
   set_source_files_properties(src/marv_mission.c src/marv_slcan.c src/marv_protocol.c src/marv_node.c
-    src/marv_controller.c PROPERTIES COMPILE_OPTIONS -Os)
+    src/marv_controller.c src/marv_kinematic.c PROPERTIES COMPILE_OPTIONS -Os)
 endif()
 
 # The test matrix's other standard: the same sources, strict flags, as C11 (C99 above, or the

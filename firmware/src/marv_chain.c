@@ -3,6 +3,7 @@
  * @brief Chain geometry and velocity transmission (see marv_chain.h).
  */
 #include "marv/marv_chain.h"
+#include "marv_chain_trusted.h"
 
 #include <string.h>
 
@@ -77,9 +78,8 @@ static int gammas_finite(const marv_real gamma[], int n)
     return 1;
 }
 
-int marv_chain_poses_from_tractor(const marv_chain_params *p, const marv_pose *tractor,
-                                  const marv_real gamma[], marv_real alpha,
-                                  marv_chain_poses *out)
+static int poses_impl(const marv_chain_params *p, const marv_pose *tractor, const marv_real gamma[],
+                      marv_real alpha, marv_chain_poses *out, int check)
 {
     int i;
     int rc;
@@ -90,7 +90,7 @@ int marv_chain_poses_from_tractor(const marv_chain_params *p, const marv_pose *t
     if (p == NULL || tractor == NULL || gamma == NULL) {
         return MARV_E_NULL;
     }
-    rc = marv_chain_validate(p);
+    rc = (check != 0) ? marv_chain_validate(p) : MARV_OK;
     if (rc != MARV_OK) {
         return rc;
     }
@@ -184,7 +184,7 @@ int marv_chain_tractor_from_control(const marv_chain_params *p, marv_real xc, ma
 
 /* Common entry checks of the two transmissions; zeroes out. */
 static int vel_prologue(const marv_chain_params *p, const marv_real gamma[], marv_real a,
-                        marv_real b, marv_chain_vel *out)
+                        marv_real b, marv_chain_vel *out, int check)
 {
     int rc;
     if (out == NULL) {
@@ -194,7 +194,7 @@ static int vel_prologue(const marv_chain_params *p, const marv_real gamma[], mar
     if (p == NULL || gamma == NULL) {
         return MARV_E_NULL;
     }
-    rc = marv_chain_validate(p);
+    rc = (check != 0) ? marv_chain_validate(p) : MARV_OK;
     if (rc != MARV_OK) {
         return rc;
     }
@@ -204,11 +204,11 @@ static int vel_prologue(const marv_chain_params *p, const marv_real gamma[], mar
     return MARV_OK;
 }
 
-int marv_chain_vel_backward(const marv_chain_params *p, const marv_real gamma[], marv_real uN,
-                            marv_real wN, marv_chain_vel *out)
+static int vel_backward_impl(const marv_chain_params *p, const marv_real gamma[], marv_real uN,
+                             marv_real wN, marv_chain_vel *out, int check)
 {
     int i;
-    const int rc = vel_prologue(p, gamma, uN, wN, out);
+    const int rc = vel_prologue(p, gamma, uN, wN, out, check);
     if (rc != MARV_OK) {
         return rc;
     }
@@ -243,11 +243,11 @@ int marv_chain_vel_backward(const marv_chain_params *p, const marv_real gamma[],
     return MARV_OK;
 }
 
-int marv_chain_vel_forward(const marv_chain_params *p, const marv_real gamma[], marv_real u0,
-                           marv_real w0, marv_chain_vel *out)
+static int vel_forward_impl(const marv_chain_params *p, const marv_real gamma[], marv_real u0,
+                            marv_real w0, marv_chain_vel *out, int check)
 {
     int i;
-    const int rc = vel_prologue(p, gamma, u0, w0, out);
+    const int rc = vel_prologue(p, gamma, u0, w0, out, check);
     if (rc != MARV_OK) {
         return rc;
     }
@@ -282,8 +282,8 @@ int marv_chain_vel_forward(const marv_chain_params *p, const marv_real gamma[], 
     return MARV_OK;
 }
 
-int marv_chain_diff_to_wheels(const marv_chain_params *p, marv_real u0, marv_real w0,
-                              marv_real *v_left, marv_real *v_right)
+static int diff_to_wheels_impl(const marv_chain_params *p, marv_real u0, marv_real w0,
+                               marv_real *v_left, marv_real *v_right, int check)
 {
     int rc;
     marv_real half;
@@ -295,7 +295,7 @@ int marv_chain_diff_to_wheels(const marv_chain_params *p, marv_real u0, marv_rea
     if (p == NULL) {
         return MARV_E_NULL;
     }
-    rc = marv_chain_validate(p);
+    rc = (check != 0) ? marv_chain_validate(p) : MARV_OK;
     if (rc != MARV_OK) {
         return rc;
     }
@@ -309,6 +309,58 @@ int marv_chain_diff_to_wheels(const marv_chain_params *p, marv_real u0, marv_rea
     *v_left = u0 - half;
     *v_right = u0 + half;
     return MARV_OK;
+}
+
+/* The public functions check the parameters on every call; the _trusted ones
+ * (marv_chain_trusted.h) do not, for parameters validated once. Same code otherwise. */
+int marv_chain_poses_from_tractor(const marv_chain_params *p, const marv_pose *tractor,
+                                  const marv_real gamma[], marv_real alpha,
+                                  marv_chain_poses *out)
+{
+    return poses_impl(p, tractor, gamma, alpha, out, 1);
+}
+
+int marv_chain_poses_from_tractor_trusted(const marv_chain_params *p, const marv_pose *tractor,
+                                          const marv_real gamma[], marv_real alpha,
+                                          marv_chain_poses *out)
+{
+    return poses_impl(p, tractor, gamma, alpha, out, 0);
+}
+
+int marv_chain_vel_backward(const marv_chain_params *p, const marv_real gamma[], marv_real uN,
+                            marv_real wN, marv_chain_vel *out)
+{
+    return vel_backward_impl(p, gamma, uN, wN, out, 1);
+}
+
+int marv_chain_vel_backward_trusted(const marv_chain_params *p, const marv_real gamma[],
+                                    marv_real uN, marv_real wN, marv_chain_vel *out)
+{
+    return vel_backward_impl(p, gamma, uN, wN, out, 0);
+}
+
+int marv_chain_vel_forward(const marv_chain_params *p, const marv_real gamma[], marv_real u0,
+                           marv_real w0, marv_chain_vel *out)
+{
+    return vel_forward_impl(p, gamma, u0, w0, out, 1);
+}
+
+int marv_chain_vel_forward_trusted(const marv_chain_params *p, const marv_real gamma[],
+                                   marv_real u0, marv_real w0, marv_chain_vel *out)
+{
+    return vel_forward_impl(p, gamma, u0, w0, out, 0);
+}
+
+int marv_chain_diff_to_wheels(const marv_chain_params *p, marv_real u0, marv_real w0,
+                              marv_real *v_left, marv_real *v_right)
+{
+    return diff_to_wheels_impl(p, u0, w0, v_left, v_right, 1);
+}
+
+int marv_chain_diff_to_wheels_trusted(const marv_chain_params *p, marv_real u0, marv_real w0,
+                                      marv_real *v_left, marv_real *v_right)
+{
+    return diff_to_wheels_impl(p, u0, w0, v_left, v_right, 0);
 }
 
 int marv_chain_diff_from_wheels(const marv_chain_params *p, marv_real v_left, marv_real v_right,

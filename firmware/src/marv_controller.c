@@ -1,5 +1,6 @@
 /* The complete controller step. See marv_controller.h for the order of operations. */
 #include "marv/marv_controller.h"
+#include "marv_chain_trusted.h"
 
 #include <stddef.h>
 #include <string.h>
@@ -316,7 +317,7 @@ static void update_residuals(marv_controller *c, const marv_est_state *st, int i
     if (keep < MARV_R(0.0)) {
         keep = MARV_R(0.0);
     }
-    if (marv_chain_vel_forward(&c->cfg.chain, gm, st->u0, st->omega0, &v) == MARV_OK) {
+    if (marv_chain_vel_forward_trusted(&c->cfg.chain, gm, st->u0, st->omega0, &v) == MARV_OK) {
         for (i = 1; i <= n; ++i) {
             c->res[i] = keep * c->res[i] + dg[i] - (v.w[i - 1] - v.w[i]) * dt;
         }
@@ -407,7 +408,7 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
     tractor.x = st->x;
     tractor.y = st->y;
     tractor.psi = st->psi[0];
-    rc = marv_chain_poses_from_tractor(&c->cfg.chain, &tractor, st->gamma, c->kin.alpha, &poses);
+    rc = marv_chain_poses_from_tractor_trusted(&c->cfg.chain, &tractor, st->gamma, c->kin.alpha, &poses);
     if (rc == MARV_OK) {
         if (!c->tracking) {
             rc = marv_path_tracker_init(&c->tracker, &c->cfg.path, &c->cfg.tracker, poses.xc,
@@ -499,7 +500,7 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
         rc = marv_kin_law(&c->kin, &ki, &ko);
         if (rc == MARV_OK) {
             /* eqs (8)-(11): hand the last trailer's reference down the chain to the tractor */
-            rc = marv_kin_to_tractor(&c->cfg.chain, st->gamma, ko.u_N_ref, ko.w_N_ref, &u0k,
+            rc = marv_kin_to_tractor_trusted(&c->cfg.chain, st->gamma, ko.u_N_ref, ko.w_N_ref, &u0k,
                                      &w0k, NULL);
         }
     }
@@ -538,7 +539,7 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
             out->saturated = 1;
         }
     }
-    rc = marv_chain_diff_to_wheels(&c->cfg.chain, u_cmd, w_cmd, &out->v_left_mps,
+    rc = marv_chain_diff_to_wheels_trusted(&c->cfg.chain, u_cmd, w_cmd, &out->v_left_mps,
                                    &out->v_right_mps);
     if (rc != MARV_OK) {
         marv_supervisor_trip(&c->sup, MARV_FAULT_INTERNAL);

@@ -3,6 +3,7 @@
  * @brief Kinematic controller of the control point, eqs. (15)-(20) (see marv_kinematic.h).
  */
 #include "marv/marv_kinematic.h"
+#include "marv_chain_trusted.h"
 
 #include <string.h>
 
@@ -89,9 +90,9 @@ int marv_kin_law(const marv_kin_params *p, const marv_kin_input *in, marv_kin_ou
     return MARV_OK;
 }
 
-int marv_kin_to_tractor(const marv_chain_params *chain, const marv_real gamma[],
-                        marv_real u_N_ref, marv_real w_N_ref, marv_real *u0_ref,
-                        marv_real *w0_ref, marv_chain_vel *all)
+static int to_tractor_impl(const marv_chain_params *chain, const marv_real gamma[],
+                           marv_real u_N_ref, marv_real w_N_ref, marv_real *u0_ref,
+                           marv_real *w0_ref, marv_chain_vel *all, int check)
 {
     marv_chain_vel v;
     int rc;
@@ -102,7 +103,11 @@ int marv_kin_to_tractor(const marv_chain_params *chain, const marv_real gamma[],
         return MARV_E_NULL;
     }
     /* eqs. (8)-(11), generalised to N trailers */
-    rc = marv_chain_vel_backward(chain, gamma, u_N_ref, w_N_ref, &v);
+    if (check != 0) {
+        rc = marv_chain_vel_backward(chain, gamma, u_N_ref, w_N_ref, &v);
+    } else {
+        rc = marv_chain_vel_backward_trusted(chain, gamma, u_N_ref, w_N_ref, &v);
+    }
     if (rc != MARV_OK) {
         (void)memset(&v, 0, sizeof(v));
     }
@@ -112,4 +117,18 @@ int marv_kin_to_tractor(const marv_chain_params *chain, const marv_real gamma[],
         *all = v;
     }
     return rc;
+}
+
+int marv_kin_to_tractor(const marv_chain_params *chain, const marv_real gamma[],
+                        marv_real u_N_ref, marv_real w_N_ref, marv_real *u0_ref,
+                        marv_real *w0_ref, marv_chain_vel *all)
+{
+    return to_tractor_impl(chain, gamma, u_N_ref, w_N_ref, u0_ref, w0_ref, all, 1);
+}
+
+int marv_kin_to_tractor_trusted(const marv_chain_params *chain, const marv_real gamma[],
+                                marv_real u_N_ref, marv_real w_N_ref, marv_real *u0_ref,
+                                marv_real *w0_ref, marv_chain_vel *all)
+{
+    return to_tractor_impl(chain, gamma, u_N_ref, w_N_ref, u0_ref, w0_ref, all, 0);
 }

@@ -7,6 +7,8 @@
 #include <stdlib.h>
 
 #include "marv/marv_chain.h"
+#include "../../firmware/src/marv_chain_trusted.h" /* the core's private unchecked variants */
+#include "marv/marv_kinematic.h"
 
 #include "test_util.h"
 
@@ -470,6 +472,56 @@ START_TEST(test_diff_drive)
 }
 END_TEST
 
+/* The _trusted variants (no parameter check, for the controller's validated configuration)
+ * give exactly the public functions' results and return codes on valid parameters, and still
+ * check every other argument. */
+START_TEST(test_trusted_variants_equal_the_checked_ones)
+{
+    marv_chain_params p;
+    const marv_pose tr = {1.0f, -2.0f, 0.3f};
+    int k;
+    ck_assert_int_eq(marv_chain_default_params(&p), MARV_OK);
+    srand(7);
+    for (k = 0; k < 2000; ++k) {
+        marv_real g[MARV_MAX_TRAILERS + 1] = {0};
+        marv_chain_vel a;
+        marv_chain_vel b;
+        marv_chain_poses pa;
+        marv_chain_poses pb;
+        marv_real l1, r1, l2, r2, u1, w1, u2, w2;
+        const marv_real u = (marv_real)(rand() % 2001 - 1000) * 1e-3f;
+        const marv_real w = (marv_real)(rand() % 2001 - 1000) * 1e-3f;
+        int i;
+        for (i = 1; i <= p.n_trailers; ++i) {
+            g[i] = (marv_real)(rand() % 3001 - 1500) * 1e-3f;
+        }
+        ck_assert_int_eq(marv_chain_vel_backward(&p, g, u, w, &a),
+                         marv_chain_vel_backward_trusted(&p, g, u, w, &b));
+        ck_assert_mem_eq(&a, &b, sizeof(a));
+        ck_assert_int_eq(marv_chain_vel_forward(&p, g, u, w, &a),
+                         marv_chain_vel_forward_trusted(&p, g, u, w, &b));
+        ck_assert_mem_eq(&a, &b, sizeof(a));
+        ck_assert_int_eq(marv_chain_poses_from_tractor(&p, &tr, g, w, &pa),
+                         marv_chain_poses_from_tractor_trusted(&p, &tr, g, w, &pb));
+        ck_assert_mem_eq(&pa, &pb, sizeof(pa));
+        ck_assert_int_eq(marv_chain_diff_to_wheels(&p, u, w, &l1, &r1),
+                         marv_chain_diff_to_wheels_trusted(&p, u, w, &l2, &r2));
+        ck_assert(l1 == l2 && r1 == r2);
+        ck_assert_int_eq(marv_kin_to_tractor(&p, g, u, w, &u1, &w1, &a),
+                         marv_kin_to_tractor_trusted(&p, g, u, w, &u2, &w2, &b));
+        ck_assert(u1 == u2 && w1 == w2);
+        ck_assert_mem_eq(&a, &b, sizeof(a));
+    }
+    { /* the other arguments are still checked */
+        marv_real g[MARV_MAX_TRAILERS + 1] = {0};
+        marv_chain_vel v;
+        g[1] = NAN;
+        ck_assert_int_eq(marv_chain_vel_backward_trusted(&p, g, 0.1f, 0.0f, &v), MARV_E_NONFINITE);
+        ck_assert_int_eq(marv_chain_vel_forward_trusted(&p, NULL, 0.1f, 0.0f, &v), MARV_E_NULL);
+    }
+}
+END_TEST
+
 static Suite *chain_suite(void)
 {
     Suite *s = suite_create("marv_chain");
@@ -489,6 +541,7 @@ static Suite *chain_suite(void)
     tcase_add_test(tv, test_forward_backward_identity_random);
     tcase_add_test(tv, test_velocity_consistent_with_geometry);
     tcase_add_test(tv, test_diff_drive);
+    tcase_add_test(tv, test_trusted_variants_equal_the_checked_ones);
     suite_add_tcase(s, tp);
     suite_add_tcase(s, tg);
     suite_add_tcase(s, tv);
