@@ -26,19 +26,19 @@ int marv_kin_validate(const marv_kin_params *p)
     if (p == NULL) {
         return MARV_E_NULL;
     }
-    if (!marv_isfinite(p->K1) || !(p->K1 > MARV_R(0.0))) {
+    if (!marv_isfinite(p->K1) || !marv_gt(p->K1, MARV_R(0.0))) {
         return MARV_KIN_E_K1;
     }
-    if (!marv_isfinite(p->K2) || !(p->K2 > MARV_R(0.0))) {
+    if (!marv_isfinite(p->K2) || !marv_gt(p->K2, MARV_R(0.0))) {
         return MARV_KIN_E_K2;
     }
-    if (!marv_isfinite(p->b) || !(p->b >= MARV_KIN_MIN_B)) {
+    if (!marv_isfinite(p->b) || !marv_ge(p->b, MARV_KIN_MIN_B)) {
         return MARV_KIN_E_B;
     }
     if (!marv_isfinite(p->alpha)) {
         return MARV_KIN_E_ALPHA;
     }
-    if (!(marv_fabs(marv_cos(p->alpha)) >= MARV_KIN_MIN_COS_ALPHA)) {
+    if (!marv_ge(marv_fabs(marv_cos(p->alpha)), MARV_KIN_MIN_COS_ALPHA)) {
         return MARV_KIN_E_ALPHA_SINGULAR;
     }
     return MARV_OK;
@@ -71,12 +71,13 @@ int marv_kin_law(const marv_kin_params *p, const marv_kin_input *in, marv_kin_ou
         return MARV_E_NONFINITE;
     }
     marv_sincos(in->psi_N, &s, &c);
-    bc = p->b * marv_cos(p->alpha); /* |bc| >= MIN_B * MIN_COS_ALPHA >> MARV_EPS */
+    bc = marv_mul(p->b, marv_cos(p->alpha)); /* |bc| >= MIN_B * MIN_COS_ALPHA >> MARV_EPS */
 
-    vx = in->xd_dot + p->K1 * marv_tanh(p->K2 * (in->xd - in->xc)); /* eq. (16) */
-    vy = in->yd_dot + p->K1 * marv_tanh(p->K2 * (in->yd - in->yc)); /* eq. (17) */
-    vpsi = marv_div(-vx * s + vy * c, bc, MARV_R(0.0));              /* eq. (18) */
-    u = vx * c + vy * s + vpsi * p->b * marv_sin(p->alpha);          /* eq. (19) */
+    vx = marv_add(in->xd_dot, marv_mul(p->K1, marv_tanh(marv_mul(p->K2, marv_sub(in->xd, in->xc))))); /* (16) */
+    vy = marv_add(in->yd_dot, marv_mul(p->K1, marv_tanh(marv_mul(p->K2, marv_sub(in->yd, in->yc))))); /* (17) */
+    vpsi = marv_div(marv_add(marv_mul(marv_neg(vx), s), marv_mul(vy, c)), bc, MARV_R(0.0)); /* (18) */
+    u = marv_add(marv_add(marv_mul(vx, c), marv_mul(vy, s)),
+                 marv_mul(marv_mul(vpsi, p->b), marv_sin(p->alpha))); /* eq. (19) */
 
     if (!marv_isfinite(vx) || !marv_isfinite(vy) || !marv_isfinite(vpsi) ||
         !marv_isfinite(u)) {

@@ -31,6 +31,8 @@
 
 #include "marv/marv_math.h"
 
+#if !MARV_FIXED /* the fixed-point build takes these from marv_q16.c (marv_math.h) */
+
 /* pi/2 = C1 + C2 + C3 + C4 (C1..C3: 8 significant bits each; remainder ~5e-17). */
 #define PIO2_C1 MARV_R(1.5703125)              /* 0x3fc90000 */
 #define PIO2_C2 MARV_R(4.825592041015625e-4)   /* 0x39fd0000 */
@@ -185,6 +187,8 @@ marv_real marv_tanh(marv_real x)
     }
     return (x < MARV_R(0.0)) ? -t : t;
 }
+
+#endif /* !MARV_FIXED */
 
 uint64_t marv_u64_div(uint64_t n, uint32_t d)
 {

@@ -11,13 +11,34 @@
  * (src/marv_math.c: Cody-Waite reduction and minimax polynomials; about 1e-7 absolute error,
  * a few ulp). They keep newlib's sinf/cosf/tanhf, and with them fdlibm's large-argument
  * reduction __kernel_rem_pio2f (a 416-byte stack frame), out of the image.
+
+ * Fixed point (MARV_FIXED=1, marv_types.h): the same functions on Q16.16, built on marv_q16.h
+ * (saturating, integer only; accuracy table there). The arithmetic and the comparisons of the
+ * scalar (marv_add, marv_sub, marv_mul, marv_neg, marv_lt, ...) and its conversions
+ * (marv_from_int, marv_from_ratio, marv_to_float, ...) are functions of this file in both
+ * builds: in the float build each is the one C operation it names, so that the float core's
+ * results are those of the operators written out (no contraction: ISO C mode, -ffp-contract
+ * off). What differs in fixed point:
+ *  - no NaN or infinity: marv_isfinite is always true; a result beyond the range saturates
+ *    at +-32767.99998 (never wraps);
+ *  - MARV_EPS, the smallest divisor, is 1 LSB (2^-16): division by 0 gives the fallback,
+ *    any other division is the saturated rounded quotient;
+ *  - MARV_TRIG_MAX_ARG is the whole range (the reduction is exact enough everywhere).
  */
 #ifndef MARV_MATH_H
 #define MARV_MATH_H
 
-#include <math.h>
+#include <stdbool.h>
 
 #include "marv_types.h"
+
+#if MARV_FIXED
+#include "marv_q16.h"
+#else
+#include <math.h>
+#endif
+
+#if !MARV_FIXED
 
 /** Smallest magnitude accepted as a divisor. */
 #define MARV_EPS MARV_R(1e-6)
@@ -116,6 +137,172 @@ static inline marv_real marv_wrap_angle(marv_real a)
     }
     return w;
 }
+
+/** a + b */
+static inline marv_real marv_add(marv_real a, marv_real b) { return a + b; }
+/** a - b */
+static inline marv_real marv_sub(marv_real a, marv_real b) { return a - b; }
+/** a * b */
+static inline marv_real marv_mul(marv_real a, marv_real b) { return a * b; }
+/** -a */
+static inline marv_real marv_neg(marv_real a) { return -a; }
+/** a < b (false if either is NaN; likewise the others) */
+static inline bool marv_lt(marv_real a, marv_real b) { return a < b; }
+/** a <= b */
+static inline bool marv_le(marv_real a, marv_real b) { return a <= b; }
+/** a > b */
+static inline bool marv_gt(marv_real a, marv_real b) { return a > b; }
+/** a >= b */
+static inline bool marv_ge(marv_real a, marv_real b) { return a >= b; }
+/** a == b */
+static inline bool marv_eq(marv_real a, marv_real b) { return a == b; }
+/** a != b (true if either is NaN) */
+static inline bool marv_ne(marv_real a, marv_real b) { return a != b; }
+/** The integer n as a scalar (rounded to float; saturated to the range in fixed point). */
+static inline marv_real marv_from_int(int32_t n) { return (marv_real)n; }
+/** The scalar truncated toward zero to an integer, like a C cast; the caller keeps x within
+ *  the range of int32_t (NaN: the caller's guard). */
+static inline int32_t marv_trunc_i32(marv_real x) { return (int32_t)x; }
+/** The scalar as a float (host code, reports, the replay's comparison). */
+static inline float marv_to_float(marv_real x) { return x; }
+/** A float as the scalar (saturated in fixed point; NaN gives 0 there). */
+static inline marv_real marv_from_float(float f) { return f; }
+/** The scalar as a double (hosted code only: the simulator, the mission loader). */
+static inline double marv_to_double(marv_real x) { return (double)x; }
+/** A double as the scalar (hosted code only; rounded, saturated in fixed point). */
+static inline marv_real marv_from_double(double d) { return (marv_real)d; }
+#else /* MARV_FIXED */
+
+/** Smallest magnitude accepted as a divisor: 1 LSB in fixed point (only 0 is refused). */
+#define MARV_EPS ((marv_real){1})
+
+/** The reduction of marv_q16_sincos is exact enough over the whole range. */
+#define MARV_TRIG_MAX_ARG ((marv_real){MARV_Q16_MAX})
+
+/** The scalar of a Q16.16 integer. */
+static inline marv_real marv_rq(int32_t q)
+{
+    marv_real r;
+    r.q = q;
+    return r;
+}
+static inline marv_real marv_add(marv_real a, marv_real b) { return marv_rq(marv_q16_add(a.q, b.q)); }
+static inline marv_real marv_sub(marv_real a, marv_real b) { return marv_rq(marv_q16_sub(a.q, b.q)); }
+static inline marv_real marv_mul(marv_real a, marv_real b) { return marv_rq(marv_q16_mul(a.q, b.q)); }
+static inline marv_real marv_neg(marv_real a) { return marv_rq(marv_q16_neg(a.q)); }
+static inline bool marv_lt(marv_real a, marv_real b) { return a.q < b.q; }
+static inline bool marv_le(marv_real a, marv_real b) { return a.q <= b.q; }
+static inline bool marv_gt(marv_real a, marv_real b) { return a.q > b.q; }
+static inline bool marv_ge(marv_real a, marv_real b) { return a.q >= b.q; }
+static inline bool marv_eq(marv_real a, marv_real b) { return a.q == b.q; }
+static inline bool marv_ne(marv_real a, marv_real b) { return a.q != b.q; }
+static inline marv_real marv_from_int(int32_t n)
+{
+    return marv_rq(marv_q16_sat((int64_t)n * (int64_t)MARV_Q16_ONE));
+}
+static inline int32_t marv_trunc_i32(marv_real x) { return x.q / MARV_Q16_ONE; }
+static inline float marv_to_float(marv_real x) { return (float)x.q * (1.0f / 65536.0f); }
+static inline marv_real marv_from_float(float f)
+{
+    const float v = f * 65536.0f;
+    if (!(v == v)) {
+        return marv_rq(0);
+    }
+    if (v >= 2147483647.0f) {
+        return marv_rq(MARV_Q16_MAX);
+    }
+    if (v <= -2147483647.0f) {
+        return marv_rq(MARV_Q16_MIN);
+    }
+    return marv_rq((int32_t)((v >= 0.0f) ? (v + 0.5f) : (v - 0.5f)));
+}
+static inline double marv_to_double(marv_real x) { return (double)x.q / 65536.0; }
+static inline marv_real marv_from_double(double d)
+{
+    const double v = d * 65536.0;
+    if (!(v == v)) {
+        return marv_rq(0);
+    }
+    if (v >= 2147483647.0) {
+        return marv_rq(MARV_Q16_MAX);
+    }
+    if (v <= -2147483647.0) {
+        return marv_rq(MARV_Q16_MIN);
+    }
+    return marv_rq((int32_t)((v >= 0.0) ? (v + 0.5) : (v - 0.5)));
+}
+
+static inline marv_real marv_sin(marv_real x) { return marv_rq(marv_q16_sin(x.q)); }
+static inline marv_real marv_cos(marv_real x) { return marv_rq(marv_q16_cos(x.q)); }
+static inline void marv_sincos(marv_real x, marv_real *s, marv_real *c)
+{
+    int32_t sq;
+    int32_t cq;
+    marv_q16_sincos(x.q, &sq, &cq);
+    s->q = sq;
+    c->q = cq;
+}
+static inline marv_real marv_tanh(marv_real x) { return marv_rq(marv_q16_tanh(x.q)); }
+static inline marv_real marv_fabs(marv_real x) { return marv_rq(marv_q16_abs(x.q)); }
+
+/** Largest integral value not greater than x (the fraction bits cleared toward -inf). */
+static inline marv_real marv_floor(marv_real x)
+{
+    const int32_t frac = (int32_t)((uint32_t)x.q & 0xFFFFu);
+    return marv_rq(x.q - frac); /* x.q - frac >= INT32_MIN + 1: no overflow */
+}
+
+static inline int marv_isfinite(marv_real x)
+{
+    (void)x;
+    return 1;
+}
+
+static inline marv_real marv_sqrt(marv_real x) { return marv_rq(marv_q16_sqrt(x.q)); }
+static inline marv_real marv_atan2(marv_real y, marv_real x) { return marv_rq(marv_q16_atan2(y.q, x.q)); }
+
+/** num/den rounded and saturated, or `fallback` when den is 0. */
+static inline marv_real marv_div(marv_real num, marv_real den, marv_real fallback)
+{
+    return marv_rq(marv_q16_div(num.q, den.q, fallback.q));
+}
+
+static inline marv_real marv_min(marv_real a, marv_real b) { return (a.q < b.q) ? a : b; }
+static inline marv_real marv_max(marv_real a, marv_real b) { return (a.q > b.q) ? a : b; }
+static inline marv_real marv_clamp(marv_real x, marv_real lo, marv_real hi)
+{
+    if (x.q < lo.q) {
+        return lo;
+    }
+    return (x.q > hi.q) ? hi : x;
+}
+
+/** x rounded to the nearest integer (halves away from zero), saturated to [lo, hi]. */
+static inline int32_t marv_round_sat_i32(marv_real x, int32_t lo, int32_t hi)
+{
+    const int64_t h = (int64_t)MARV_Q16_ONE / 2;
+    const int64_t v = (int64_t)x.q;
+    const int64_t r = (v >= 0) ? ((v + h) / (int64_t)MARV_Q16_ONE) : ((v - h) / (int64_t)MARV_Q16_ONE);
+    return (r < (int64_t)lo) ? lo : ((r > (int64_t)hi) ? hi : (int32_t)r);
+}
+
+/** Wrap an angle to (-pi, pi] (pi as the Q16.16 integer 205887). */
+static inline marv_real marv_wrap_angle(marv_real a)
+{
+    int64_t w = (int64_t)a.q;
+    const int64_t pi = (int64_t)MARV_Q16_PI;
+    const int64_t two_pi = (int64_t)MARV_Q16_TWO_PI;
+    if (w > pi || w <= -pi) {
+        w = (w + pi) % two_pi; /* in (-2 pi, 2 pi) */
+        if (w <= 0) {
+            w += two_pi;
+        }
+        w -= pi; /* in (-pi, pi] */
+    }
+    return marv_rq((int32_t)w);
+}
+
+#endif /* MARV_FIXED */
 
 /** floor(n / d) of unsigned integers by shift and subtract, UINT64_MAX for d == 0: the node's
  *  rare 64-bit time divisions without the C library's 64-bit division (about 700 bytes of

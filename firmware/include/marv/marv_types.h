@@ -20,12 +20,36 @@
 
 #include <stdint.h>
 
-/** The one scalar type of the core. float32 now; a fixed-point build goes through marv_math.h. */
+/** The build's scalar: MARV_FIXED=1 selects the fixed-point core (Q16.16), 0 (the default) the
+ *  float32 one. Both compile from the same sources: the core does all its arithmetic, its
+ *  comparisons and its conversions on marv_real through marv_math.h (marv_add, marv_mul,
+ *  marv_lt, marv_from_int, ...), never with C's operators. */
+#ifndef MARV_FIXED
+#define MARV_FIXED 0
+#endif
+
+#if MARV_FIXED
+/** The one scalar type of the fixed-point core: Q16.16 (value * 65536 in an int32_t; range
+ *  +-32767.99998, resolution 1.53e-5), wrapped in a struct so that C's arithmetic operators do
+ *  not compile on it: every operation goes through marv_math.h, which saturates. Passed and
+ *  returned in one register like the integer itself. */
+typedef struct {
+    int32_t q; /**< value * 65536 */
+} marv_real;
+
+/** The Q16.16 integer of a numeric literal, rounded to nearest (a constant expression). A
+ *  literal outside the range does not compile (-Werror=overflow). */
+#define MARV_RQ(x) ((int32_t)(((x) * 65536.0) + (((x) >= 0.0) ? 0.5 : -0.5)))
+/** Literal of the scalar type: MARV_R(0.5) is the Q16.16 value 32768. */
+#define MARV_R(x) ((marv_real){MARV_RQ(x)})
+#else
+/** The one scalar type of the core: float32 (see MARV_FIXED). */
 typedef float marv_real;
 
 /** Literal of the scalar type: MARV_R(0.5) is 0.5f. */
 /* cppcheck-suppress misra-c2012-20.10 ; pastes the f suffix onto the decimal literal argument: MARV_R(0.5) is the float constant 0.5f, no double constant converted at run time (-Wdouble-promotion) */
 #define MARV_R(x) ((marv_real)(x##f))
+#endif
 
 /** Marks a function that runs once or seldom (initialisation, validation): GCC and Clang
  *  optimise it for size and lay out its calls as unlikely (the microcontroller's flash
