@@ -5,6 +5,13 @@ project(marv VERSION 0.1.0 LANGUAGES C)
 set(MARV_C_STANDARD 99 CACHE STRING "C standard for the firmware core (99 or 11)")
 set_property(CACHE MARV_C_STANDARD PROPERTY STRINGS 99 11)
 option(MARV_WERROR "Treat warnings as errors" ON)
+# The scalar of the whole build (firmware/include/marv/marv_types.h): OFF float32, ON the
+# fixed-point core (Q16.16, docs/fixed-point.md). Every target is built with it: the core, the
+# mission loader, the Linux programs and the simulator that runs the core in batch mode.
+option(MARV_FIXED "Build the fixed-point (Q16.16) core instead of the float one" OFF)
+if(MARV_FIXED)
+  add_compile_definitions(MARV_FIXED=1)
+endif()
 
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
@@ -25,8 +32,11 @@ if(MARV_HOST)
   add_subdirectory(lcm_types)
   add_subdirectory(sim_host)
   add_subdirectory(tests)
-  add_subdirectory(tests/cross)   # Cortex-M replay under qemu (docs/microcontroller.md)
-  # Fuzzing (docs/fuzzing.md): libFuzzer targets when the compiler is a clang with libFuzzer
-  # (MARV_FUZZ, ON by default then), the regression replays with any compiler.
-  add_subdirectory(tests/fuzz)
+  if(NOT MARV_FIXED)
+    # (the fixed-point tree is tested by its own tests/unit subset and tests/python/test_fixed.py)
+    add_subdirectory(tests/cross)   # Cortex-M replay under qemu (docs/microcontroller.md)
+    # Fuzzing (docs/fuzzing.md): libFuzzer targets when the compiler is a clang with libFuzzer
+    # (MARV_FUZZ, ON by default then), the regression replays with any compiler.
+    add_subdirectory(tests/fuzz)
+  endif()
 endif()

@@ -1,4 +1,7 @@
 add_subdirectory(unit)
+if(MARV_FIXED)
+  return() # the fixed-point tree: the unit subset only (tests/unit/CMakeLists.txt)
+endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)
   add_subdirectory(sim)
 endif()

@@ -5,6 +5,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "marv/marv_math.h"
+
 static int fail(char *err, size_t errlen, int code, const char *msg)
 {
     if (err != NULL && errlen > 0) {
@@ -13,7 +15,14 @@ static int fail(char *err, size_t errlen, int code, const char *msg)
     return code;
 }
 
-static float f(double x) { return (float)x; }
+/* The controller core this program was built with (every result says it). */
+#if MARV_FIXED
+#define MARV_SIM_CORE_NAME "fixed"
+#else
+#define MARV_SIM_CORE_NAME "float"
+#endif
+
+static marv_real f(double x) { return marv_from_double(x); }
 
 int marv_sim_mission_config(const marv_sim_scenario *sc, marv_mission_params *mp,
                             marv_controller_config *cfg, char *err, size_t errlen)
@@ -101,7 +110,7 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
     marv_sim_metrics met;
     marv_sim_hitch_faults hfaults;
     marv_pose tractor;
-    float gamma0[MARV_MAX_TRAILERS + 1];
+    marv_real gamma0[MARV_MAX_TRAILERS + 1];
     uint32_t ticks0[2], hitch0[MARV_MAX_TRAILERS + 1];
     double state_period, next_state, rk4_dt, dt_c;
     long k, n_steps, sub, n_sub;
@@ -229,15 +238,16 @@ int marv_sim_batch_run(const marv_sim_scenario *sc, const marv_sim_observer *obs
                     res->recoveries++;
                 }
             } else {
-                sum_scale += (double)out.best_speed_scale;
+                sum_scale += marv_to_double(out.best_speed_scale);
                 n_scale++;
             }
             prev_forward = out.best_mode == (int)MARV_BEST_FORWARD;
         }
         marv_sim_metrics_controller(&met, pl.t, (int)out.mode, out.faults, out.saturated,
-                                    out.gains_active, out.gains.K1, out.gains.ku, out.gains.kw);
-        u = out.enable ? (double)out.u0_cmd : 0.0;
-        w = out.enable ? (double)out.w0_cmd : 0.0;
+                                    out.gains_active, marv_to_double(out.gains.K1),
+                                    marv_to_double(out.gains.ku), marv_to_double(out.gains.kw));
+        u = out.enable ? marv_to_double(out.u0_cmd) : 0.0;
+        w = out.enable ? marv_to_double(out.w0_cmd) : 0.0;
         if (obs->on_control != NULL) {
             marv_sim_plant_saturate(&pl.p, u, w, &si.u_drive, &si.w_drive);
             si.t_s = pl.t;
@@ -395,7 +405,7 @@ int marv_sim_result_json(const marv_sim_result *r, char *buf, size_t n)
         "\"fault_time_s\": %s, \"control_steps\": %u, \"saturated_steps\": %u, "
         "\"gain_active_steps\": %u, \"min_K1\": %s, \"min_ku\": %s, \"min_kw\": %s, "
         "\"mean_abs_u0_mps\": %s, \"completed\": %s, \"forward_steps\": %u, "
-        "\"recoveries\": %u, \"mean_speed_scale\": %s}",
+        "\"recoveries\": %u, \"mean_speed_scale\": %s, \"core\": \"%s\"}",
         name, r->method, r->jackknife ? "true" : "false", jt, g,
         json_num(v[0], sizeof(v[0]), "%.6f", r->rms_cross_track_m),
         json_num(v[1], sizeof(v[1]), "%.6f", r->final_cross_track_m),
@@ -409,5 +419,5 @@ int marv_sim_result_json(const marv_sim_result *r, char *buf, size_t n)
         json_num(v[7], sizeof(v[7]), "%.5f", r->min_kw),
         json_num(v[8], sizeof(v[8]), "%.5f", r->mean_abs_u0_mps), r->completed ? "true" : "false",
         (unsigned)r->forward_steps, (unsigned)r->recoveries,
-        json_num(v[9], sizeof(v[9]), "%.4f", r->mean_speed_scale));
+        json_num(v[9], sizeof(v[9]), "%.4f", r->mean_speed_scale), MARV_SIM_CORE_NAME);
 }

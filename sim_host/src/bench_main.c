@@ -17,6 +17,7 @@
 #include <sys/resource.h>
 #include <time.h>
 
+#include "marv/marv_math.h"
 #include "marv_sim/batch.h"
 
 static double now_s(void)
@@ -82,7 +83,7 @@ int main(int argc, char **argv)
         marv_controller_outputs out;
         marv_controller_inputs in;
         marv_pose tr;
-        float g[MARV_MAX_TRAILERS + 1] = {0};
+        marv_real g[MARV_MAX_TRAILERS + 1];
         const int steps = 20000;
         double *ns = malloc(sizeof(double) * (size_t)steps);
         double x = 2.0, y = -1.0;
@@ -93,9 +94,12 @@ int main(int argc, char **argv)
             marv_sim_scenario_set_free(&set);
             return 1;
         }
-        tr.x = (float)x;
-        tr.y = (float)y;
-        tr.psi = 1.5707964f;
+        for (k = 0; k <= MARV_MAX_TRAILERS; ++k) {
+            g[k] = marv_from_double(0.0);
+        }
+        tr.x = marv_from_double(x);
+        tr.y = marv_from_double(y);
+        tr.psi = marv_from_double(1.5707964);
         if (marv_controller_init(&ctrl, &cfg, 0u, &tr, g, NULL, NULL) != 0 ||
             marv_controller_start(&ctrl) != 0) {
             fprintf(stderr, "marv_bench: controller init failed\n");
@@ -108,13 +112,13 @@ int main(int argc, char **argv)
         for (k = 0; k < steps; ++k) {
             double t0, t1;
             /* a gently curving, plausible motion so every branch of the step runs */
-            in.x0 = (float)(x + 0.3 * (double)k * 0.01);
-            in.y0 = (float)(y + 0.1 * (double)(k % 200) * 0.01);
-            in.psi0 = (float)(1.5707964 + 0.2 * ((k / 50) % 2 ? 1.0 : -1.0));
-            in.u0 = -0.3f;
-            in.w0 = 0.1f;
-            in.gamma[1] = 0.05f;
-            in.gamma[2] = -0.04f;
+            in.x0 = marv_from_double(x + 0.3 * (double)k * 0.01);
+            in.y0 = marv_from_double(y + 0.1 * (double)(k % 200) * 0.01);
+            in.psi0 = marv_from_double(1.5707964 + 0.2 * ((k / 50) % 2 ? 1.0 : -1.0));
+            in.u0 = marv_from_double(-0.3);
+            in.w0 = marv_from_double(0.1);
+            in.gamma[1] = marv_from_double(0.05);
+            in.gamma[2] = marv_from_double(-0.04);
             t0 = now_s();
             marv_controller_step(&ctrl, (uint32_t)(k + 1) * cfg.period_ms, &in, &out);
             t1 = now_s();

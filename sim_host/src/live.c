@@ -28,6 +28,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "marv/marv_math.h"
 #include "marv/marv_protocol.h"
 #include "marv_can_frame_t.h"
 #include "marv_channels.h"
@@ -613,7 +614,7 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
                         st.mode = (int8_t)s1.mode;
                         st.fault = (int16_t)(s1.faults & 0x7FFF);
                         st.K1 = (double)s2.k1_milli * 1e-3;
-                        st.K2 = (double)cfg.gains.K2;
+                        st.K2 = marv_to_double(cfg.gains.K2);
                         st.ku = (double)s2.ku_milli * 1e-3;
                         st.kw = (double)s2.kw_milli * 1e-3;
                         st.cross_track_m = (double)s1.cross_track_mm * 1e-3;

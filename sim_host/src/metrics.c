@@ -3,6 +3,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "marv/marv_math.h"
+
 #include "marv_sim/batch.h"
 
 int marv_sim_metrics_init(marv_sim_metrics *m, const marv_sim_scenario *sc, const marv_path *path,
@@ -25,7 +27,8 @@ int marv_sim_metrics_init(marv_sim_metrics *m, const marv_sim_scenario *sc, cons
     res->fault_time_s = -1.0;
     res->min_K1 = res->min_ku = res->min_kw = INFINITY;
     marv_sim_plant_get_output(pl, &po);
-    if (marv_path_tracker_init(&m->trk, &m->path, tcfg, (float)po.xc, (float)po.yc, &pr) != MARV_OK) {
+    if (marv_path_tracker_init(&m->trk, &m->path, tcfg, marv_from_double(po.xc), marv_from_double(po.yc),
+                               &pr) != MARV_OK) {
         return MARV_SIM_BATCH_E_CONFIG;
     }
     for (i = 1; i <= pl->p.n_trailers; ++i) {
@@ -41,7 +44,7 @@ void marv_sim_metrics_path(marv_sim_metrics *m, const marv_sim_plant *pl, int fi
     marv_path_result pr;
     marv_sim_result *res = m->res;
     marv_sim_plant_get_output(pl, &po);
-    if (marv_path_track(&m->trk, &m->path, (float)po.xc, (float)po.yc, &pr) != MARV_OK) {
+    if (marv_path_track(&m->trk, &m->path, marv_from_double(po.xc), marv_from_double(po.yc), &pr) != MARV_OK) {
         return;
     }
     res->final_cross_track_m = pr.distance;
@@ -50,7 +53,7 @@ void marv_sim_metrics_path(marv_sim_metrics *m, const marv_sim_plant *pl, int fi
         res->max_cross_track_m = pr.distance;
     }
     if (!final && pl->t - m->t0 >= 0.5 * m->duration_s - 1e-9) {
-        m->sum_sq += (double)pr.distance * (double)pr.distance;
+        m->sum_sq += marv_to_double(pr.distance) * marv_to_double(pr.distance);
         m->n_sq++;
     }
 }

@@ -3,6 +3,12 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CHECK REQUIRED IMPORTED_TARGET check)
 
 file(GLOB MARV_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
+if(MARV_FIXED)
+  # The module tests check the float core against float tolerances; the fixed-point tree runs
+  # the Q16.16 shim's test and the fixed core's own (test_fixed*.c).
+  file(GLOB MARV_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_q16.c
+       ${CMAKE_CURRENT_SOURCE_DIR}/test_fixed*.c)
+endif()
 foreach(src ${MARV_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})

@@ -21,7 +21,7 @@ VENV = ROOT / ".venv"
 OUT = ROOT / "out"
 
 #: CMake presets of CMakePresets.json that build for the host.
-HOST_PRESETS = ("default", "release", "asan")
+HOST_PRESETS = ("default", "release", "asan", "fixed")
 
 
 def build_dir(preset: str | None = None) -> Path:

@@ -51,7 +51,42 @@ class SimError(Exception):
 def sim_binary(preset: str | None = None) -> Path:
     exe = build_dir(preset) / "sim_host" / "marv_sim"
     if not exe.exists():
-        raise SimError(f"{exe} is not built: run `tools/marv build` first", 2)
+        hint = f"tools/marv build --preset {preset}" if preset else "tools/marv build"
+        raise SimError(f"{exe} is not built: run `{hint}` first", 2)
+    return exe
+
+
+#: The controller cores a batch run can use (--core): the float32 core (build/default, or
+#: $MARV_BUILD_DIR) and the fixed-point Q16.16 one (the `fixed` preset: build/fixed, or
+#: $MARV_FIXED_BUILD_DIR), built from the same sources (docs/fixed-point.md).
+CORES = ("float", "fixed")
+
+
+def core_build_dir(core: str) -> Path:
+    """The build folder of a core's marv_sim."""
+    if core == "fixed":
+        env = os.environ.get("MARV_FIXED_BUILD_DIR")
+        return Path(env).resolve() if env else build_dir("fixed")
+    if core != "float":
+        raise SimError(f"--core {core}: unknown core (one of {', '.join(CORES)})", 2)
+    return build_dir()
+
+
+def core_binary(core: str = "float", build: bool = False) -> Path:
+    """marv_sim of the core; build=True first builds the fixed preset when core is fixed and
+    no $MARV_FIXED_BUILD_DIR names another tree (a no-op when it is up to date)."""
+    d = core_build_dir(core)
+    if core == "fixed" and build and not os.environ.get("MARV_FIXED_BUILD_DIR"):
+        from marvtools import setup_env
+
+        try:
+            setup_env.build("fixed")
+        except setup_env.SetupError as e:
+            raise SimError(f"building the fixed-point core (preset fixed) failed: {e}", 2) from None
+    exe = d / "sim_host" / "marv_sim"
+    if not exe.exists():
+        raise SimError(f"{exe} is not built: run `tools/marv build --preset "
+                       f"{'fixed' if core == 'fixed' else 'default'}` first", 2)
     return exe
 
 
@@ -251,11 +286,14 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", metavar="OUT", help="write the result JSON here")
     p.add_argument("--log", metavar="OUT.lcmlog",
                    help="write an LCM log (same channels and types as a live run)")
+    p.add_argument("--core", choices=CORES, default="float",
+                   help="the controller core: float (float32, default) or fixed (Q16.16, the "
+                   "fixed preset's build, built first if needed)")
 
 
 def sim_main(args: argparse.Namespace) -> int:
     try:
-        exe = sim_binary()
+        exe = core_binary(getattr(args, "core", "float"), build=True)
     except SimError as e:
         print(f"tools/marv sim: {e}", file=sys.stderr)
         return e.code
@@ -387,21 +425,26 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--merge", nargs="+", metavar="SHARD.json",
                    help="combine the outputs of shards (instead of running) into --json OUT")
     p.add_argument("--json", metavar="OUT", help="write {\"cases\": [...], \"summary\": {...}}")
+    p.add_argument("--core", choices=CORES, default="float",
+                   help="the controller core of every run: float (default) or fixed (Q16.16; "
+                   "on a Dask cluster each worker runs its own checkout's fixed build)")
 
 
 def run_sweep(file: str, methods: Sequence[str], *, speed: float | None = None,
               workers: int | None = None, shard: tuple[int, int] | None = None,
               dask_address: str | None = None, progress: bool = True,
               dask_timeout: float | None = None,
-              dask_runs: dict[str, int] | None = None) -> list[dict[str, Any]]:
+              dask_runs: dict[str, int] | None = None,
+              core: str = "float") -> list[dict[str, Any]]:
     """Runs every selected case under every method; results sorted by (index, method).
 
     progress: a bar on stderr when it is a terminal (marvtools.progress), else nothing.
     With dask_address the runs go to that Dask cluster (dask_timeout: seconds for the scheduler
     to answer and for a first worker); dask_runs, if given, is filled with the number of runs
-    each worker did (by its name, or its address when it has none).
+    each worker did (by its name, or its address when it has none). core: "float" or "fixed"
+    (CORES), the controller core of every run.
     """
-    exe = sim_binary()
+    exe = core_binary(core, build=not dask_address)
     check_file(file, exe)
     cases = load_cases(file)
     jobs = [(i, m) for i in shard_indices(len(cases), shard) for m in methods]
@@ -413,7 +456,7 @@ def run_sweep(file: str, methods: Sequence[str], *, speed: float | None = None,
     if dask_address:
         results = _sweep_on_dask(dask_address, file, jobs, methods, speed, new_bar,
                                  DASK_TIMEOUT_S if dask_timeout is None else dask_timeout,
-                                 dask_runs)
+                                 dask_runs, core)
     else:
         results = _sweep_here(file, jobs, len(cases), speed, exe, new_bar, workers)
     order = {m: k for k, m in enumerate(methods)}
@@ -521,7 +564,7 @@ DASK_TIMEOUT_S = 10.0
 DASK_DOC = "docs/dask.md"
 
 
-def dask_check_worker(methods: Sequence[str]) -> dict[str, Any]:
+def dask_check_worker(methods: Sequence[str], core: str = "float") -> dict[str, Any]:
     """Runs on each worker (the sweep's preflight, client.run): can it run marv's tasks?
 
     Returns where it runs and "problem": None, or what stops it (no built marv_sim, a marv_sim
@@ -530,10 +573,15 @@ def dask_check_worker(methods: Sequence[str]) -> dict[str, Any]:
 
     info: dict[str, Any] = {"host": socket.gethostname(), "root": str(ROOT), "problem": None}
     try:
-        exe = sim_binary()
+        exe = core_binary(core)
     except SimError:
-        exe = build_dir() / "sim_host" / "marv_sim"
-        env = os.environ.get("MARV_BUILD_DIR")
+        exe = core_build_dir(core) / "sim_host" / "marv_sim"
+        env = os.environ.get("MARV_FIXED_BUILD_DIR" if core == "fixed" else "MARV_BUILD_DIR")
+        if core == "fixed" and not env:
+            info["problem"] = (f"no built fixed-point marv_sim on host {info['host']}: {exe} "
+                               "does not exist (run `tools/marv build --preset fixed` in that "
+                               "checkout)")
+            return info
         how = (f"the worker's MARV_BUILD_DIR is {env}: set it to a build folder" if env else
                "run `tools/marv setup` or `tools/marv build` in that checkout, or start the "
                "worker with MARV_BUILD_DIR set to a build folder")
@@ -567,11 +615,11 @@ def dask_check_scheduler() -> dict[str, Any]:
 
 
 def dask_run(case_text: str, index: int, method: str | None,
-             speed: float | None) -> tuple[dict[str, Any], str]:
+             speed: float | None, core: str = "float") -> tuple[dict[str, Any], str]:
     """One run on a Dask worker: its case's JSON text into a temporary file, the worker's own
     marv_sim on it. Returns (the result, with the case's index in the whole file; the worker's
     name, or its address)."""
-    exe = sim_binary()
+    exe = core_binary(core)
     with tempfile.TemporaryDirectory(prefix="marv-task-") as d:
         f = Path(d) / "case.json"
         f.write_text(case_text)
@@ -608,7 +656,8 @@ def _not_importable(e: BaseException) -> bool:
             "No module named" in t or "deserializ" in t)
 
 
-def _dask_preflight(client: Any, address: str, methods: Sequence[str]) -> None:
+def _dask_preflight(client: Any, address: str, methods: Sequence[str],
+                    core: str = "float") -> None:
     """Raises SimError (exit 2) with every problem found, unless the scheduler and all workers
     can run marv's tasks."""
     problems: list[str] = []
@@ -624,7 +673,7 @@ def _dask_preflight(client: Any, address: str, methods: Sequence[str]) -> None:
     info = client.scheduler_info()
     names = {addr: (str(w.get("name")) if w.get("name") not in (None, "") else addr)
              for addr, w in info.get("workers", {}).items()}
-    answers = client.run(dask_check_worker, list(methods), on_error="return")
+    answers = client.run(dask_check_worker, list(methods), core, on_error="return")
     for addr in sorted(answers):
         a = answers[addr]
         name = names.get(addr, addr)
@@ -670,7 +719,8 @@ def _connect(client_cls: Any, address: str, timeout: float) -> Any:
 
 def _sweep_on_dask(address: str, file: str, jobs: list[tuple[int, str]], methods: Sequence[str],
                    speed: float | None, new_bar: Any, timeout: float,
-                   runs_per_worker: dict[str, int] | None) -> list[dict[str, Any]]:
+                   runs_per_worker: dict[str, int] | None,
+                   core: str = "float") -> list[dict[str, Any]]:
     try:
         from dask.distributed import Client  # type: ignore[import-not-found]
         from distributed import as_completed as dask_as_completed  # type: ignore[import-not-found]
@@ -695,8 +745,9 @@ def _sweep_on_dask(address: str, file: str, jobs: list[tuple[int, str]], methods
             raise SimError(f"--dask {address}: the scheduler has no workers (none joined within "
                            f"{timeout:g} s); start them with `.venv/bin/dask worker {address}` "
                            f"(see {DASK_DOC})", 2) from None
-        _dask_preflight(client, address, methods)
-        futs = [client.submit(dask_run, texts[i], i, m, speed, pure=False) for i, m in jobs]
+        _dask_preflight(client, address, methods, core)
+        futs = [client.submit(dask_run, texts[i], i, m, speed, core, pure=False)
+                for i, m in jobs]
         try:
             with new_bar() as bar:     # only now: no bar before an error of the checks above
                 for fut in dask_as_completed(futs):
@@ -767,7 +818,8 @@ def sweep_main(args: argparse.Namespace) -> int:
             per_worker: dict[str, int] = {}
             results = run_sweep(args.cases, methods, speed=args.speed, workers=args.workers,
                                 shard=args.shard, dask_address=args.dask,
-                                dask_timeout=args.dask_timeout, dask_runs=per_worker)
+                                dask_timeout=args.dask_timeout, dask_runs=per_worker,
+                                core=getattr(args, "core", "float"))
             wall = time.monotonic() - t0
             print(f"[sweep] {len(results)} runs in {wall:.1f} s")
             if args.dask:

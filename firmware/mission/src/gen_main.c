@@ -18,6 +18,7 @@
 
 #include "marv/marv_mission.h"
 #include "marv_mission/mission.h"
+#include "marv/marv_math.h"
 
 static const char usage[] =
     "usage: marv_mission_gen MISSION.json [--case NAME] [--method M] --out FILE.c [--name SYMBOL]\n"
@@ -48,7 +49,7 @@ static int is_identifier(const char *s)
 static void put_real(FILE *f, marv_real v)
 {
     char b[48];
-    (void)snprintf(b, sizeof(b), "%.9g", (double)v);
+    (void)snprintf(b, sizeof(b), "%.9g", marv_to_double(v));
     if (strpbrk(b, ".eEn") == NULL) {
         const size_t n = strlen(b);
         if (n + 3u <= sizeof(b)) {

@@ -2,6 +2,8 @@
  * See marv_mission/mission.h. */
 #include "marv_mission/mission.h"
 
+#include "marv/marv_math.h"
+
 #include <limits.h>
 #include <math.h>
 #include <stdio.h>
@@ -1070,7 +1072,7 @@ int marv_mission_load_file(const char *filename, const char *case_name, marv_are
 /* ------------------------------------------------------------------------------------------ */
 /* -> the core's params (the one place where double becomes marv_real)                       */
 
-static marv_real r(double x) { return (marv_real)x; }
+static marv_real r(double x) { return marv_from_double(x); }
 
 int marv_mission_to_params(const marv_mission *m, marv_mission_params *p)
 {

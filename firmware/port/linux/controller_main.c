@@ -17,6 +17,7 @@
 #include <time.h>
 
 #include "marv/marv_controller.h"
+#include "marv/marv_math.h"
 #include "marv/marv_node.h"
 #include "marv/marv_protocol.h"
 #include "marv_linux/can_transport.h"
@@ -279,7 +280,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "marv_controller: the mission's initial pose is invalid\n");
         return 2;
     }
-    if (marv_node_steps_for((float)((o.duration > 0.0) ? o.duration : mission.duration_s + 1.0),
+    if (marv_node_steps_for(marv_from_double((o.duration > 0.0) ? o.duration : mission.duration_s + 1.0),
                             ncfg.ctrl.period_ms, &ncfg.max_steps) != MARV_OK) {
         fprintf(stderr, "marv_controller: the run is too long for the control period\n");
         return 2;
