@@ -8,7 +8,13 @@ option(MARV_WERROR "Treat warnings as errors" ON)
 # The scalar of the whole build (firmware/include/marv/marv_types.h): OFF float32, ON the
 # fixed-point core (Q16.16, docs/fixed-point.md). Every target is built with it: the core, the
 # mission loader, the Linux programs and the simulator that runs the core in batch mode.
-option(MARV_FIXED "Build the fixed-point (Q16.16) core instead of the float one" OFF)
+# Default: ON for a Cortex-M0/M0+ (no FPU: the soft-float step costs about 210,000
+# instructions there), OFF everywhere else.
+set(_marv_fixed_default OFF)
+if(CMAKE_CROSSCOMPILING AND MARV_ARM_CPU MATCHES "^cortex-m0")
+  set(_marv_fixed_default ON)
+endif()
+option(MARV_FIXED "Build the fixed-point (Q16.16) core instead of the float one" ${_marv_fixed_default})
 if(MARV_FIXED)
   add_compile_definitions(MARV_FIXED=1)
 endif()
@@ -32,9 +38,10 @@ if(MARV_HOST)
   add_subdirectory(lcm_types)
   add_subdirectory(sim_host)
   add_subdirectory(tests)
+  add_subdirectory(tests/cross)   # Cortex-M replay under qemu (docs/microcontroller.md)
   if(NOT MARV_FIXED)
-    # (the fixed-point tree is tested by its own tests/unit subset and tests/python/test_fixed.py)
-    add_subdirectory(tests/cross)   # Cortex-M replay under qemu (docs/microcontroller.md)
+    # (the fixed-point tree is tested by its own tests/unit subset, its Cortex-M0 replay and
+    # tests/python/test_fixed.py)
     # Fuzzing (docs/fuzzing.md): libFuzzer targets when the compiler is a clang with libFuzzer
     # (MARV_FUZZ, ON by default then), the regression replays with any compiler.
     add_subdirectory(tests/fuzz)

@@ -14,6 +14,22 @@ target_compile_definitions(marv_replay_record PRIVATE _DEFAULT_SOURCE)
 marv_host_warnings(marv_replay_record)
 
 # test name suffix -> MARV_ARM_CPU
+# The fixed-point tree (MARV_FIXED): its recorder runs the fixed core, and the Cortex-M0+
+# image built with the fixed core must give the same outputs (integer arithmetic: exactly).
+if(MARV_FIXED)
+  add_test(NAME cross.cortex_m0_fixed_replay
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_replay.sh
+      --cpu cortex-m0plus --fixed ON
+      --recorder $<TARGET_FILE:marv_replay_record>
+      --source ${PROJECT_SOURCE_DIR}
+      --work ${CMAKE_CURRENT_BINARY_DIR}/work-cortex_m0_fixed
+      --cmake ${CMAKE_COMMAND}
+      --generator ${CMAKE_GENERATOR})
+  set_tests_properties(cross.cortex_m0_fixed_replay PROPERTIES
+    SKIP_RETURN_CODE 77 TIMEOUT 180 LABELS "cross")
+  return()
+endif()
+
 set(_marv_cross_cpus "cortex_m4=cortex-m4" "cortex_m0=cortex-m0plus")
 foreach(pair ${_marv_cross_cpus})
   string(REPLACE "=" ";" pair "${pair}")

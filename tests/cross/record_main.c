@@ -30,6 +30,7 @@
 #include <string.h>
 
 #include "marv/marv_controller.h"
+#include "marv/marv_math.h"
 #include "marv_replay_data.h"
 
 #define N_TR 2
@@ -131,9 +132,9 @@ int main(int argc, char **argv)
             fprintf(stderr, "marv_path_eval: %d\n", rc);
             return 1;
         }
-        psi_n = (marv_real)atan2((double)pt.ty, (double)pt.tx);
+        psi_n = marv_from_double(atan2(marv_to_double(pt.ty), marv_to_double(pt.tx)));
         rc = marv_chain_tractor_from_control(&cfg.chain, pt.x, pt.y, psi_n, g0,
-                                             cfg.speed_mps < MARV_R(0.0) ? MARV_PI : MARV_R(0.0),
+                                             marv_lt(cfg.speed_mps, MARV_R(0.0)) ? MARV_PI : MARV_R(0.0),
                                              &tractor);
     }
     if (rc != MARV_OK) {
@@ -141,9 +142,9 @@ int main(int argc, char **argv)
         return 1;
     }
     memset(&s, 0, sizeof(s));
-    s.x0 = tractor.x;
-    s.y0 = tractor.y;
-    s.psi0 = tractor.psi;
+    s.x0 = marv_to_double(tractor.x);
+    s.y0 = marv_to_double(tractor.y);
+    s.psi0 = marv_to_double(tractor.psi);
     rc = marv_controller_init(c, &cfg, now, &tractor, g0, NULL, NULL);
     if (rc == MARV_OK) {
         rc = marv_controller_start(c);
@@ -161,53 +162,58 @@ int main(int argc, char **argv)
         memset(&in, 0, sizeof(in));
         now += cfg.period_ms;
         in.ideal = 1;
-        in.x0 = (marv_real)s.x0;
-        in.y0 = (marv_real)s.y0;
-        in.psi0 = (marv_real)wrap_pi(s.psi0);
-        in.u0 = (marv_real)s.u0;
-        in.w0 = (marv_real)s.w0;
+        /* the inputs as the tables hold them (float), and the core's scalar of those floats,
+         * as the replay image converts them */
+        ri->now_ms = now;
+        ri->x0 = (float)s.x0;
+        ri->y0 = (float)s.y0;
+        ri->psi0 = (float)wrap_pi(s.psi0);
+        ri->u0 = (float)s.u0;
+        ri->w0 = (float)s.w0;
+        memset(ri->gamma, 0, sizeof(ri->gamma));
         for (i = 1; i <= N_TR; ++i) {
-            in.gamma[i] = (marv_real)s.g[i];
+            ri->gamma[i] = (float)s.g[i];
+        }
+        in.x0 = marv_from_float(ri->x0);
+        in.y0 = marv_from_float(ri->y0);
+        in.psi0 = marv_from_float(ri->psi0);
+        in.u0 = marv_from_float(ri->u0);
+        in.w0 = marv_from_float(ri->w0);
+        for (i = 0; i <= MARV_MAX_TRAILERS; ++i) {
+            in.gamma[i] = marv_from_float(ri->gamma[i]);
         }
         rc = marv_controller_step(c, now, &in, &out);
 
-        ri->now_ms = now;
-        ri->x0 = in.x0;
-        ri->y0 = in.y0;
-        ri->psi0 = in.psi0;
-        ri->u0 = in.u0;
-        ri->w0 = in.w0;
-        memcpy(ri->gamma, in.gamma, sizeof(ri->gamma));
         ro->rc = rc;
         ro->mode = (uint32_t)out.mode;
         ro->faults = out.faults;
         ro->flags = (out.enable ? 1u : 0u) | (out.saturated ? 2u : 0u) |
                     (out.gains_active ? 4u : 0u);
-        ro->f[MARV_RP_U0_CMD] = out.u0_cmd;
-        ro->f[MARV_RP_W0_CMD] = out.w0_cmd;
-        ro->f[MARV_RP_V_LEFT] = out.v_left_mps;
-        ro->f[MARV_RP_V_RIGHT] = out.v_right_mps;
-        ro->f[MARV_RP_K1] = out.gains.K1;
-        ro->f[MARV_RP_KU] = out.gains.ku;
-        ro->f[MARV_RP_KW] = out.gains.kw;
-        ro->f[MARV_RP_U0_REF_K] = out.u0_ref_k;
-        ro->f[MARV_RP_W0_REF_K] = out.w0_ref_k;
-        ro->f[MARV_RP_UN_REF] = out.uN_ref;
-        ro->f[MARV_RP_WN_REF] = out.wN_ref;
-        ro->f[MARV_RP_XC] = out.xc;
-        ro->f[MARV_RP_YC] = out.yc;
-        ro->f[MARV_RP_CROSS] = out.cross_track_m;
+        ro->f[MARV_RP_U0_CMD] = marv_to_float(out.u0_cmd);
+        ro->f[MARV_RP_W0_CMD] = marv_to_float(out.w0_cmd);
+        ro->f[MARV_RP_V_LEFT] = marv_to_float(out.v_left_mps);
+        ro->f[MARV_RP_V_RIGHT] = marv_to_float(out.v_right_mps);
+        ro->f[MARV_RP_K1] = marv_to_float(out.gains.K1);
+        ro->f[MARV_RP_KU] = marv_to_float(out.gains.ku);
+        ro->f[MARV_RP_KW] = marv_to_float(out.gains.kw);
+        ro->f[MARV_RP_U0_REF_K] = marv_to_float(out.u0_ref_k);
+        ro->f[MARV_RP_W0_REF_K] = marv_to_float(out.w0_ref_k);
+        ro->f[MARV_RP_UN_REF] = marv_to_float(out.uN_ref);
+        ro->f[MARV_RP_WN_REF] = marv_to_float(out.wN_ref);
+        ro->f[MARV_RP_XC] = marv_to_float(out.xc);
+        ro->f[MARV_RP_YC] = marv_to_float(out.yc);
+        ro->f[MARV_RP_CROSS] = marv_to_float(out.cross_track_m);
         n_follow += out.mode == MARV_MODE_FOLLOWING;
         n_active += out.gains_active != 0;
         n_sat += out.saturated != 0;
-        final_ct = out.cross_track_m;
+        final_ct = marv_to_double(out.cross_track_m);
         if (k >= steps / 2 && fabs(final_ct) > ct_max_late) {
             ct_max_late = fabs(final_ct);
         }
 
         for (j = 0; j < (int)cfg.period_ms; ++j) {
-            const double u = out.enable ? (double)out.u0_cmd : 0.0;
-            const double w = out.enable ? (double)out.w0_cmd : 0.0;
+            const double u = out.enable ? marv_to_double(out.u0_cmd) : 0.0;
+            const double w = out.enable ? marv_to_double(out.w0_cmd) : 0.0;
             plant_step(&s, u, w, 0.001);
         }
         for (i = 1; i <= N_TR; ++i) {
@@ -221,7 +227,7 @@ int main(int argc, char **argv)
         fprintf(stderr,
                 "the scenario did not track: FOLLOWING in %d of %d steps, max |gamma| %.1f deg "
                 "(start heading %.1f deg); refusing to record\n",
-                n_follow, steps, gmax * 180.0 / PI, (double)psi_n * 180.0 / PI);
+                n_follow, steps, gmax * 180.0 / PI, marv_to_double(psi_n) * 180.0 / PI);
         return 1;
     }
     f = fopen(argv[1], "w");
@@ -280,7 +286,7 @@ int main(int argc, char **argv)
         perror(argv[1]);
         return 1;
     }
-    printf("start: control point (2, 0), psi_N %.1f deg; ", (double)psi_n * 180.0 / PI);
+    printf("start: control point (2, 0), psi_N %.1f deg; ", marv_to_double(psi_n) * 180.0 / PI);
     printf("recorded %d steps: following %d, gains adjusted %d, saturated %d, max |gamma| %.1f deg,"
            " max |cross-track| over the 2nd half %.3f m, final %.4f m\n",
            steps, n_follow, n_active, n_sat, gmax * 180.0 / PI, ct_max_late, final_ct);

@@ -16,7 +16,7 @@
 set -u
 
 cpu="" recorder="" source="" work="" cmake_bin="cmake" generator="" build_type="RelWithDebInfo"
-board=""
+board="" fixed="OFF"
 while [ $# -gt 0 ]; do
   case "$1" in
     --cpu) cpu="$2"; shift 2 ;;
@@ -27,6 +27,7 @@ while [ $# -gt 0 ]; do
     --generator) generator="$2"; shift 2 ;;
     --build-type) build_type="$2"; shift 2 ;;
     --board) board="$2"; shift 2 ;;
+    --fixed) fixed="$2"; shift 2 ;;   # ON: the fixed-point core (the recorder must be too)
     *) echo "run_replay.sh: unknown argument '$1'" >&2; exit 125 ;;
   esac
 done
@@ -62,7 +63,7 @@ board_args=()
 "$cmake_bin" -S "$source" -B "$build" "${gen_args[@]}" \
   -DCMAKE_TOOLCHAIN_FILE="$source/cmake/arm-none-eabi.cmake" \
   -DMARV_ARM_CPU="$cpu" -DCMAKE_BUILD_TYPE="$build_type" \
-  -DMARV_REPLAY_DATA="$data" "${board_args[@]}" > "$work/configure.log" 2>&1 \
+  -DMARV_REPLAY_DATA="$data" -DMARV_FIXED="$fixed" "${board_args[@]}" > "$work/configure.log" 2>&1 \
   || { cat "$work/configure.log"; echo "cross configure failed"; exit 125; }
 "$cmake_bin" --build "$build" --target marv_replay > "$work/build.log" 2>&1 \
   || { cat "$work/build.log"; echo "cross build failed"; exit 125; }

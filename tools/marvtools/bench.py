@@ -239,6 +239,12 @@ def bench_firmware() -> dict[str, Any]:
                 out[key] = firmware.budgets(target, method=method)
             except (firmware.FirmwareError, subprocess.SubprocessError) as e:
                 out[key] = {"error": str(e)}
+            if target.cpu.startswith("cortex-m0"):
+                # the M0+ runs the fixed-point core; its float build next to it (issue 13)
+                try:
+                    out[f"{key}-float"] = firmware.budgets(target, method=method, fixed=False)
+                except (firmware.FirmwareError, subprocess.SubprocessError) as e:
+                    out[f"{key}-float"] = {"error": str(e)}
     return out
 
 

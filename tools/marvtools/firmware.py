@@ -213,6 +213,8 @@ def parse_stats(text: str) -> dict[str, Any]:
 FW_GOALS = {"flash_bytes": 48 * 1024, "ram_bytes": 8 * 1024, "node_step_insn": 12000}
 # the method best (issue 12): its node step on the Cortex-M4F
 FW_GOALS_BEST = {"node_step_insn": 20000}
+# the fixed-point core on the Cortex-M0+ (issue 13)
+FW_GOALS_M0_FIXED = {"node_step_insn": 40000}
 FLASH_SECTIONS = (".isr_vector", ".text", ".rodata", ".ARM.exidx", ".ARM.extab", ".data")
 RAM_SECTIONS = (".data", ".bss", ".stack")
 
@@ -229,18 +231,24 @@ def section_sizes(elf: Path) -> dict[str, int]:
 
 
 def budgets(target: Target, mission: Path | None = None,
-            method: str | None = None) -> dict[str, Any]:
+            method: str | None = None, fixed: bool | None = None) -> dict[str, Any]:
     """Flash and RAM of marv_fw.elf (the SLCAN firmware) and the node step's instructions from
     its loopback image under qemu -icount shift=0,sleep=off (one instruction per nanosecond of
-    guest time; deterministic). `method` overrides the mission's (-DMARV_MISSION_METHOD)."""
+    guest time; deterministic). `method` overrides the mission's (-DMARV_MISSION_METHOD);
+    `fixed` picks the core (None: the target's default, fixed point on the M0+)."""
     mission = mission or ROOT / "scenarios" / "paper_a_perp.json"
     cmake = _tool("cmake", "cmake")
     qemu = _tool("qemu-system-arm", "qemu-system-arm")
-    bdir = ROOT / "build" / (f"fw-bench-{target.name}" + (f"-{method}" if method else ""))
+    if fixed is None:
+        fixed = target.cpu.startswith("cortex-m0")
+    core = "fixed" if fixed else "float"
+    bdir = ROOT / "build" / (f"fw-bench-{target.name}" + (f"-{method}" if method else "") +
+                             f"-{core}")
     cfg = [cmake, "-S", str(ROOT), "-B", str(bdir),
            f"-DCMAKE_TOOLCHAIN_FILE={ROOT / 'cmake' / 'arm-none-eabi.cmake'}",
            f"-DMARV_ARM_CPU={target.cpu}", "-DCMAKE_BUILD_TYPE=RelWithDebInfo",
-           f"-DMARV_MISSION={mission}", f"-DMARV_MISSION_METHOD={method or ''}"]
+           f"-DMARV_MISSION={mission}", f"-DMARV_MISSION_METHOD={method or ''}",
+           f"-DMARV_FIXED={'ON' if fixed else 'OFF'}"]
     if not (bdir / "CMakeCache.txt").exists() and shutil.which("ninja"):
         cfg += ["-G", "Ninja"]
     for cmd in (cfg, [cmake, "--build", str(bdir), "--target", "marv_fw", "marv_fw_loopback"]):
@@ -265,7 +273,7 @@ def budgets(target: Target, mission: Path | None = None,
                             f"{st.get('kind')}): {(r.stdout + r.stderr)[-500:]}")
     res: dict[str, Any] = {
         "target": target.name, "label": target.label, "mission": str(mission),
-        "method": method or "the mission's",
+        "method": method or "the mission's", "core": core,
         "flash_bytes": flash, "ram_bytes": ram, "stack_reserved_bytes": sec.get(".stack", 0),
         "static_ram_bytes": sec.get(".data", 0) + sec.get(".bss", 0),
         "sections": sec, "loopback_exit": r.returncode, "loopback_wall_s": round(wall, 2),
@@ -279,4 +287,6 @@ def budgets(target: Target, mission: Path | None = None,
     }
     if target.name == "qemu-m4":
         res["goals"] = FW_GOALS_BEST if method == "best" else FW_GOALS
+    elif fixed and method is None:
+        res["goals"] = FW_GOALS_M0_FIXED
     return res

@@ -42,6 +42,8 @@ typedef struct {
 #define MARV_RQ(x) ((int32_t)(((x) * 65536.0) + (((x) >= 0.0) ? 0.5 : -0.5)))
 /** Literal of the scalar type: MARV_R(0.5) is the Q16.16 value 32768. */
 #define MARV_R(x) ((marv_real){MARV_RQ(x)})
+/** The same as an initialiser of a static object (generated mission tables). */
+#define MARV_RI(x) {MARV_RQ(x)}
 #else
 /** The one scalar type of the core: float32 (see MARV_FIXED). */
 typedef float marv_real;
@@ -49,6 +51,9 @@ typedef float marv_real;
 /** Literal of the scalar type: MARV_R(0.5) is 0.5f. */
 /* cppcheck-suppress misra-c2012-20.10 ; pastes the f suffix onto the decimal literal argument: MARV_R(0.5) is the float constant 0.5f, no double constant converted at run time (-Wdouble-promotion) */
 #define MARV_R(x) ((marv_real)(x##f))
+/** The same as an initialiser of a static object (generated mission tables): 0.5f. */
+/* cppcheck-suppress misra-c2012-20.10 ; as MARV_R: the f suffix pasted onto a decimal literal */
+#define MARV_RI(x) x##f
 #endif
 
 /** Marks a function that runs once or seldom (initialisation, validation): GCC and Clang

@@ -44,8 +44,9 @@ static int is_identifier(const char *s)
     return i < 128;
 }
 
-/* A float literal that reads back as exactly v: %.9g (9 significant digits are enough for
- * any float), a ".0" when the text would be an integer, then "f". */
+/* A scalar initialiser that reads back as exactly v: MARV_RI(%.9g) (9 significant digits are
+ * enough for any float; a ".0" when the text would be an integer): the float build pastes "f"
+ * onto it, the fixed-point build rounds it to Q16.16 (marv_types.h). */
 static void put_real(FILE *f, marv_real v)
 {
     char b[48];
@@ -56,7 +57,7 @@ static void put_real(FILE *f, marv_real v)
             memcpy(b + n, ".0", 3u); /* with its NUL */
         }
     }
-    fprintf(f, "%sf", b);
+    fprintf(f, "MARV_RI(%s)", b);
 }
 
 /* {a, b, ...}, eight to a line */

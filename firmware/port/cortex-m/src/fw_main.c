@@ -254,7 +254,7 @@ FW_COLD static int configure(marv_node_config *cfg)
     }
     if (rc == MARV_OK) {
         /* the mission's duration and one more second, as the Linux program */
-        rc = marv_node_steps_for(marv_fw_mission.duration_s + MARV_R(1.0), cfg->ctrl.period_ms,
+        rc = marv_node_steps_for(marv_add(marv_fw_mission.duration_s, MARV_R(1.0)), cfg->ctrl.period_ms,
                                  &cfg->max_steps);
     }
     return rc;

@@ -50,15 +50,35 @@ typedef struct {
 
 static partner g_p;
 
+/* An angle in turns (a / 2 pi: the float build's operations, a division in fixed point). */
+static marv_real turns(marv_real a)
+{
+#if MARV_FIXED
+    return marv_div(a, MARV_TWO_PI, MARV_R(0.0));
+#else
+    return a / MARV_TWO_PI;
+#endif
+}
+
+/* mm/s on the bus -> m/s (in fixed point a rounded ratio: 0.001 has 66 LSB of Q16.16). */
+static marv_real mm_to_m(int32_t mm)
+{
+#if MARV_FIXED
+    return marv_div(marv_from_int(mm), MARV_R(1000.0), MARV_R(0.0));
+#else
+    return (marv_real)mm * MARV_R(0.001);
+#endif
+}
+
 void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
 {
     int i;
     const int n = m->chain.n_trailers;
-    const marv_real res = (marv_real)m->calib.hitch_counts_per_rev;
+    const marv_real res = marv_from_int((int32_t)m->calib.hitch_counts_per_rev);
     (void)memset(&g_p, 0, sizeof(g_p));
     g_p.next_us = now_us + SENSOR_PERIOD_US;
-    g_p.ticks_per_m = marv_div((marv_real)m->calib.wheel_ticks_per_rev,
-                               MARV_TWO_PI * m->chain.wheel_radius_m, MARV_R(0.0));
+    g_p.ticks_per_m = marv_div(marv_from_int((int32_t)m->calib.wheel_ticks_per_rev),
+                               marv_mul(MARV_TWO_PI, m->chain.wheel_radius_m), MARV_R(0.0));
     g_p.track = m->chain.track_m;
     g_p.u_max = m->limits.u_enabled ? m->limits.u_max_mps : MARV_R(0.0);
     g_p.w_max = m->limits.w_enabled ? m->limits.w_max_rps : MARV_R(0.0);
@@ -71,7 +91,7 @@ void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
     g_p.res = (int32_t)m->calib.hitch_counts_per_rev;
     for (i = 1; i <= n && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
         /* the count at gamma = 0: the calibrated offset, in counts, modulo one revolution */
-        int32_t z = marv_round_sat_i32(m->calib.hitch_offset_rad[i] / MARV_TWO_PI * res,
+        int32_t z = marv_round_sat_i32(marv_mul(turns(m->calib.hitch_offset_rad[i]), res),
                                        -16777216, 16777216) % g_p.res;
         if (z < 0) {
             z += g_p.res;
@@ -96,14 +116,20 @@ static void chain_step(marv_real dt)
     marv_real w;
     int i;
     /* the robot, eq. (12): u' = (t3 w^2 - t4 u + u_ref) / t1, w' = (-t5 u w - t6 w + w_ref) / t2 */
-    const marv_real du = marv_div(g_p.th[2] * g_p.w * g_p.w - g_p.th[3] * g_p.u + g_p.u_ref,
-                                  g_p.th[0], MARV_R(0.0));
-    const marv_real dw = marv_div(-g_p.th[4] * g_p.u * g_p.w - g_p.th[5] * g_p.w + g_p.w_ref,
-                                  g_p.th[1], MARV_R(0.0));
-    g_p.u += du * dt;
-    g_p.w += dw * dt;
-    g_p.v_left = g_p.u - MARV_R(0.5) * g_p.w * g_p.track;
-    g_p.v_right = g_p.u + MARV_R(0.5) * g_p.w * g_p.track;
+    const marv_real du =
+        marv_div(marv_add(marv_sub(marv_mul(marv_mul(g_p.th[2], g_p.w), g_p.w),
+                                   marv_mul(g_p.th[3], g_p.u)),
+                          g_p.u_ref),
+                 g_p.th[0], MARV_R(0.0));
+    const marv_real dw =
+        marv_div(marv_add(marv_sub(marv_mul(marv_mul(marv_neg(g_p.th[4]), g_p.u), g_p.w),
+                                   marv_mul(g_p.th[5], g_p.w)),
+                          g_p.w_ref),
+                 g_p.th[1], MARV_R(0.0));
+    g_p.u = marv_add(g_p.u, marv_mul(du, dt));
+    g_p.w = marv_add(g_p.w, marv_mul(dw, dt));
+    g_p.v_left = marv_sub(g_p.u, marv_mul(marv_mul(MARV_R(0.5), g_p.w), g_p.track));
+    g_p.v_right = marv_add(g_p.u, marv_mul(marv_mul(MARV_R(0.5), g_p.w), g_p.track));
     u = g_p.u;
     w = g_p.w;
     for (i = 1; i <= g_p.n; ++i) {
@@ -112,9 +138,10 @@ static void chain_step(marv_real dt)
         marv_real ui;
         marv_real wi;
         marv_sincos(g_p.gamma[i], &s, &c);
-        ui = u * c + w * g_p.Lh[i - 1] * s;
-        wi = marv_div(u * s - w * g_p.Lh[i - 1] * c, g_p.L[i], MARV_R(0.0));
-        g_p.gamma[i] = marv_wrap_angle(g_p.gamma[i] + (w - wi) * dt);
+        ui = marv_add(marv_mul(u, c), marv_mul(marv_mul(w, g_p.Lh[i - 1]), s));
+        wi = marv_div(marv_sub(marv_mul(u, s), marv_mul(marv_mul(w, g_p.Lh[i - 1]), c)), g_p.L[i],
+                      MARV_R(0.0));
+        g_p.gamma[i] = marv_wrap_angle(marv_add(g_p.gamma[i], marv_mul(marv_sub(w, wi), dt)));
         u = ui;
         w = wi;
     }
@@ -122,9 +149,9 @@ static void chain_step(marv_real dt)
 
 static uint32_t hitch_count(int i)
 {
-    const marv_real res = (marv_real)g_p.res;
+    const marv_real res = marv_from_int(g_p.res);
     int32_t c = g_p.zero[i] +
-                g_p.sign[i] * marv_round_sat_i32(g_p.gamma[i] / MARV_TWO_PI * res, -16777216,
+                g_p.sign[i] * marv_round_sat_i32(marv_mul(turns(g_p.gamma[i]), res), -16777216,
                                                  16777216);
     c %= g_p.res;
     if (c < 0) {
@@ -135,9 +162,9 @@ static uint32_t hitch_count(int i)
 
 static uint32_t partner_advance(uint32_t ticks, marv_real v, marv_real *rem)
 {
-    const marv_real d = v * MARV_R(0.004) * g_p.ticks_per_m + *rem;
+    const marv_real d = marv_add(marv_mul(marv_mul(v, MARV_R(0.004)), g_p.ticks_per_m), *rem);
     const int32_t whole = marv_round_sat_i32(d, -1000000, 1000000);
-    *rem = d - (marv_real)whole;
+    *rem = marv_sub(d, marv_from_int(whole));
     return (ticks + (uint32_t)whole) & MARV_PROTO_TICKS_MASK;
 }
 
@@ -195,16 +222,16 @@ void marv_fw_partner_on_tx(const marv_can_frame *f)
 {
     marv_msg_wheel_cmd c;
     if (f->id == MARV_PROTO_ID_WHEEL_CMD && marv_proto_unpack_wheel_cmd(f, &c) == MARV_OK) {
-        const marv_real vl = c.enable ? (marv_real)c.left_mm_s * MARV_R(0.001) : MARV_R(0.0);
-        const marv_real vr = c.enable ? (marv_real)c.right_mm_s * MARV_R(0.001) : MARV_R(0.0);
-        marv_real u = MARV_R(0.5) * (vl + vr);
-        marv_real w = marv_div(vr - vl, g_p.track, MARV_R(0.0));
+        const marv_real vl = c.enable ? mm_to_m(c.left_mm_s) : MARV_R(0.0);
+        const marv_real vr = c.enable ? mm_to_m(c.right_mm_s) : MARV_R(0.0);
+        marv_real u = marv_mul(MARV_R(0.5), marv_add(vl, vr));
+        marv_real w = marv_div(marv_sub(vr, vl), g_p.track, MARV_R(0.0));
         /* as the drive does: each of u and w clamped to its limit on its own */
-        if (g_p.u_max > MARV_R(0.0)) {
-            u = marv_clamp(u, -g_p.u_max, g_p.u_max);
+        if (marv_gt(g_p.u_max, MARV_R(0.0))) {
+            u = marv_clamp(u, marv_neg(g_p.u_max), g_p.u_max);
         }
-        if (g_p.w_max > MARV_R(0.0)) {
-            w = marv_clamp(w, -g_p.w_max, g_p.w_max);
+        if (marv_gt(g_p.w_max, MARV_R(0.0))) {
+            w = marv_clamp(w, marv_neg(g_p.w_max), g_p.w_max);
         }
         g_p.u_ref = u;
         g_p.w_ref = w;

@@ -34,6 +34,7 @@
 #include <string.h>
 
 #include "marv/marv_controller.h"
+#include "marv/marv_math.h"
 #include "marv_can_hal.h"
 #include "marv_port.h"
 #include "marv_replay_data.h"
@@ -77,14 +78,17 @@ static int __attribute__((noinline)) setup(void)
 
 static void fill_inputs(const marv_replay_input *r, marv_controller_inputs *in)
 {
+    int i;
     (void)memset(in, 0, sizeof(*in));
     in->ideal = 1;
-    in->x0 = r->x0;
-    in->y0 = r->y0;
-    in->psi0 = r->psi0;
-    in->u0 = r->u0;
-    in->w0 = r->w0;
-    (void)memcpy(in->gamma, r->gamma, sizeof(in->gamma));
+    in->x0 = marv_from_float(r->x0);
+    in->y0 = marv_from_float(r->y0);
+    in->psi0 = marv_from_float(r->psi0);
+    in->u0 = marv_from_float(r->u0);
+    in->w0 = marv_from_float(r->w0);
+    for (i = 0; i <= MARV_MAX_TRAILERS; ++i) {
+        in->gamma[i] = marv_from_float(r->gamma[i]);
+    }
 }
 
 static void pack_outputs(int rc, const marv_controller_outputs *out, marv_replay_output *o)
@@ -94,20 +98,20 @@ static void pack_outputs(int rc, const marv_controller_outputs *out, marv_replay
     o->faults = out->faults;
     o->flags = (out->enable ? 1u : 0u) | (out->saturated ? 2u : 0u) |
                (out->gains_active ? 4u : 0u);
-    o->f[MARV_RP_U0_CMD] = out->u0_cmd;
-    o->f[MARV_RP_W0_CMD] = out->w0_cmd;
-    o->f[MARV_RP_V_LEFT] = out->v_left_mps;
-    o->f[MARV_RP_V_RIGHT] = out->v_right_mps;
-    o->f[MARV_RP_K1] = out->gains.K1;
-    o->f[MARV_RP_KU] = out->gains.ku;
-    o->f[MARV_RP_KW] = out->gains.kw;
-    o->f[MARV_RP_U0_REF_K] = out->u0_ref_k;
-    o->f[MARV_RP_W0_REF_K] = out->w0_ref_k;
-    o->f[MARV_RP_UN_REF] = out->uN_ref;
-    o->f[MARV_RP_WN_REF] = out->wN_ref;
-    o->f[MARV_RP_XC] = out->xc;
-    o->f[MARV_RP_YC] = out->yc;
-    o->f[MARV_RP_CROSS] = out->cross_track_m;
+    o->f[MARV_RP_U0_CMD] = marv_to_float(out->u0_cmd);
+    o->f[MARV_RP_W0_CMD] = marv_to_float(out->w0_cmd);
+    o->f[MARV_RP_V_LEFT] = marv_to_float(out->v_left_mps);
+    o->f[MARV_RP_V_RIGHT] = marv_to_float(out->v_right_mps);
+    o->f[MARV_RP_K1] = marv_to_float(out->gains.K1);
+    o->f[MARV_RP_KU] = marv_to_float(out->gains.ku);
+    o->f[MARV_RP_KW] = marv_to_float(out->gains.kw);
+    o->f[MARV_RP_U0_REF_K] = marv_to_float(out->u0_ref_k);
+    o->f[MARV_RP_W0_REF_K] = marv_to_float(out->w0_ref_k);
+    o->f[MARV_RP_UN_REF] = marv_to_float(out->uN_ref);
+    o->f[MARV_RP_WN_REF] = marv_to_float(out->wN_ref);
+    o->f[MARV_RP_XC] = marv_to_float(out->xc);
+    o->f[MARV_RP_YC] = marv_to_float(out->yc);
+    o->f[MARV_RP_CROSS] = marv_to_float(out->cross_track_m);
 }
 
 /* Wheel command as a CAN frame: two int16 in mm/s, little endian, then the mode. */
