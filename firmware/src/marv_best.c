@@ -11,6 +11,13 @@
 #define DRIVE_HEADROOM MARV_R(0.95)
 #define U_ROOM MARV_R(0.8)
 #define SCALE_RISE MARV_R(0.05)
+/* The radius of a straight line (k = 0) in steady_max_gamma: 1e6 m; in fixed point the
+ * range's top, 32767 m (1/k saturates there anyway for k < 3.1e-5 1/m) */
+#if MARV_FIXED
+#define STRAIGHT_R MARV_R(32767.0)
+#else
+#define STRAIGHT_R MARV_R(1e6)
+#endif
 
 int marv_best_default_params(marv_best_params *p)
 {
@@ -20,33 +27,33 @@ int marv_best_default_params(marv_best_params *p)
     p->kappa_max = MARV_R(2.0);
     p->kappa_min_frac = MARV_R(0.3);
     p->k_y = MARV_R(4.0);
-    p->approach_max = MARV_R(60.0) * MARV_DEG2RAD;
+    p->approach_max = marv_mul(MARV_R(60.0), MARV_DEG2RAD);
     p->k_theta = MARV_R(5.0);
     p->horizon_s = MARV_R(0.8);
-    p->margin_full = MARV_R(20.0) * MARV_DEG2RAD;
-    p->margin_stop = MARV_R(6.0) * MARV_DEG2RAD;
+    p->margin_full = marv_mul(MARV_R(20.0), MARV_DEG2RAD);
+    p->margin_stop = marv_mul(MARV_R(6.0), MARV_DEG2RAD);
     p->min_speed_frac = MARV_R(0.3);
     p->fwd_speed = MARV_R(0.4);
-    p->fwd_heading_on = MARV_R(135.0) * MARV_DEG2RAD;
-    p->fwd_done_heading = MARV_R(45.0) * MARV_DEG2RAD;
-    p->fwd_done_gamma = MARV_R(35.0) * MARV_DEG2RAD;
+    p->fwd_heading_on = marv_mul(MARV_R(135.0), MARV_DEG2RAD);
+    p->fwd_done_heading = marv_mul(MARV_R(45.0), MARV_DEG2RAD);
+    p->fwd_done_gamma = marv_mul(MARV_R(35.0), MARV_DEG2RAD);
     p->fwd_k = MARV_R(1.5);
     p->kappa_fwd = MARV_R(1.25);
     p->fwd_min_s = MARV_R(1.0);
     p->fwd_max_s = MARV_R(20.0);
     p->v_ref = MARV_R(0.35);
-    p->gamma_ss_margin = MARV_R(30.0) * MARV_DEG2RAD;
+    p->gamma_ss_margin = marv_mul(MARV_R(30.0), MARV_DEG2RAD);
     p->kappa_rate = MARV_R(4.0);
     p->min_reversing_share = MARV_R(0.25);
     p->blend_e_near = MARV_R(0.05);
     p->blend_e_far = MARV_R(0.20);
-    p->blend_h_near = MARV_R(10.0) * MARV_DEG2RAD;
-    p->blend_h_far = MARV_R(30.0) * MARV_DEG2RAD;
+    p->blend_h_near = marv_mul(MARV_R(10.0), MARV_DEG2RAD);
+    p->blend_h_far = marv_mul(MARV_R(30.0), MARV_DEG2RAD);
     p->disabled = 0u;
     return MARV_OK;
 }
 
-static int pos(marv_real x) { return marv_isfinite(x) && x > MARV_R(0.0); }
+static int pos(marv_real x) { return marv_isfinite(x) && marv_gt(x, MARV_R(0.0)); }
 
 /* The ablation's switches are compiled in unless MARV_BEST_ABLATION is 0 (the Cortex-M
  * builds: they cost about 1 KiB of flash there, and only batch runs use them). */
@@ -70,18 +77,20 @@ MARV_COLD int marv_best_validate(const marv_best_params *p)
     if (p == NULL) {
         return MARV_E_NULL;
     }
-    if (!pos(p->kappa_max) || !pos(p->kappa_min_frac) || p->kappa_min_frac > MARV_R(1.0) ||
-        !pos(p->k_y) || !pos(p->approach_max) || p->approach_max > MARV_HALF_PI ||
+    if (!pos(p->kappa_max) || !pos(p->kappa_min_frac) ||
+        marv_gt(p->kappa_min_frac, MARV_R(1.0)) ||
+        !pos(p->k_y) || !pos(p->approach_max) || marv_gt(p->approach_max, MARV_HALF_PI) ||
         !pos(p->k_theta) || !pos(p->horizon_s) || !pos(p->margin_full) ||
-        !pos(p->margin_stop) || !(p->margin_stop < p->margin_full) ||
-        !pos(p->min_speed_frac) || p->min_speed_frac > MARV_R(1.0) || !pos(p->fwd_speed) ||
+        !pos(p->margin_stop) || !marv_lt(p->margin_stop, p->margin_full) ||
+        !pos(p->min_speed_frac) || marv_gt(p->min_speed_frac, MARV_R(1.0)) ||
+        !pos(p->fwd_speed) ||
         !pos(p->fwd_heading_on) || !pos(p->fwd_done_heading) ||
-        !(p->fwd_done_heading < p->fwd_heading_on) || !pos(p->fwd_done_gamma) ||
+        !marv_lt(p->fwd_done_heading, p->fwd_heading_on) || !pos(p->fwd_done_gamma) ||
         !pos(p->fwd_k) || !pos(p->kappa_fwd) || !pos(p->fwd_min_s) ||
-        !(p->fwd_min_s < p->fwd_max_s) || !pos(p->blend_e_near) ||
-        !(p->blend_e_near < p->blend_e_far) || !pos(p->blend_h_near) ||
-        !(p->blend_h_near < p->blend_h_far) || !pos(p->v_ref) ||
-        !pos(p->min_reversing_share) || p->min_reversing_share > MARV_R(1.0) ||
+        !marv_lt(p->fwd_min_s, p->fwd_max_s) || !pos(p->blend_e_near) ||
+        !marv_lt(p->blend_e_near, p->blend_e_far) || !pos(p->blend_h_near) ||
+        !marv_lt(p->blend_h_near, p->blend_h_far) || !pos(p->v_ref) ||
+        !pos(p->min_reversing_share) || marv_gt(p->min_reversing_share, MARV_R(1.0)) ||
         !pos(p->gamma_ss_margin) || !pos(p->kappa_rate) ||
         (p->disabled & ~ABLATION_PARTS) != 0u) { /* a part this build cannot switch off */
         return MARV_BEST_E_PARAM;
@@ -95,13 +104,28 @@ MARV_COLD int marv_best_validate(const marv_best_params *p)
  * gamma_i = atan(L_i / R_i) + atan(Lh_{i-1} / R_{i-1}). */
 static marv_real steady_max_gamma(const marv_chain_params *c, marv_real k)
 {
-    marv_real R = marv_div(MARV_R(1.0), marv_fabs(k), MARV_R(1e6));
+    marv_real R = marv_div(MARV_R(1.0), marv_fabs(k), STRAIGHT_R);
     marv_real m = MARV_R(0.0);
     int i;
     for (i = c->n_trailers; i >= 1; --i) {
-        const marv_real r2 = R * R + c->L[i] * c->L[i];
-        const marv_real R1 = marv_sqrt(marv_max(r2 - c->Lh[i - 1] * c->Lh[i - 1], MARV_R(1e-6)));
-        const marv_real g = marv_atan2(c->L[i], R) + marv_atan2(c->Lh[i - 1], R1);
+#if MARV_FIXED
+        /* R^2 + L^2 saturates Q16.16 from 181 m on: the root of the lengths divided by
+         * sc = max(1 m, R, L, Lh) (each square <= 1), times sc; the plain root when sc = 1 m */
+        const marv_real sc = marv_max(marv_max(MARV_R(1.0), R), marv_max(c->L[i], c->Lh[i - 1]));
+        const marv_real rs = marv_div(R, sc, MARV_R(0.0));
+        const marv_real ls = marv_div(c->L[i], sc, MARV_R(0.0));
+        const marv_real hs = marv_div(c->Lh[i - 1], sc, MARV_R(0.0));
+        const marv_real R1 = marv_mul(
+            sc, marv_sqrt(marv_max(marv_sub(marv_add(marv_mul(rs, rs), marv_mul(ls, ls)),
+                                            marv_mul(hs, hs)),
+                                   MARV_EPS)));
+#else
+        const marv_real r2 = marv_add(marv_mul(R, R), marv_mul(c->L[i], c->L[i]));
+        /* floor 1e-6 m^2: MARV_EPS is that in float (1 LSB in fixed point) */
+        const marv_real R1 =
+            marv_sqrt(marv_max(marv_sub(r2, marv_mul(c->Lh[i - 1], c->Lh[i - 1])), MARV_EPS));
+#endif
+        const marv_real g = marv_add(marv_atan2(c->L[i], R), marv_atan2(c->Lh[i - 1], R1));
         m = marv_max(m, g);
         R = R1;
     }
@@ -113,12 +137,13 @@ MARV_COLD marv_real marv_best_curvature_for(const marv_chain_params *chain, marv
     marv_real lo = MARV_R(0.0);
     marv_real hi = MARV_R(10.0);
     int k;
-    if (chain == NULL || marv_chain_validate(chain) != MARV_OK || !(gamma_ss > MARV_R(0.0))) {
+    if (chain == NULL || marv_chain_validate(chain) != MARV_OK ||
+        !marv_gt(gamma_ss, MARV_R(0.0))) {
         return MARV_R(0.0);
     }
     for (k = 0; k < 30; ++k) { /* bisection: steady_max_gamma grows with the curvature */
-        const marv_real mid = MARV_R(0.5) * (lo + hi);
-        if (steady_max_gamma(chain, mid) > gamma_ss) {
+        const marv_real mid = marv_mul(MARV_R(0.5), marv_add(lo, hi));
+        if (marv_gt(steady_max_gamma(chain, mid), gamma_ss)) {
             hi = mid;
         } else {
             lo = mid;
@@ -151,7 +176,8 @@ static int predict_max_gamma(const marv_chain_params *chain, const marv_real *ga
 {
     marv_real g[MARV_MAX_TRAILERS + 1];
     marv_chain_vel v;
-    const marv_real h = horizon / (marv_real)PREDICT_STEPS;
+    /* horizon_s is validated finite and > 0: marv_div is horizon / 4 exactly in float */
+    const marv_real h = marv_div(horizon, marv_from_int(PREDICT_STEPS), MARV_R(0.0));
     int i;
     int k;
     const int n = chain->n_trailers;
@@ -167,7 +193,7 @@ static int predict_max_gamma(const marv_chain_params *chain, const marv_real *ga
             return rc;
         }
         for (i = 1; i <= n; ++i) {
-            g[i] = g[i] + (v.w[i - 1] - v.w[i]) * h;
+            g[i] = marv_add(g[i], marv_mul(marv_sub(v.w[i - 1], v.w[i]), h));
         }
     }
     for (i = 1; i <= n; ++i) {
@@ -191,7 +217,7 @@ static int reversing_share(const marv_chain_params *chain, const marv_real *gamm
         return rc;
     }
     for (i = 0; i < chain->n_trailers; ++i) {
-        m = marv_min(m, marv_div(-v.u[i], marv_fabs(uN), MARV_R(1.0)));
+        m = marv_min(m, marv_div(marv_neg(v.u[i]), marv_fabs(uN), MARV_R(1.0)));
     }
     *share = m;
     return MARV_OK;
@@ -200,7 +226,8 @@ static int reversing_share(const marv_chain_params *chain, const marv_real *gamm
 static marv_real ramp(marv_real x, marv_real lo, marv_real hi, marv_real floor_v)
 {
     /* 0 at lo, 1 at hi, clamped to [floor_v, 1] */
-    return marv_clamp(marv_div(x - lo, hi - lo, MARV_R(1.0)), floor_v, MARV_R(1.0));
+    return marv_clamp(marv_div(marv_sub(x, lo), marv_sub(hi, lo), MARV_R(1.0)), floor_v,
+                      MARV_R(1.0));
 }
 
 int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *out)
@@ -249,10 +276,10 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     }
 
     /* the path as the chain must follow it: direction of travel, offset to its left */
-    sgn = in->speed < MARV_R(0.0) ? MARV_R(-1.0) : MARV_R(1.0);
-    theta_p = marv_atan2(sgn * in->ty, sgn * in->tx);
-    e = sgn * in->cross_track;
-    kappa_p = in->hold ? MARV_R(0.0) : sgn * in->kappa;
+    sgn = marv_lt(in->speed, MARV_R(0.0)) ? MARV_R(-1.0) : MARV_R(1.0);
+    theta_p = marv_atan2(marv_mul(sgn, in->ty), marv_mul(sgn, in->tx));
+    e = marv_mul(sgn, in->cross_track);
+    kappa_p = in->hold ? MARV_R(0.0) : marv_mul(sgn, in->kappa);
     /* the law's bandwidth in time grows with the speed (v times the gains): above v_ref the
      * heading gain and the approach angle shrink with v_ref / v, so the chain is not asked to
      * swing faster than at v_ref */
@@ -262,24 +289,27 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
                 ? MARV_R(1.0)
                 : marv_clamp(marv_div(p->v_ref, marv_fabs(in->speed), MARV_R(1.0)), MARV_R(0.3),
                              MARV_R(1.0));
-        k_theta = p->k_theta * fv;
-        approach = p->approach_max * marv_max(fv, MARV_R(0.5));
+        k_theta = marv_mul(p->k_theta, fv);
+        approach = marv_mul(p->approach_max, marv_max(fv, MARV_R(0.5)));
     }
-    theta_d = marv_wrap_angle(theta_p - marv_clamp(marv_atan2(p->k_y * e, MARV_R(1.0)),
-                                                   -approach, approach));
-    theta = marv_wrap_angle(in->psiN + MARV_PI); /* the reversing chain moves this way */
+    theta_d = marv_wrap_angle(marv_sub(theta_p,
+                                       marv_clamp(marv_atan2(marv_mul(p->k_y, e), MARV_R(1.0)),
+                                                  marv_neg(approach), approach)));
+    theta = marv_wrap_angle(marv_add(in->psiN, MARV_PI)); /* the reversing chain moves this way */
     /* the control point, b ahead of the axle in the motion, moves at atan(b kappa) from theta
      * when the trailer turns with curvature kappa; with the path's curvature that is where
      * the point goes in steady state, so the heading error is taken from there (else the
      * point settles b kappa / k_y off a curve) */
     if (off(p, MARV_BEST_OFF_POINT_DIR) != 0) {
-        e_theta = marv_wrap_angle(theta_d - theta);
+        e_theta = marv_wrap_angle(marv_sub(theta_d, theta));
     } else {
-        const marv_real bk = marv_clamp(in->chain->b * kappa_p, MARV_R(-0.95), MARV_R(0.95));
-        const marv_real ck = marv_sqrt(MARV_R(1.0) - bk * bk); /* >= 0.31 by the clamp */
+        const marv_real bk =
+            marv_clamp(marv_mul(in->chain->b, kappa_p), MARV_R(-0.95), MARV_R(0.95));
+        const marv_real ck =
+            marv_sqrt(marv_sub(MARV_R(1.0), marv_mul(bk, bk))); /* >= 0.31 by the clamp */
         /* the point on radius R, the axle on sqrt(R^2 - b^2): the point's velocity is
          * asin(b / R) = atan2(b k, sqrt(1 - (b k)^2)) from the axle's heading */
-        e_theta = marv_wrap_angle(theta_d - theta - marv_atan2(bk, ck));
+        e_theta = marv_wrap_angle(marv_sub(marv_sub(theta_d, theta), marv_atan2(bk, ck)));
         /* the axle turns on the smaller radius sqrt(R^2 - b^2) */
         kappa_p = marv_div(kappa_p, ck, kappa_p);
     }
@@ -290,35 +320,38 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
      * chain holds with every hitch within gamma_ss_margin of the limit in a steady turn, and
      * it changes at most kappa_rate per metre travelled (a fast change of the last trailer's
      * curvature swings the hitches ahead of it past their new equilibrium) */
-    if (b->kappa_cap <= MARV_R(0.0) || b->cap_limit != in->jackknife_limit) {
+    if (marv_le(b->kappa_cap, MARV_R(0.0)) || marv_ne(b->cap_limit, in->jackknife_limit)) {
         b->kappa_cap = marv_min(p->kappa_max,
-                                marv_best_curvature_for(in->chain, in->jackknife_limit -
-                                                                       p->gamma_ss_margin));
+                                marv_best_curvature_for(in->chain, marv_sub(in->jackknife_limit,
+                                                                            p->gamma_ss_margin)));
         b->cap_limit = in->jackknife_limit;
     }
     kmax = off(p, MARV_BEST_OFF_CAP) ? p->kappa_max : b->kappa_cap;
-    kappa = marv_clamp(kappa_p + k_theta * e_theta, -kmax, kmax);
+    kappa = marv_clamp(marv_add(kappa_p, marv_mul(k_theta, e_theta)), marv_neg(kmax), kmax);
     v = marv_fabs(in->speed);
     /* near the path the paper's point law (exact for the point, the tightest tracking) takes
      * over, blended in as the errors shrink; its curvature is bounded like the rest */
     {
         const marv_real lam =
-            (MARV_R(1.0) - ramp(marv_fabs(e), p->blend_e_near, p->blend_e_far, MARV_R(0.0))) *
-            (MARV_R(1.0) -
-             ramp(marv_fabs(e_theta), p->blend_h_near, p->blend_h_far, MARV_R(0.0)));
-        const marv_real kpt = (in->point_uN < -MARV_R(1e-3))
-                                  ? marv_div(in->point_wN, -in->point_uN, kappa)
+            marv_mul(marv_sub(MARV_R(1.0),
+                              ramp(marv_fabs(e), p->blend_e_near, p->blend_e_far, MARV_R(0.0))),
+                     marv_sub(MARV_R(1.0), ramp(marv_fabs(e_theta), p->blend_h_near,
+                                                p->blend_h_far, MARV_R(0.0))));
+        const marv_real kpt = marv_lt(in->point_uN, marv_neg(MARV_R(1e-3)))
+                                  ? marv_div(in->point_wN, marv_neg(in->point_uN), kappa)
                                   : kappa;
-        if (in->point_valid && lam > MARV_R(0.0) && !off(p, MARV_BEST_OFF_BLEND)) {
-            kappa = marv_clamp(lam * kpt + (MARV_R(1.0) - lam) * kappa, -kmax, kmax);
+        if (in->point_valid && marv_gt(lam, MARV_R(0.0)) && !off(p, MARV_BEST_OFF_BLEND)) {
+            kappa = marv_clamp(marv_add(marv_mul(lam, kpt),
+                                        marv_mul(marv_sub(MARV_R(1.0), lam), kappa)),
+                               marv_neg(kmax), kmax);
         }
     }
     if (!off(p, MARV_BEST_OFF_RATE)) {
-        const marv_real dk = p->kappa_rate * v * in->dt;
-        kappa = marv_clamp(kappa, b->last_kappa - dk, b->last_kappa + dk);
+        const marv_real dk = marv_mul(marv_mul(p->kappa_rate, v), in->dt);
+        kappa = marv_clamp(kappa, marv_sub(b->last_kappa, dk), marv_add(b->last_kappa, dk));
     }
-    uN = -v;
-    wN = v * kappa;
+    uN = marv_neg(v);
+    wN = marv_mul(v, kappa);
     if (off(p, MARV_BEST_OFF_PREDICT) != 0) {
         gmax = max_gamma_now;
     } else {
@@ -327,7 +360,7 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
             return rc;
         }
     }
-    margin = in->jackknife_limit - gmax;
+    margin = marv_sub(in->jackknife_limit, gmax);
     if (!off(p, MARV_BEST_OFF_SHARE)) {
         marv_real share;
         rc = reversing_share(in->chain, in->gamma, uN, wN, &share);
@@ -335,24 +368,27 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
             return rc;
         }
         /* below min_reversing_share the margin counts as going, down to none at 0 */
-        if (share < p->min_reversing_share) {
-            margin = marv_min(margin, p->margin_full * marv_div(share, p->min_reversing_share,
-                                                                MARV_R(0.0)));
+        if (marv_lt(share, p->min_reversing_share)) {
+            margin = marv_min(margin,
+                              marv_mul(p->margin_full,
+                                       marv_div(share, p->min_reversing_share, MARV_R(0.0))));
         }
     }
     klim = off(p, MARV_BEST_OFF_SCHEDULE)
                ? MARV_R(1.0)
                : ramp(margin, MARV_R(0.0), p->margin_full, p->kappa_min_frac);
-    kappa = marv_clamp(kappa_p + klim * (kappa - kappa_p), -kmax, kmax);
+    kappa = marv_clamp(marv_add(kappa_p, marv_mul(klim, marv_sub(kappa, kappa_p))),
+                       marv_neg(kmax), kmax);
     s = off(p, MARV_BEST_OFF_SPEED) ? MARV_R(1.0)
                                     : ramp(margin, p->margin_stop, p->margin_full,
                                            p->min_speed_frac);
 
     /* the mode */
-    b->t_mode += in->dt;
+    /* (fixed point: saturates at 32768 s, 9 h in one mode; only the FORWARD mode reads it) */
+    b->t_mode = marv_add(b->t_mode, in->dt);
     if (b->mode == MARV_BEST_REVERSE) {
         if (!off(p, MARV_BEST_OFF_RECOVERY) &&
-            (margin < p->margin_stop || marv_fabs(e_theta) > p->fwd_heading_on)) {
+            (marv_lt(margin, p->margin_stop) || marv_gt(marv_fabs(e_theta), p->fwd_heading_on))) {
             b->mode = MARV_BEST_FORWARD;
             b->t_mode = MARV_R(0.0);
             b->recoveries++;
@@ -365,9 +401,10 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
          * path within fwd_done_heading (the same error that started the recovery, so there is
          * a hysteresis of fwd_heading_on - fwd_done_heading), and the margin whole */
         /* cppcheck-suppress misra-c2012-10.3 ; the value of a C99 comparison (int 0 or 1) stored unchanged in an int flag: marv keeps its flags as int 0/1 throughout its interfaces, not bool */
-        const int aligned = marv_fabs(e_theta) < p->fwd_done_heading &&
-                            margin >= p->margin_full && max_gamma_now < p->fwd_done_gamma;
-        if ((aligned && b->t_mode >= p->fwd_min_s) || b->t_mode >= p->fwd_max_s) {
+        const int aligned = marv_lt(marv_fabs(e_theta), p->fwd_done_heading) &&
+                            marv_ge(margin, p->margin_full) &&
+                            marv_lt(max_gamma_now, p->fwd_done_gamma);
+        if ((aligned && marv_ge(b->t_mode, p->fwd_min_s)) || marv_ge(b->t_mode, p->fwd_max_s)) {
             b->mode = MARV_BEST_REVERSE;
             b->t_mode = MARV_R(0.0);
         }
@@ -380,13 +417,13 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     if (b->mode == MARV_BEST_FORWARD) {
         /* the tractor forward, turning to the heading the chain needs to reverse along the
          * path; the chain straightens behind it */
-        const marv_real h = marv_wrap_angle(theta_d + MARV_PI);
+        const marv_real h = marv_wrap_angle(marv_add(theta_d, MARV_PI));
         const marv_real vf = marv_min(p->fwd_speed, in->u_max);
         u0 = vf;
-        w0 = marv_clamp(p->fwd_k * marv_wrap_angle(h - in->psi0), -p->kappa_fwd * vf,
-                        p->kappa_fwd * vf);
-        if (marv_fabs(w0) > in->w_max) {
-            w0 = marv_clamp(w0, -in->w_max, in->w_max);
+        w0 = marv_clamp(marv_mul(p->fwd_k, marv_wrap_angle(marv_sub(h, in->psi0))),
+                        marv_mul(marv_neg(p->kappa_fwd), vf), marv_mul(p->kappa_fwd, vf));
+        if (marv_gt(marv_fabs(w0), in->w_max)) {
+            w0 = marv_clamp(w0, marv_neg(in->w_max), in->w_max);
         }
         out->u0 = u0;
         out->w0 = w0;
@@ -394,9 +431,9 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
         return MARV_OK;
     }
 
-    v = v * s;
-    uN = -v;
-    wN = v * kappa;
+    v = marv_mul(v, s);
+    uN = marv_neg(v);
+    wN = marv_mul(v, kappa);
     rc = marv_kin_to_tractor(in->chain, in->gamma, uN, wN, &u0, &w0, NULL);
     if (rc != MARV_OK) {
         return rc;
@@ -406,27 +443,30 @@ int marv_best_step(marv_best *b, const marv_best_input *in, marv_best_output *ou
     scale = MARV_R(1.0);
     /* the tractor's speed keeps U_ROOM of the drive's limit for the compensator, unless the
      * requested speed itself needs more (then DRIVE_HEADROOM) */
-    u_cap = marv_max(U_ROOM * in->u_max, marv_min(DRIVE_HEADROOM * in->u_max, marv_fabs(in->speed)));
+    u_cap = marv_max(marv_mul(U_ROOM, in->u_max),
+                     marv_min(marv_mul(DRIVE_HEADROOM, in->u_max), marv_fabs(in->speed)));
     /* with the drive part off, the controller's final saturation clips (keeping the
      * curvature); otherwise a tractor speed above u_cap scales the whole step down */
-    if ((off(p, MARV_BEST_OFF_DRIVE) == 0) && (marv_fabs(u0) > u_cap)) {
+    if ((off(p, MARV_BEST_OFF_DRIVE) == 0) && marv_gt(marv_fabs(u0), u_cap)) {
         scale = marv_min(scale, marv_div(u_cap, marv_fabs(u0), MARV_R(1.0)));
     }
-    if (!off(p, MARV_BEST_OFF_DRIVE) && marv_fabs(w0) > DRIVE_HEADROOM * in->w_max) {
-        scale = marv_min(scale, marv_div(DRIVE_HEADROOM * in->w_max, marv_fabs(w0), MARV_R(1.0)));
+    if (!off(p, MARV_BEST_OFF_DRIVE) &&
+        marv_gt(marv_fabs(w0), marv_mul(DRIVE_HEADROOM, in->w_max))) {
+        scale = marv_min(scale, marv_div(marv_mul(DRIVE_HEADROOM, in->w_max), marv_fabs(w0),
+                                         MARV_R(1.0)));
     }
     /* the speed rises at most SCALE_RISE a step (falls at once): a jump of the reference is a
      * spike of the compensator's derivative term */
-    if (scale * s > b->last_scale + SCALE_RISE) {
-        scale = marv_div(b->last_scale + SCALE_RISE, s, scale);
+    if (marv_gt(marv_mul(scale, s), marv_add(b->last_scale, SCALE_RISE))) {
+        scale = marv_div(marv_add(b->last_scale, SCALE_RISE), s, scale);
     }
-    b->last_scale = scale * s;
-    out->u0 = u0 * scale;
-    out->w0 = w0 * scale;
-    out->uN = uN * scale;
-    out->wN = wN * scale;
+    b->last_scale = marv_mul(scale, s);
+    out->u0 = marv_mul(u0, scale);
+    out->w0 = marv_mul(w0, scale);
+    out->uN = marv_mul(uN, scale);
+    out->wN = marv_mul(wN, scale);
     out->kappa = kappa;
-    out->speed_scale = s * scale;
+    out->speed_scale = marv_mul(s, scale);
     b->last_kappa = kappa;
     return MARV_OK;
 }

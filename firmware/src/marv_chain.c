@@ -11,7 +11,8 @@
 
 static int length_ok(marv_real v)
 {
-    return (marv_isfinite(v) && v >= MARV_CHAIN_MIN_LENGTH && v <= MARV_CHAIN_MAX_LENGTH) ? 1 : 0;
+    return (marv_isfinite(v) && marv_ge(v, MARV_CHAIN_MIN_LENGTH) &&
+            marv_le(v, MARV_CHAIN_MAX_LENGTH)) ? 1 : 0;
 }
 
 int marv_chain_default_params(marv_chain_params *p)
@@ -46,11 +47,11 @@ int marv_chain_validate(const marv_chain_params *p)
         }
     }
     for (i = 0; i < p->n_trailers; ++i) {
-        if (!marv_isfinite(p->Lh[i]) || p->Lh[i] < MARV_R(0.0) ||
-            p->Lh[i] > MARV_CHAIN_MAX_LENGTH) {
+        if (!marv_isfinite(p->Lh[i]) || marv_lt(p->Lh[i], MARV_R(0.0)) ||
+            marv_gt(p->Lh[i], MARV_CHAIN_MAX_LENGTH)) {
             return MARV_CHAIN_E_LH(i);
         }
-        if (p->Lh[i] < MARV_CHAIN_MIN_LENGTH) {
+        if (marv_lt(p->Lh[i], MARV_CHAIN_MIN_LENGTH)) {
             return MARV_CHAIN_E_LH_ONAXLE(i);
         }
     }
@@ -107,23 +108,23 @@ static int poses_impl(const marv_chain_params *p, const marv_pose *tractor, cons
         marv_pose *cur = &out->elem[i];
         marv_real sp;
         marv_real cp;
-        cur->psi = marv_wrap_angle(prev->psi - gamma[i]); /* eqs. (5)-(6) */
+        cur->psi = marv_wrap_angle(marv_sub(prev->psi, gamma[i])); /* eqs. (5)-(6) */
         /* hitch of trailer i, Lh[i-1] behind the axle of element i-1 */
         marv_sincos(prev->psi, &sp, &cp);
-        out->hitch_x[i] = prev->x - p->Lh[i - 1] * cp;
-        out->hitch_y[i] = prev->y - p->Lh[i - 1] * sp;
+        out->hitch_x[i] = marv_sub(prev->x, marv_mul(p->Lh[i - 1], cp));
+        out->hitch_y[i] = marv_sub(prev->y, marv_mul(p->Lh[i - 1], sp));
         /* eqs. (1)-(2) generalised: axle of trailer i, L[i] behind its hitch */
         marv_sincos(cur->psi, &sp, &cp);
-        cur->x = out->hitch_x[i] - p->L[i] * cp;
-        cur->y = out->hitch_y[i] - p->L[i] * sp;
+        cur->x = marv_sub(out->hitch_x[i], marv_mul(p->L[i], cp));
+        cur->y = marv_sub(out->hitch_y[i], marv_mul(p->L[i], sp));
     }
     /* eqs. (3)-(4) generalised: control point at b from the last axle, direction alpha */
     {
         marv_real sa;
         marv_real ca;
-        marv_sincos(alpha + out->elem[p->n_trailers].psi, &sa, &ca);
-        out->xc = out->elem[p->n_trailers].x + p->b * ca;
-        out->yc = out->elem[p->n_trailers].y + p->b * sa;
+        marv_sincos(marv_add(alpha, out->elem[p->n_trailers].psi), &sa, &ca);
+        out->xc = marv_add(out->elem[p->n_trailers].x, marv_mul(p->b, ca));
+        out->yc = marv_add(out->elem[p->n_trailers].y, marv_mul(p->b, sa));
     }
     return MARV_OK;
 }
@@ -159,12 +160,12 @@ int marv_chain_tractor_from_control(const marv_chain_params *p, marv_real xc, ma
     {
         marv_real sa;
         marv_real ca;
-        marv_sincos(alpha + psi, &sa, &ca);
-        x = xc - p->b * ca;
-        y = yc - p->b * sa;
+        marv_sincos(marv_add(alpha, psi), &sa, &ca);
+        x = marv_sub(xc, marv_mul(p->b, ca));
+        y = marv_sub(yc, marv_mul(p->b, sa));
     }
     for (i = p->n_trailers; i >= 1; --i) {
-        const marv_real psi_prev = marv_wrap_angle(psi + gamma[i]); /* eqs. (5)-(6) */
+        const marv_real psi_prev = marv_wrap_angle(marv_add(psi, gamma[i])); /* eqs. (5)-(6) */
         marv_real s1;
         marv_real c1;
         marv_real s0;
@@ -172,8 +173,8 @@ int marv_chain_tractor_from_control(const marv_chain_params *p, marv_real xc, ma
         marv_sincos(psi, &s1, &c1);
         marv_sincos(psi_prev, &s0, &c0);
         /* inverse of eqs. (1)-(2) generalised */
-        x = x + p->L[i] * c1 + p->Lh[i - 1] * c0;
-        y = y + p->L[i] * s1 + p->Lh[i - 1] * s0;
+        x = marv_add(marv_add(x, marv_mul(p->L[i], c1)), marv_mul(p->Lh[i - 1], c0));
+        y = marv_add(marv_add(y, marv_mul(p->L[i], s1)), marv_mul(p->Lh[i - 1], s0));
         psi = psi_prev;
     }
     tractor->x = x;
@@ -219,12 +220,12 @@ static int vel_backward_impl(const marv_chain_params *p, const marv_real gamma[]
         marv_real sg;
         marv_real num;
         const marv_real ui = out->u[i];
-        const marv_real wl = out->w[i] * p->L[i];
+        const marv_real wl = marv_mul(out->w[i], p->L[i]);
         marv_sincos(gamma[i], &sg, &cg);
         /* eqs. (8) and (10) generalised */
-        out->u[i - 1] = ui * cg + wl * sg;
+        out->u[i - 1] = marv_add(marv_mul(ui, cg), marv_mul(wl, sg));
         /* eqs. (9) and (11) generalised */
-        num = ui * sg - wl * cg;
+        num = marv_sub(marv_mul(ui, sg), marv_mul(wl, cg));
         if (!marv_isfinite(num)) {
             break; /* overflow: caught below */
         }
@@ -258,12 +259,12 @@ static int vel_forward_impl(const marv_chain_params *p, const marv_real gamma[],
         marv_real sg;
         marv_real num;
         const marv_real up = out->u[i - 1];
-        const marv_real wl = out->w[i - 1] * p->Lh[i - 1];
+        const marv_real wl = marv_mul(out->w[i - 1], p->Lh[i - 1]);
         marv_sincos(gamma[i], &sg, &cg);
         /* inverse of eqs. (8)/(10): hitch velocity projected on the heading of trailer i */
-        out->u[i] = up * cg + wl * sg;
+        out->u[i] = marv_add(marv_mul(up, cg), marv_mul(wl, sg));
         /* inverse of eqs. (9)/(11): hitch velocity normal to trailer i, divided by L_i */
-        num = up * sg - wl * cg;
+        num = marv_sub(marv_mul(up, sg), marv_mul(wl, cg));
         if (!marv_isfinite(num)) {
             break; /* overflow: caught below */
         }
@@ -302,12 +303,12 @@ static int diff_to_wheels_impl(const marv_chain_params *p, marv_real u0, marv_re
     if (!marv_isfinite(u0) || !marv_isfinite(w0)) {
         return MARV_E_NONFINITE;
     }
-    half = MARV_R(0.5) * p->track_m * w0;
-    if (!marv_isfinite(u0 - half) || !marv_isfinite(u0 + half)) {
+    half = marv_mul(marv_mul(MARV_R(0.5), p->track_m), w0);
+    if (!marv_isfinite(marv_sub(u0, half)) || !marv_isfinite(marv_add(u0, half))) {
         return MARV_E_NONFINITE;
     }
-    *v_left = u0 - half;
-    *v_right = u0 + half;
+    *v_left = marv_sub(u0, half);
+    *v_right = marv_add(u0, half);
     return MARV_OK;
 }
 
@@ -384,8 +385,8 @@ int marv_chain_diff_from_wheels(const marv_chain_params *p, marv_real v_left, ma
     if (!marv_isfinite(v_left) || !marv_isfinite(v_right)) {
         return MARV_E_NONFINITE;
     }
-    u = MARV_R(0.5) * v_right + MARV_R(0.5) * v_left;
-    w = v_right - v_left;
+    u = marv_add(marv_mul(MARV_R(0.5), v_right), marv_mul(MARV_R(0.5), v_left));
+    w = marv_sub(v_right, v_left);
     if (!marv_isfinite(w)) {
         return MARV_E_NONFINITE;
     }

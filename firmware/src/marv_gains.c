@@ -10,12 +10,12 @@
 
 static int gains_positive(marv_real v)
 {
-    return (marv_isfinite(v) && v > MARV_R(0.0)) ? 1 : 0;
+    return (marv_isfinite(v) && marv_gt(v, MARV_R(0.0))) ? 1 : 0;
 }
 
 static int non_negative(marv_real v)
 {
-    return (marv_isfinite(v) && v >= MARV_R(0.0)) ? 1 : 0;
+    return (marv_isfinite(v) && marv_ge(v, MARV_R(0.0))) ? 1 : 0;
 }
 
 int marv_gains_default_params(marv_gains_params *p, int n_trailers)
@@ -42,12 +42,12 @@ int marv_gains_default_params(marv_gains_params *p, int n_trailers)
     p->lambda_K1 = MARV_R(0.015);
     p->lambda_ku = MARV_R(0.2);
     p->lambda_kw = MARV_R(0.1);
-    p->w0ref_threshold = MARV_R(20.0) * MARV_DEG2RAD;
+    p->w0ref_threshold = marv_mul(MARV_R(20.0), MARV_DEG2RAD);
     p->n_trailers = nt;
     for (i = 0; i < nt; ++i) {
-        p->psi_dot_threshold[i] = MARV_R(20.0) * MARV_DEG2RAD;
+        p->psi_dot_threshold[i] = marv_mul(MARV_R(20.0), MARV_DEG2RAD);
     }
-    p->psi_dot_threshold[nt] = MARV_R(10.0) * MARV_DEG2RAD;
+    p->psi_dot_threshold[nt] = marv_mul(MARV_R(10.0), MARV_DEG2RAD);
     p->gain_floor = MARV_R(0.01);
     return rc;
 }
@@ -104,7 +104,7 @@ MARV_COLD int marv_gains_validate(const marv_gains_params *p)
             return MARV_GAINS_E_PSIDOT_THR(i);
         }
     }
-    if (!gains_positive(p->gain_floor) || p->gain_floor > MARV_R(1.0)) {
+    if (!gains_positive(p->gain_floor) || marv_gt(p->gain_floor, MARV_R(1.0))) {
         return MARV_GAINS_E_FLOOR;
     }
     return MARV_OK;
@@ -155,11 +155,12 @@ marv_real marv_gains_divisor(const marv_gains_params *p, marv_real lambda, marv_
     w = (p->sign == MARV_GAINS_SIGN_POSITIVE) ? marv_max(MARV_R(0.0), w0ref) : marv_fabs(w0ref);
     /* reading (a): unit */
     if (p->unit == MARV_GAINS_UNIT_DEG) {
-        w = w * MARV_RAD2DEG;
+        w = marv_mul(w, MARV_RAD2DEG);
     }
-    den = MARV_R(1.0) + lambda * w; /* denominator of eqs. (26)-(28) */
-    /* clamp >= 1 (NaN from 0 * inf included); +inf stays and meets the floor in adjust() */
-    return (den >= MARV_R(1.0)) ? den : MARV_R(1.0);
+    den = marv_add(MARV_R(1.0), marv_mul(lambda, w)); /* denominator of eqs. (26)-(28) */
+    /* clamp >= 1 (NaN from 0 * inf included); +inf stays and meets the floor in adjust()
+     * (fixed point: w saturates at 32768 deg/s, |w0ref| > 572 rad/s, far beyond any drive) */
+    return marv_ge(den, MARV_R(1.0)) ? den : MARV_R(1.0);
 }
 
 /* Divide one gain according to reading (c). */
@@ -168,7 +169,7 @@ static marv_real adjust(const marv_gains_params *p, marv_real nominal, marv_real
 {
     const marv_real base = (p->update == MARV_GAINS_UPDATE_COMPOUND) ? previous : nominal;
     const marv_real k = marv_div(base, den, base);
-    return marv_max(k, p->gain_floor * nominal); /* never 0, in every mode */
+    return marv_max(k, marv_mul(p->gain_floor, nominal)); /* never 0, in every mode */
 }
 
 int marv_gains_update(marv_gains *g, marv_real w0ref, const marv_real psi_dot[],
@@ -209,9 +210,9 @@ int marv_gains_update(marv_gains *g, marv_real w0ref, const marv_real psi_dot[],
 
     /* activation condition (paper sec. 3.3), generalised to elements 0..N */
     /* cppcheck-suppress misra-c2012-10.6 ; the operands are the int constants 1 and 0 (cppcheck types them signed char); the int cond gets exactly 1 or 0 */
-    cond = (marv_fabs(w0ref) > g->p.w0ref_threshold) ? 1 : 0;
+    cond = marv_gt(marv_fabs(w0ref), g->p.w0ref_threshold) ? 1 : 0;
     for (i = 0; i <= g->p.n_trailers; ++i) {
-        if (marv_fabs(psi_dot[i]) > g->p.psi_dot_threshold[i]) {
+        if (marv_gt(marv_fabs(psi_dot[i]), g->p.psi_dot_threshold[i])) {
             cond = 1;
         }
     }

@@ -35,21 +35,45 @@ int marv_node_fit_sync(marv_node_config *cfg)
 
 int marv_node_steps_for(marv_real seconds, uint32_t period_ms, uint32_t *steps)
 {
-    marv_real n;
     if (steps == NULL) {
         return MARV_E_NULL;
     }
-    if (!marv_isfinite(seconds) || !(seconds > MARV_R(0.0)) || period_ms == 0u) {
+    if (!marv_isfinite(seconds) || !marv_gt(seconds, MARV_R(0.0)) || period_ms == 0u) {
         return MARV_E_RANGE;
     }
-    n = seconds * MARV_R(1000.0) / (marv_real)period_ms;
-    if (!(n < MARV_R(4.0e9))) {
-        return MARV_E_RANGE;
+#if MARV_FIXED
+    /* seconds * 1000 saturates beyond 32.8 s as a scalar: the whole milliseconds in an integer
+     * (seconds < 32768 s, 9.1 h: at most 32,767,999 ms, at most as many steps, far below 4e9)
+     * and the rest, [0, 1) ms, as a scalar (exact: a fraction times 1000 is a Q16.16 value).
+     * A rest up to 0.5 LSB of `seconds` (500/65536 ms) is the literal's rounding, not a
+     * duration: 90.05 s (90.0500031 as Q16.16) is 90,050 ms, not a step more. */
+    {
+        const int32_t whole_s = marv_trunc_i32(seconds); /* 0..32767 */
+        const marv_real frac_ms =
+            marv_mul(marv_sub(seconds, marv_from_int(whole_s)), MARV_R(1000.0)); /* [0, 1000) */
+        const int32_t part_ms = marv_trunc_i32(frac_ms); /* 0..999 */
+        const marv_real rest_ms = marv_sub(frac_ms, marv_from_int(part_ms)); /* [0, 1) */
+        const uint32_t ms = ((uint32_t)whole_s * 1000u) + (uint32_t)part_ms;
+        *steps = ms / period_ms;
+        /* MARV_R(0.00762939453125) is exactly 500 LSB */
+        if (marv_gt(rest_ms, MARV_R(0.00762939453125)) || (ms % period_ms) != 0u) {
+            *steps += 1u; /* rounded up: the last step at or after `seconds` */
+        }
     }
-    *steps = (uint32_t)n;
-    if ((marv_real)*steps < n) {
-        *steps += 1u; /* rounded up: the last step at or after `seconds` */
+#else
+    {
+        const marv_real n = marv_div(marv_mul(seconds, MARV_R(1000.0)),
+                                     marv_from_float((float)period_ms), MARV_R(4.0e9));
+        if (!marv_lt(n, MARV_R(4.0e9))) {
+            return MARV_E_RANGE;
+        }
+        /* n in (0, 4e9): beyond int32_t, so through float to unsigned (float build only) */
+        *steps = (uint32_t)marv_to_float(n);
+        if (marv_lt(marv_from_float((float)*steps), n)) {
+            *steps += 1u; /* rounded up: the last step at or after `seconds` */
+        }
     }
+#endif
     return MARV_OK;
 }
 
@@ -75,6 +99,23 @@ static uint32_t ms_boot(marv_node *n, uint64_t t);
 static void clock_start(marv_node_ms_clock *c, uint64_t origin_us);
 
 /* ------------------------------------------------------------------------ outbox */
+/* x * 1000 rounded (halves away from zero), saturated to [lo, hi]: the bus's milli-units (mm,
+ * mm/s, mrad/s, milli-gains). */
+static int32_t milli_sat(marv_real x, int32_t lo, int32_t hi)
+{
+#if MARV_FIXED
+    /* x * 1000 saturates at +-32768 as a scalar: the whole units (|x| <= 32767) and the
+     * fraction's milli-units (exact: a fraction times 1000 is a Q16.16 value) apart, in int32 */
+    const int32_t whole = marv_trunc_i32(x);
+    const marv_real frac = marv_sub(x, marv_from_int(whole));
+    const int32_t m =
+        (whole * 1000) + marv_round_sat_i32(marv_mul(frac, MARV_R(1000.0)), -1000, 1000);
+    return (m < lo) ? lo : ((m > hi) ? hi : m); /* |m| <= 32,768,000 */
+#else
+    return marv_round_sat_i32(marv_mul(x, MARV_R(1000.0)), lo, hi);
+#endif
+}
+
 static void push(marv_node *n, const marv_can_frame *f)
 {
     if (n->out_n >= MARV_NODE_OUTBOX) {
@@ -89,8 +130,8 @@ static void push_command(marv_node *n, marv_real vl, marv_real vr, int enable)
 {
     marv_msg_wheel_cmd c;
     marv_can_frame f;
-    c.left_mm_s = marv_round_sat_i32(vl * MARV_R(1000.0), -32768, 32767);
-    c.right_mm_s = marv_round_sat_i32(vr * MARV_R(1000.0), -32768, 32767);
+    c.left_mm_s = milli_sat(vl, -32768, 32767);
+    c.right_mm_s = milli_sat(vr, -32768, 32767);
     c.enable = (uint8_t)(enable ? 1u : 0u);
     c.counter = n->c_cmd;
     n->c_cmd = marv_proto_counter_next(n->c_cmd);
@@ -99,7 +140,7 @@ static void push_command(marv_node *n, marv_real vl, marv_real vr, int enable)
     }
 }
 
-static int32_t milli(marv_real x) { return marv_round_sat_i32(x * MARV_R(1000.0), -1000000, 1000000); }
+static int32_t milli(marv_real x) { return milli_sat(x, -1000000, 1000000); }
 
 static void push_status(marv_node *n, const marv_controller_outputs *o)
 {

@@ -15,7 +15,7 @@ from marvtools import cli
 ISSUE_OF = {"demo": 2, "test": 2, "setup": 2, "build": 2, "sim": 4, "sweep": 4, "paper": 4,
             "bench": 4, "run": 5, "plot": 6, "animate": 6, "report": 6, "spy": 6,
             "cases": 12, "results": 12, "ablation": 12, "browse": 14,
-            "soak": 15, "lint": 15}
+            "soak": 15, "lint": 15, "corecmp": 13}
 PLANNED = {c.name: ISSUE_OF[c.name] for c in cli.COMMANDS if c.handler is None}
 IMPLEMENTED = [n for n in ISSUE_OF if n not in PLANNED]
 

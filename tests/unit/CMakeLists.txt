@@ -3,6 +3,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CHECK REQUIRED IMPORTED_TARGET check)
 
 file(GLOB MARV_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
+list(FILTER MARV_UNIT_TESTS EXCLUDE REGEX "/test_fixed[^/]*\\.c$")
 if(MARV_FIXED)
   # The module tests check the float core against float tolerances; the fixed-point tree runs
   # the Q16.16 shim's test and the fixed core's own (test_fixed*.c).

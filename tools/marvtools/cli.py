@@ -217,6 +217,14 @@ COMMANDS: tuple[Command, ...] = (
             "docs/static-analysis.md.",
             handler="marvtools.lint:main", needs_env=True,
             add_arguments=lambda p: _module_args(p, "marvtools.lint")),
+    Command("corecmp", "the fixed-point core against the float one",
+            "Run the paper's six scenarios under --methods with both builds of the controller\n"
+            "core (float32: build/default; Q16.16: build/fixed, built first if needed) and print\n"
+            "per run whether the outcome (jackknife, completed) is the same and the largest\n"
+            "distance between the two control point trajectories; --cases also compares a sweep.\n"
+            "Exit 0 when the goals hold (>= 98 % same outcome, <= 1 cm): docs/fixed-point.md.",
+            handler="marvtools.corecmp:main", needs_env=True,
+            add_arguments=lambda p: _module_args(p, "marvtools.corecmp")),
     Command("bench", "performance figures: speed, step cost, timing",
             "Measure and print (and with --json write) the performance figures: batch real-time\n"
             "factor at 1 kHz RK4, controller step cost, a 1,000-case sweep's wall time and the\n"

@@ -25,6 +25,10 @@ Linux guest the two guest.* tests run UBSan-only twins of their programs (tests/
 guest has no room for ASan's shadow memory). MARV_NO_ASAN=1 skips that part (one skipped case);
 with `--preset asan` it is the preset's own run.
 
+Then the fixed-point tree (the `fixed` preset: the Q16.16 core, UBSan with overflow checks
+aborting; build/fixed) is built and its ctest runs (suite fixed, names `fixed:<test>`); pytest
+gets it as $MARV_FIXED_BUILD_DIR (tests/python/test_fixed.py compares it with the float core).
+
 Conventions for tests (C and Python):
 
 * A ctest test that cannot run here because something it needs is missing (no CAN in the
@@ -379,6 +383,36 @@ def run_asan(xml: Path, regex: str | None, jobs: int) -> list[Case]:
             for c in read_report(xml, "ctest", rc)]
 
 
+FIXED_PRESET = "fixed"
+FIXED_SUITE_CASE = "fixed (the fixed-point tree's C tests under UBSan, build/fixed)"
+
+
+def run_fixed(xml: Path, regex: str | None, jobs: int) -> list[Case]:
+    """The fixed-point tree (the fixed preset: the Q16.16 core, UBSan with overflow checks
+    aborting; build/fixed): built, then its ctest (the Q16.16 shim's and the fixed core's unit
+    tests, the Cortex-M0+ replay of its recording); cases as suite fixed. pytest's
+    tests/python/test_fixed.py then compares its marv_sim with the float one."""
+    from marvtools import setup_env
+
+    try:
+        setup_env.build(FIXED_PRESET)
+    except setup_env.SetupError as err:
+        setup_env.report(err)
+        return [Case("ctest", "fixed", FIXED_SUITE_CASE, FAILED,
+                     f"the fixed tree did not build: {err.message}")]
+    cmd = ["ctest", "--preset", FIXED_PRESET, "--output-junit", str(xml), "-j", str(jobs)]
+    if regex:
+        cmd += ["-R", regex]
+        listed = subprocess.run(["ctest", "--test-dir", str(build_dir(FIXED_PRESET)), "-N",
+                                 "-R", regex], cwd=ROOT, capture_output=True, text=True)
+        if "Total Tests: 0" in listed.stdout:
+            return []   # -R selects none of the fixed tree's tests
+    print(f"== ctest --preset {FIXED_PRESET} (the fixed-point core, UBSan)", flush=True)
+    rc = subprocess.call(cmd, cwd=ROOT)
+    return [Case(c.runner, "fixed", f"fixed:{c.name}", c.outcome, c.reason, c.time_s)
+            for c in read_report(xml, "ctest", rc)]
+
+
 def _fuzz_summaries(xml: Path) -> list[str]:
     """The one-line results of the fuzz tests (runs, exec/s, coverage, corpus) in a report."""
     try:
@@ -399,6 +433,8 @@ def run_pytest(preset: str, xml: Path, k: str | None) -> int:
     if k:
         cmd += ["-k", k]
     env = dict(os.environ, MARV_BUILD_DIR=str(build_dir(preset)))
+    if (build_dir(FIXED_PRESET) / "sim_host" / "marv_sim").exists():
+        env.setdefault("MARV_FIXED_BUILD_DIR", str(build_dir(FIXED_PRESET)))
     tools = str(ROOT / "tools")
     env["PYTHONPATH"] = os.pathsep.join([tools] + [p for p in env.get("PYTHONPATH", "")
                                                    .split(os.pathsep) if p and p != tools])
@@ -421,7 +457,8 @@ def main(args: argparse.Namespace) -> int:
     ctest_xml, pytest_xml = results / "ctest.xml", results / "pytest.xml"
     fuzz_xml = results / "ctest-fuzz.xml"
     asan_xml = results / "ctest-asan.xml"
-    for f in (ctest_xml, pytest_xml, fuzz_xml, asan_xml):
+    fixed_xml = results / "ctest-fixed.xml"
+    for f in (ctest_xml, pytest_xml, fuzz_xml, asan_xml, fixed_xml):
         f.unlink(missing_ok=True)
 
     summary = Summary()
@@ -432,6 +469,8 @@ def main(args: argparse.Namespace) -> int:
         summary.cases += run_fuzz(fuzz_xml, args.ctest_regex, jobs)
         if preset != ASAN_PRESET:
             summary.cases += run_asan(asan_xml, args.ctest_regex, jobs)
+        if preset != FIXED_PRESET:
+            summary.cases += run_fixed(fixed_xml, args.ctest_regex, jobs)
     if not args.no_pytest:
         rc = run_pytest(preset, pytest_xml, args.pytest_k)
         # pytest exit 5 = no test collected: with -k that is the user's choice, not a failure.

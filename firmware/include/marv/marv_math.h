@@ -15,7 +15,7 @@
  * Fixed point (MARV_FIXED=1, marv_types.h): the same functions on Q16.16, built on marv_q16.h
  * (saturating, integer only; accuracy table there). The arithmetic and the comparisons of the
  * scalar (marv_add, marv_sub, marv_mul, marv_neg, marv_lt, ...) and its conversions
- * (marv_from_int, marv_from_ratio, marv_to_float, ...) are functions of this file in both
+ * (marv_from_int, marv_trunc_i32, marv_to_float, ...) are functions of this file in both
  * builds: in the float build each is the one C operation it names, so that the float core's
  * results are those of the operators written out (no contraction: ISO C mode, -ffp-contract
  * off). What differs in fixed point:
