@@ -10,7 +10,7 @@
 
 static int dyn_positive(marv_real v)
 {
-    return (marv_isfinite(v) && v > MARV_R(0.0)) ? 1 : 0;
+    return (marv_isfinite(v) && marv_gt(v, MARV_R(0.0))) ? 1 : 0;
 }
 
 int marv_dyn_default_params(marv_dyn_params *p)
@@ -64,7 +64,7 @@ int marv_dyn_validate(const marv_dyn_params *p)
     if (!dyn_positive(p->dt)) {
         return MARV_DYN_E_DT;
     }
-    if (!marv_isfinite(p->deriv_tau) || !(p->deriv_tau >= MARV_R(0.0))) {
+    if (!marv_isfinite(p->deriv_tau) || !marv_ge(p->deriv_tau, MARV_R(0.0))) {
         return MARV_DYN_E_TAU;
     }
     return MARV_OK;
@@ -125,10 +125,12 @@ int marv_dyn_law(const marv_dyn_params *p, marv_real du_ref, marv_real dw_ref,
         !marv_isfinite(w_ref_k) || !marv_isfinite(u0) || !marv_isfinite(w0)) {
         return MARV_E_NONFINITE;
     }
-    d1 = du_ref + ku * (u_ref_k - u0); /* eqs. (22), (24) */
-    d2 = dw_ref + kw * (w_ref_k - w0); /* eqs. (23), (25) */
-    uc = p->theta1 * d1 - p->theta3 * w0 * w0 + p->theta4 * u0;    /* eq. (21), row 1 */
-    wc = p->theta2 * d2 + p->theta5 * u0 * w0 + p->theta6 * w0;    /* eq. (21), row 2 */
+    d1 = marv_add(du_ref, marv_mul(ku, marv_sub(u_ref_k, u0))); /* eqs. (22), (24) */
+    d2 = marv_add(dw_ref, marv_mul(kw, marv_sub(w_ref_k, w0))); /* eqs. (23), (25) */
+    uc = marv_add(marv_sub(marv_mul(p->theta1, d1), marv_mul(marv_mul(p->theta3, w0), w0)),
+                  marv_mul(p->theta4, u0)); /* eq. (21), row 1 */
+    wc = marv_add(marv_add(marv_mul(p->theta2, d2), marv_mul(marv_mul(p->theta5, u0), w0)),
+                  marv_mul(p->theta6, w0)); /* eq. (21), row 2 */
     if (!marv_isfinite(d1) || !marv_isfinite(d2) || !marv_isfinite(uc) || !marv_isfinite(wc)) {
         return MARV_E_NONFINITE;
     }
@@ -162,13 +164,14 @@ int marv_dyn_step(marv_dyn *d, marv_real u_ref_k, marv_real w_ref_k, marv_real u
     }
     if (d->primed != 0) {
         /* backward finite difference over the control period */
-        const marv_real raw_u = marv_div(u_ref_k - d->u_ref_prev, d->p.dt, MARV_R(0.0));
-        const marv_real raw_w = marv_div(w_ref_k - d->w_ref_prev, d->p.dt, MARV_R(0.0));
-        if (d->p.deriv_tau > MARV_R(0.0)) {
+        const marv_real raw_u = marv_div(marv_sub(u_ref_k, d->u_ref_prev), d->p.dt, MARV_R(0.0));
+        const marv_real raw_w = marv_div(marv_sub(w_ref_k, d->w_ref_prev), d->p.dt, MARV_R(0.0));
+        if (marv_gt(d->p.deriv_tau, MARV_R(0.0))) {
             /* first-order low-pass, a = dt / (tau + dt) in (0, 1) */
-            const marv_real a = marv_div(d->p.dt, d->p.deriv_tau + d->p.dt, MARV_R(1.0));
-            du = d->du_f + a * (raw_u - d->du_f);
-            dw = d->dw_f + a * (raw_w - d->dw_f);
+            const marv_real a =
+                marv_div(d->p.dt, marv_add(d->p.deriv_tau, d->p.dt), MARV_R(1.0));
+            du = marv_add(d->du_f, marv_mul(a, marv_sub(raw_u, d->du_f)));
+            dw = marv_add(d->dw_f, marv_mul(a, marv_sub(raw_w, d->dw_f)));
         } else {
             du = raw_u;
             dw = raw_w;

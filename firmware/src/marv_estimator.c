@@ -12,12 +12,54 @@
 /* Largest hitch resolution: counts stay exact in a float and in an int32. */
 #define HITCH_RES_MAX 16777216u
 
+#if MARV_FIXED
+/* n * x / d (d > 0), rounded to nearest and saturated, as one exact integer ratio: without the
+ * intermediate rounding and saturation of marv_mul/marv_div, and for any n and d (marv_from_int
+ * saturates beyond 32767). |n * x.q| <= 2^62: no int64 overflow. */
+static marv_real mul_ratio(int32_t n, marv_real x, uint32_t d)
+{
+    const int64_t num = (int64_t)n * (int64_t)x.q;
+    const int64_t den = (int64_t)d;
+    const int64_t half = den / 2;
+    const int64_t q = (num >= 0) ? ((num + half) / den) : ((num - half) / den);
+    return marv_rq(marv_q16_sat(q));
+}
+
+/* The scalar floor((num + *carry) / den) (den > 0, |num| < 2^62); *carry, in [0, den), takes
+ * the remainder to the next call: the results of a sequence of calls sum to the exact ratio of
+ * the summed numerators, rounded to nearest when *carry started at den / 2. */
+static marv_real ratio_carry(int64_t num, uint32_t den, uint32_t *carry)
+{
+    const int64_t d = (int64_t)den;
+    const int64_t n = num + (int64_t)*carry;
+    int64_t q = n / d;
+    int64_t r = n - (q * d);
+    if (r < 0) {
+        q -= 1;
+        r += d;
+    }
+    *carry = (uint32_t)r;
+    return marv_rq(marv_q16_sat(q));
+}
+#endif
+
 /* sin(h)/h, with its series near 0. */
 static marv_real sinc(marv_real h)
 {
-    if (marv_fabs(h) < MARV_R(1e-3)) {
-        return MARV_R(1.0) - h * h / MARV_R(6.0);
+#if MARV_FIXED
+    /* sin(h)/h in Q16.16 is 0.5 LSB / |h| off (0.8 % at h = 1e-3): the series
+     * 1 - h^2/6 + h^4/120 up to |h| = 0.5 (truncation h^6/5040 <= 3.1e-6, 0.2 LSB) */
+    if (marv_lt(marv_fabs(h), MARV_R(0.5))) {
+        const marv_real h2 = marv_mul(h, h);
+        return marv_sub(MARV_R(1.0),
+                        marv_mul(h2, marv_sub(MARV_R(0.16666666666666667),
+                                              marv_mul(h2, MARV_R(0.00833333333333333)))));
     }
+#else
+    if (marv_lt(marv_fabs(h), MARV_R(1e-3))) {
+        return marv_sub(MARV_R(1.0), marv_div(marv_mul(h, h), MARV_R(6.0), MARV_R(0.0)));
+    }
+#endif
     return marv_div(marv_sin(h), h, MARV_R(1.0));
 }
 
@@ -52,13 +94,13 @@ int marv_estimator_check_params(const marv_estimator_params *p)
     if (p == NULL) {
         return MARV_E_NULL;
     }
-    if (!marv_isfinite(p->wheel_radius_m) || !(p->wheel_radius_m > MARV_R(0.0))) {
+    if (!marv_isfinite(p->wheel_radius_m) || !marv_gt(p->wheel_radius_m, MARV_R(0.0))) {
         return MARV_EST_E_WHEEL_RADIUS;
     }
-    if (!marv_isfinite(p->track_width_m) || !(p->track_width_m > MARV_R(0.0))) {
+    if (!marv_isfinite(p->track_width_m) || !marv_gt(p->track_width_m, MARV_R(0.0))) {
         return MARV_EST_E_TRACK_WIDTH;
     }
-    if (p->ticks_per_rev == 0u) {
+    if (p->ticks_per_rev == 0u || p->ticks_per_rev > (uint32_t)INT32_MAX) {
         return MARV_EST_E_TICKS_PER_REV;
     }
     if (p->counter_bits < 8u || p->counter_bits > 32u) {
@@ -91,8 +133,16 @@ static marv_real hitch_angle(const marv_estimator_params *p, uint32_t k, uint32_
 {
     const int32_t diff = (int32_t)count - (int32_t)p->hitch_zero[k];
     const int32_t signed_diff = (p->hitch_sign[k] < 0) ? -diff : diff;
-    const marv_real per_count = MARV_TWO_PI / (marv_real)p->hitch_resolution;
-    return marv_wrap_angle((marv_real)signed_diff * per_count);
+#if MARV_FIXED
+    /* 2 pi / resolution (1.5e-3 rad = 100 LSB at 4096 counts) is up to 0.5 % off as Q16.16:
+     * signed_diff * 2 pi / resolution in one exact ratio (|signed_diff| < resolution <= 2^24) */
+    return marv_wrap_angle(mul_ratio(signed_diff, MARV_TWO_PI, p->hitch_resolution));
+#else
+    /* resolution in 2..2^24: exact as int32 and float, a divisor >= 2 */
+    const marv_real per_count =
+        marv_div(MARV_TWO_PI, marv_from_int((int32_t)p->hitch_resolution), MARV_R(0.0));
+    return marv_wrap_angle(marv_mul(marv_from_int(signed_diff), per_count));
+#endif
 }
 
 static int counts_check(const marv_estimator_params *p, const uint32_t *counts)
@@ -122,7 +172,7 @@ static void chain_headings(marv_est_state *st)
 {
     uint32_t i;
     for (i = 1u; i <= st->n; ++i) {
-        st->psi[i] = marv_wrap_angle(st->psi[i - 1u] - st->gamma[i]);
+        st->psi[i] = marv_wrap_angle(marv_sub(st->psi[i - 1u], st->gamma[i]));
     }
 }
 
@@ -165,7 +215,18 @@ static void common_set(marv_estimator *est, const marv_estimator_params *prm, ui
     (void)memset(est, 0, sizeof(*est));
     est->prm = *prm;
     est->mask = counter_mask(prm->counter_bits);
-    est->m_per_tick = MARV_TWO_PI * prm->wheel_radius_m / (marv_real)prm->ticks_per_rev;
+#if MARV_FIXED
+    est->circ_m = marv_mul(MARV_TWO_PI, prm->wheel_radius_m); /* see marv_estimator_update() */
+    est->carry[0] = prm->ticks_per_rev / 2u;
+    est->carry[1] = prm->ticks_per_rev / 2u;
+    est->carry[2] = (uint32_t)prm->track_width_m.q / 2u; /* track_width_m > 0 (checked) */
+    est->carry[3] = (uint32_t)MARV_Q16_ONE; /* half of the position steps' divisor 2^17 */
+    est->carry[4] = (uint32_t)MARV_Q16_ONE;
+#else
+    /* ticks_per_rev in 1..2^31-1 (checked): a divisor >= 1 */
+    est->m_per_tick = marv_div(marv_mul(MARV_TWO_PI, prm->wheel_radius_m),
+                               marv_from_int((int32_t)prm->ticks_per_rev), MARV_R(0.0));
+#endif
     est->st.n = prm->n_hitches;
     est->st.x = x;
     est->st.y = y;
@@ -247,6 +308,19 @@ static int time_backwards(const marv_estimator *est, uint32_t now_ms)
     return (((now_ms - est->st.stamp_ms) & 0x80000000u) != 0u) ? 1 : 0;
 }
 
+/* v / dt, dt = dt_ms milliseconds (0 < dt_ms < 2^31: time_backwards()), or `fallback`. */
+static marv_real per_dt(marv_real v, uint32_t dt_ms, marv_real fallback)
+{
+#if MARV_FIXED
+    /* 1 ms is 65.5 LSB (dt_ms * 1e-3 would be up to 0.7 % off) and dt_ms may exceed 32767:
+     * v * 1000 / dt_ms in one exact ratio, the time kept as an integer */
+    (void)fallback;
+    return mul_ratio(1000, v, dt_ms);
+#else
+    return marv_div(v, marv_mul(marv_from_int((int32_t)dt_ms), MARV_R(1e-3)), fallback);
+#endif
+}
+
 /* Accumulate the step (ds, dpsi) and compute the rates when time has advanced. The pose,
  * psi[0] and the gammas must already be set; computes the trailer headings. */
 static void step_rates(marv_estimator *est, uint32_t now_ms, marv_real ds, marv_real dpsi)
@@ -254,17 +328,16 @@ static void step_rates(marv_estimator *est, uint32_t now_ms, marv_real ds, marv_
     const uint32_t dt_ms = now_ms - est->rate_ms;
     marv_est_state *st = &est->st;
     chain_headings(st);
-    est->pend_ds += ds;
-    est->pend_dpsi += dpsi;
+    est->pend_ds = marv_add(est->pend_ds, ds);
+    est->pend_dpsi = marv_add(est->pend_dpsi, dpsi);
     if (dt_ms > 0u) {
-        const marv_real dt = (marv_real)dt_ms * MARV_R(1e-3);
         uint32_t i;
-        st->u0 = marv_div(est->pend_ds, dt, st->u0);
-        st->omega0 = marv_div(est->pend_dpsi, dt, st->omega0);
+        st->u0 = per_dt(est->pend_ds, dt_ms, st->u0);
+        st->omega0 = per_dt(est->pend_dpsi, dt_ms, st->omega0);
         st->psi_dot[0] = st->omega0;
         for (i = 1u; i <= st->n; ++i) {
-            st->psi_dot[i] =
-                marv_div(marv_wrap_angle(st->psi[i] - est->psi_ref[i]), dt, st->psi_dot[i]);
+            st->psi_dot[i] = per_dt(marv_wrap_angle(marv_sub(st->psi[i], est->psi_ref[i])),
+                                    dt_ms, st->psi_dot[i]);
         }
         for (i = 0u; i <= st->n; ++i) {
             est->psi_ref[i] = st->psi[i];
@@ -318,20 +391,42 @@ int marv_estimator_update(marv_estimator *est, uint32_t now_ms, uint32_t left_ti
     }
     /* |dl|, |dr| <= max_tick_step < 2^31: exact as int32, and as float below 2^24. */
     st = &est->st;
-    sl = (marv_real)(int32_t)dl * est->m_per_tick;
-    sr = (marv_real)(int32_t)dr * est->m_per_tick;
-    ds = MARV_R(0.5) * (sr + sl);
-    dpsi = marv_div(sr - sl, est->prm.track_width_m, MARV_R(0.0));
-    chord = ds * sinc(MARV_R(0.5) * dpsi);
-    mid = st->psi[0] + MARV_R(0.5) * dpsi;
+#if MARV_FIXED
+    /* The travel per tick (8.0e-6 m by default) is below 1 LSB: ticks * circumference /
+     * ticks_per_rev, the turn (sr - sl) / track_width and the position steps, each as one
+     * exact ratio whose remainder is carried to the next update, so that their sums stay
+     * exact within 1 LSB: rounded at each update, a steady motion drifts by up to 0.5 LSB per
+     * wheel, 3.5 LSB = 5e-5 rad of heading and 1.5 LSB of position per update. */
+    sl = ratio_carry(dl * (int64_t)est->circ_m.q, est->prm.ticks_per_rev, &est->carry[0]);
+    sr = ratio_carry(dr * (int64_t)est->circ_m.q, est->prm.ticks_per_rev, &est->carry[1]);
+    dpsi = ratio_carry((int64_t)marv_sub(sr, sl).q * (int64_t)MARV_Q16_ONE,
+                       (uint32_t)est->prm.track_width_m.q, &est->carry[2]);
+    ds = marv_mul(MARV_R(0.5), marv_add(sr, sl));
+    chord = marv_mul(marv_add(sr, sl), sinc(marv_mul(MARV_R(0.5), dpsi))); /* twice the chord */
+#else
+    sl = marv_mul(marv_from_int((int32_t)dl), est->m_per_tick);
+    sr = marv_mul(marv_from_int((int32_t)dr), est->m_per_tick);
+    dpsi = marv_div(marv_sub(sr, sl), est->prm.track_width_m, MARV_R(0.0));
+    ds = marv_mul(MARV_R(0.5), marv_add(sr, sl));
+    chord = marv_mul(ds, sinc(marv_mul(MARV_R(0.5), dpsi)));
+#endif
+    mid = marv_add(st->psi[0], marv_mul(MARV_R(0.5), dpsi));
     {
         marv_real sm;
         marv_real cm;
         marv_sincos(mid, &sm, &cm);
-        st->x += chord * cm;
-        st->y += chord * sm;
+#if MARV_FIXED
+        /* (2 chord) cos(mid) / 2 and (2 chord) sin(mid) / 2, remainders carried (above) */
+        st->x = marv_add(st->x, ratio_carry((int64_t)chord.q * (int64_t)cm.q,
+                                            2u * (uint32_t)MARV_Q16_ONE, &est->carry[3]));
+        st->y = marv_add(st->y, ratio_carry((int64_t)chord.q * (int64_t)sm.q,
+                                            2u * (uint32_t)MARV_Q16_ONE, &est->carry[4]));
+#else
+        st->x = marv_add(st->x, marv_mul(chord, cm));
+        st->y = marv_add(st->y, marv_mul(chord, sm));
+#endif
     }
-    st->psi[0] = marv_wrap_angle(st->psi[0] + dpsi);
+    st->psi[0] = marv_wrap_angle(marv_add(st->psi[0], dpsi));
     for (k = 0u; k < st->n; ++k) {
         st->gamma[k + 1u] = hitch_angle(&est->prm, k, hitch_counts[k]);
     }
@@ -382,15 +477,15 @@ int marv_estimator_set_ideal(marv_estimator *est, uint32_t now_ms, marv_real x_m
     }
     st = &est->st;
     /* Invert the arc step: chord along the mid heading = ds sinc(dpsi/2). */
-    dpsi = marv_wrap_angle(psi0_rad - st->psi[0]);
-    mid = st->psi[0] + MARV_R(0.5) * dpsi;
+    dpsi = marv_wrap_angle(marv_sub(psi0_rad, st->psi[0]));
+    mid = marv_add(st->psi[0], marv_mul(MARV_R(0.5), dpsi));
     {
         marv_real sm;
         marv_real cm;
         marv_sincos(mid, &sm, &cm);
-        proj = (x_m - st->x) * cm + (y_m - st->y) * sm;
+        proj = marv_add(marv_mul(marv_sub(x_m, st->x), cm), marv_mul(marv_sub(y_m, st->y), sm));
     }
-    ds = marv_div(proj, sinc(MARV_R(0.5) * dpsi), proj);
+    ds = marv_div(proj, sinc(marv_mul(MARV_R(0.5), dpsi)), proj);
     st->x = x_m;
     st->y = y_m;
     st->psi[0] = marv_wrap_angle(psi0_rad);

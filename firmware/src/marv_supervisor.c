@@ -16,7 +16,9 @@ void marv_supervisor_default_params(marv_supervisor_params *p)
     p->stale_periods = 3u;
     p->saturation = MARV_SAT_CURVATURE;
     p->u_max_mps = MARV_R(0.75);
-    p->w_max_rps = MARV_R(100.0) * MARV_DEG2RAD;
+    /* 100 deg/s: the float of 100 * MARV_DEG2RAD, written out (in Q16.16 the product of the
+     * rounded MARV_DEG2RAD would be 18 LSB, 1.6e-4, too large) */
+    p->w_max_rps = MARV_R(1.74532925199432957692);
     p->u_plausible_mps = MARV_R(2.0);
     p->w_plausible_rps = MARV_R(6.0);
     p->u_standstill_mps = MARV_R(0.01);
@@ -24,17 +26,17 @@ void marv_supervisor_default_params(marv_supervisor_params *p)
     p->hitch_residual_rad = MARV_R(0.15);
 }
 
-static int sup_positive(marv_real x) { return marv_isfinite(x) && x > MARV_R(0.0); }
+static int sup_positive(marv_real x) { return marv_isfinite(x) && marv_gt(x, MARV_R(0.0)); }
 
 int marv_supervisor_init(marv_supervisor *s, const marv_supervisor_params *p)
 {
     if (s == NULL || p == NULL) {
         return MARV_E_NULL;
     }
-    if (!sup_positive(p->jackknife_limit_rad) || p->jackknife_limit_rad > MARV_PI) {
+    if (!sup_positive(p->jackknife_limit_rad) || marv_gt(p->jackknife_limit_rad, MARV_PI)) {
         return MARV_SUP_E_JACKKNIFE_LIMIT;
     }
-    if (!marv_isfinite(p->predict_horizon_s) || p->predict_horizon_s < MARV_R(0.0)) {
+    if (!marv_isfinite(p->predict_horizon_s) || marv_lt(p->predict_horizon_s, MARV_R(0.0))) {
         return MARV_SUP_E_HORIZON;
     }
     if (p->period_ms == 0u) {
@@ -58,7 +60,7 @@ int marv_supervisor_init(marv_supervisor *s, const marv_supervisor_params *p)
     if (!sup_positive(p->u_standstill_mps) || !sup_positive(p->w_standstill_rps)) {
         return MARV_SUP_E_STANDSTILL;
     }
-    if (!marv_isfinite(p->hitch_residual_rad) || p->hitch_residual_rad < MARV_R(0.0)) {
+    if (!marv_isfinite(p->hitch_residual_rad) || marv_lt(p->hitch_residual_rad, MARV_R(0.0))) {
         return MARV_SUP_E_RESIDUAL;
     }
     s->p = *p;
@@ -127,7 +129,8 @@ static uint32_t check_inputs(const marv_supervisor *s, uint32_t now_ms, const ma
     }
     if (!marv_isfinite(in->u0) || !marv_isfinite(in->w0)) {
         f |= MARV_FAULT_NONFINITE;
-    } else if (marv_fabs(in->u0) > s->p.u_plausible_mps || marv_fabs(in->w0) > s->p.w_plausible_rps) {
+    } else if (marv_gt(marv_fabs(in->u0), s->p.u_plausible_mps) ||
+               marv_gt(marv_fabs(in->w0), s->p.w_plausible_rps)) {
         f |= MARV_FAULT_RANGE;
     } else {
         /* finite and plausible velocities: no fault */
@@ -139,22 +142,23 @@ static uint32_t check_inputs(const marv_supervisor *s, uint32_t now_ms, const ma
             f |= MARV_FAULT_NONFINITE;
             continue;
         }
-        if (g > MARV_PI || g < -MARV_PI) {
+        if (marv_gt(g, MARV_PI) || marv_lt(g, marv_neg(MARV_PI))) {
             f |= MARV_FAULT_RANGE;
             continue;
         }
-        if (marv_fabs(g) >= s->p.jackknife_limit_rad) {
+        if (marv_ge(marv_fabs(g), s->p.jackknife_limit_rad)) {
             f |= MARV_FAULT_JACKKNIFE;
-        } else if (marv_fabs(g + gd * s->p.predict_horizon_s) >= s->p.jackknife_limit_rad) {
+        } else if (marv_ge(marv_fabs(marv_add(g, marv_mul(gd, s->p.predict_horizon_s))),
+                           s->p.jackknife_limit_rad)) {
             f |= MARV_FAULT_JACKKNIFE_PREDICTED;
         } else {
             /* neither jackknifed nor predicted to: no fault */
         }
-        if (s->p.hitch_residual_rad > MARV_R(0.0)) {
+        if (marv_gt(s->p.hitch_residual_rad, MARV_R(0.0))) {
             const marv_real r = in->hitch_residual[i];
             if (!marv_isfinite(r)) {
                 f |= MARV_FAULT_NONFINITE;
-            } else if (marv_fabs(r) >= s->p.hitch_residual_rad) {
+            } else if (marv_ge(marv_fabs(r), s->p.hitch_residual_rad)) {
                 f |= MARV_FAULT_HITCH_IMPLAUSIBLE;
             } else {
                 /* a plausible hitch residual: no fault */
@@ -179,8 +183,8 @@ uint32_t marv_supervisor_check(marv_supervisor *s, uint32_t now_ms, const marv_s
         marv_supervisor_trip(s, f);
         return f;
     }
-    if (s->mode == MARV_MODE_STOPPING && marv_fabs(in->u0) < s->p.u_standstill_mps &&
-        marv_fabs(in->w0) < s->p.w_standstill_rps) {
+    if (s->mode == MARV_MODE_STOPPING && marv_lt(marv_fabs(in->u0), s->p.u_standstill_mps) &&
+        marv_lt(marv_fabs(in->w0), s->p.w_standstill_rps)) {
         s->mode = MARV_MODE_DONE;
     }
     return MARV_FAULT_NONE;
@@ -202,23 +206,29 @@ int marv_supervisor_saturate(const marv_supervisor *s, marv_real *u0, marv_real 
     if (s->p.saturation == MARV_SAT_OFF) {
         /* no curvature-keeping scaling: the drive clamps each velocity to its own limits; the
          * output is still bounded, each component at its plausibility limit */
-        const marv_real u = marv_clamp(*u0, -s->p.u_plausible_mps, s->p.u_plausible_mps);
-        const marv_real w = marv_clamp(*w0, -s->p.w_plausible_rps, s->p.w_plausible_rps);
+        const marv_real u = marv_clamp(*u0, marv_neg(s->p.u_plausible_mps), s->p.u_plausible_mps);
+        const marv_real w = marv_clamp(*w0, marv_neg(s->p.w_plausible_rps), s->p.w_plausible_rps);
         /* cppcheck-suppress misra-c2012-10.3 ; the value of a C99 comparison (int 0 or 1) stored unchanged in an int flag: marv keeps its flags as int 0/1 throughout its interfaces, not bool */
-        const int limited = (u != *u0) || (w != *w0);
+        const int limited = marv_ne(u, *u0) || marv_ne(w, *w0);
         *u0 = u;
         *w0 = w;
         return limited;
     }
-    /* One common factor <= 1 keeps the ratio w0/u0 (the curvature of the tractor's path). */
-    su = marv_fabs(*u0) > s->p.u_max_mps ? s->p.u_max_mps / marv_fabs(*u0) : MARV_R(1.0);
-    sw = marv_fabs(*w0) > s->p.w_max_rps ? s->p.w_max_rps / marv_fabs(*w0) : MARV_R(1.0);
+    /* One common factor <= 1 keeps the ratio w0/u0 (the curvature of the tractor's path).
+     * The divisor |u0| > u_max > 0 (|w0| > w_max > 0): the quotient is in (0, 1), and exact
+     * in float unless the limit itself is below MARV_EPS (1e-6), where 0 stops the command. */
+    su = marv_gt(marv_fabs(*u0), s->p.u_max_mps)
+             ? marv_div(s->p.u_max_mps, marv_fabs(*u0), MARV_R(0.0))
+             : MARV_R(1.0);
+    sw = marv_gt(marv_fabs(*w0), s->p.w_max_rps)
+             ? marv_div(s->p.w_max_rps, marv_fabs(*w0), MARV_R(0.0))
+             : MARV_R(1.0);
     scale = marv_min(su, sw);
-    if (scale >= MARV_R(1.0)) {
+    if (marv_ge(scale, MARV_R(1.0))) {
         return 0;
     }
-    *u0 *= scale;
-    *w0 *= scale;
+    *u0 = marv_mul(*u0, scale);
+    *w0 = marv_mul(*w0, scale);
     return 1;
 }
 

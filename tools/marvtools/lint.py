@@ -77,7 +77,7 @@ BOARD_CONFIGS = {
              "uart_nrf51.c"),
     "nrf51": (("MARV_BOARD_CPU_HZ=16000000u", "MARV_BOARD_NRF51=1", 'MARV_BOARD_NAME="microbit"',
                'MARV_CPU_NAME="cortex-m0plus"', "MARV_FW_UART_BAUD=115200u",
-               "__ARM_ARCH_6M__=1"),
+               "__ARM_ARCH_6M__=1", "MARV_FIXED=1"),   # the M0+ builds the fixed-point core
               "uart_cmsdk.c"),
 }
 

@@ -27,6 +27,10 @@
  *        x += ds sinc(dpsi/2) cos(psi + dpsi/2),  y += ds sinc(dpsi/2) sin(psi + dpsi/2),
  *        psi += dpsi  (sinc(h) = sin(h)/h): exact for a constant-curvature motion.
  * Trailer headings: psi_i = wrap(psi_{i-1} - gamma_i), i = 1..N.
+ * Fixed point (MARV_FIXED=1): the travel per tick (~8e-6 m) is below 1 LSB, so the wheel
+ * travels, the turn dpsi and the position steps are exact integer ratios whose remainders are
+ * carried from update to update (their sums stay exact within 1 LSB, no drift); hitch angles
+ * and rates are exact ratios of the counts and of the integer milliseconds.
  *
  * Rates: with dt the time since the last update that had dt > 0,
  *        u0 = (sum of ds)/dt,  omega0 = psi0_dot = (sum of dpsi)/dt (unwrapped, from ticks),
@@ -64,7 +68,7 @@
 
 #define MARV_EST_E_WHEEL_RADIUS (-401) /**< wheel_radius_m not finite or <= 0 */
 #define MARV_EST_E_TRACK_WIDTH (-402)  /**< track_width_m not finite or <= 0 */
-#define MARV_EST_E_TICKS_PER_REV (-403) /**< ticks_per_rev is 0 */
+#define MARV_EST_E_TICKS_PER_REV (-403) /**< ticks_per_rev is 0 or >= 2^31 */
 #define MARV_EST_E_COUNTER_BITS (-404) /**< counter_bits not in 8..32 */
 #define MARV_EST_E_MAX_TICK_STEP (-405) /**< max_tick_step 0 or >= 2^(counter_bits-1) */
 #define MARV_EST_E_N_HITCHES (-406)    /**< n_hitches not in 1..MARV_MAX_TRAILERS */
@@ -79,7 +83,8 @@
 typedef struct {
     marv_real wheel_radius_m; /**< [m], default 0.0975; > 0 */
     marv_real track_width_m;  /**< distance between the wheel contact points [m], default 0.33 */
-    uint32_t ticks_per_rev;   /**< encoder ticks per wheel revolution, default 76600; > 0 */
+    uint32_t ticks_per_rev;   /**< encoder ticks per wheel revolution, default 76600;
+                                   1..2^31-1 */
     uint32_t counter_bits;    /**< width of the tick counters, default 32; 8..32 */
     uint32_t max_tick_step;   /**< plausibility limit of |tick increment| per update and
                                    wheel, default 25000; 1 .. 2^(counter_bits-1)-1 */
@@ -109,7 +114,12 @@ typedef struct {
     marv_est_state st;
     int initialised;
     uint32_t mask;         /* counter mask, 2^counter_bits - 1 */
+#if MARV_FIXED
+    marv_real circ_m;      /* wheel circumference [m] (the travel per tick is below 1 LSB) */
+    uint32_t carry[5];     /* remainders of the odometry's ratios: left, right, turn, x, y */
+#else
     marv_real m_per_tick;  /* wheel travel per tick [m] */
+#endif
     uint32_t left;         /* masked tick counters of the last accepted update */
     uint32_t right;        /* masked tick counters of the last accepted update */
     uint32_t rate_ms;      /* time of the last rate computation */

@@ -286,7 +286,7 @@ static inline int32_t marv_round_sat_i32(marv_real x, int32_t lo, int32_t hi)
     return (r < (int64_t)lo) ? lo : ((r > (int64_t)hi) ? hi : (int32_t)r);
 }
 
-/** Wrap an angle to (-pi, pi] (pi as the Q16.16 integer 205887). */
+/** Wrap an angle to (-pi, pi] (pi as the Q16.16 integer 205887, 2 pi as 411775). */
 static inline marv_real marv_wrap_angle(marv_real a)
 {
     int64_t w = (int64_t)a.q;
@@ -297,7 +297,10 @@ static inline marv_real marv_wrap_angle(marv_real a)
         if (w <= 0) {
             w += two_pi;
         }
-        w -= pi; /* in (-pi, pi] */
+        w -= pi; /* in (-pi, pi + 1 LSB]: 2 pi rounds to 2 pi.q + 1 */
+        if (w > pi) {
+            w = pi; /* pi + 1 LSB is pi within the rounding of pi itself */
+        }
     }
     return marv_rq((int32_t)w);
 }
