@@ -7,6 +7,29 @@
 
 #include "marv/marv_math.h"
 
+/* dyn.dt must equal period_ms / 1000 within this. Fixed point: 1e-6 is 0 in Q16.16, so 2 LSB
+ * (3.1e-5 s) for a dt rounded elsewhere (ms_to_s() and a rounded literal agree to 0 LSB). */
+#if MARV_FIXED
+#define PERIOD_TOL_S MARV_R(3.0517578125e-5)
+#else
+#define PERIOD_TOL_S MARV_R(1e-6)
+#endif
+
+/* Milliseconds as seconds, ms * 0.001. */
+static marv_real ms_to_s(uint32_t ms)
+{
+#if MARV_FIXED
+    /* MARV_R(0.001) is 66 LSB (0.7 % off): the ratio ms / 1000, rounded once (0.5 LSB), whole
+     * seconds apart so that ms above 32767 does not saturate (it does beyond the range, 32767 s) */
+    return marv_add(marv_from_int((int32_t)(ms / 1000u)),
+                    marv_div(marv_from_int((int32_t)(ms % 1000u)), MARV_R(1000.0), MARV_R(0.0)));
+#else
+    /* C's conversion of the uint32_t (validate_config() sees any period_ms; marv_from_int takes
+     * an int32_t): float only, a marv_from_u32 for marv_math.h */
+    return marv_mul((marv_real)ms, MARV_R(0.001));
+#endif
+}
+
 int marv_controller_default_config(marv_controller_config *cfg)
 {
     int rc;
@@ -72,8 +95,8 @@ static int validate_config(const marv_controller_config *cfg)
     if (cfg->path.type == MARV_PATH_NONE) {
         return MARV_CTRL_E_PATH;
     }
-    if (!marv_isfinite(cfg->speed_mps) || cfg->speed_mps == MARV_R(0.0) ||
-        marv_fabs(cfg->speed_mps) > MARV_R(2.0)) {
+    if (!marv_isfinite(cfg->speed_mps) || marv_eq(cfg->speed_mps, MARV_R(0.0)) ||
+        marv_gt(marv_fabs(cfg->speed_mps), MARV_R(2.0))) {
         return MARV_CTRL_E_SPEED;
     }
     if (cfg->drive != MARV_DRIVE_AUTO && cfg->drive != MARV_DRIVE_REVERSE &&
@@ -110,8 +133,8 @@ static int validate_config(const marv_controller_config *cfg)
     if (cfg->period_ms == 0u || cfg->sup.period_ms != cfg->period_ms) {
         return MARV_CTRL_E_PERIOD;
     }
-    period_s = (marv_real)cfg->period_ms * MARV_R(0.001);
-    if (marv_fabs(cfg->dyn.dt - period_s) > MARV_R(1e-6)) {
+    period_s = ms_to_s(cfg->period_ms);
+    if (marv_gt(marv_fabs(marv_sub(cfg->dyn.dt, period_s)), PERIOD_TOL_S)) {
         return MARV_CTRL_E_PERIOD;
     }
     if (cfg->gains.n_trailers != cfg->chain.n_trailers ||
@@ -183,7 +206,7 @@ MARV_COLD int marv_controller_init(marv_controller *c, const marv_controller_con
     } else if (cfg->drive == MARV_DRIVE_FORWARD) {
         c->kin.alpha = MARV_R(0.0);
     } else {
-        c->kin.alpha = (cfg->speed_mps < MARV_R(0.0)) ? MARV_PI : MARV_R(0.0);
+        c->kin.alpha = marv_lt(cfg->speed_mps, MARV_R(0.0)) ? MARV_PI : MARV_R(0.0);
     }
     rc = marv_kin_validate(&c->kin);
     if (rc != MARV_OK) {
@@ -276,7 +299,7 @@ static int update_estimate(marv_controller *c, uint32_t now_ms, const marv_contr
     return rc;
 }
 
-#define RESIDUAL_TAU_S MARV_R(1.0)   /* forgetting time constant of the hitch residuals */
+#define RESIDUAL_RATE MARV_R(1.0)    /* 1 / tau, tau = 1 s: forgetting time of hitch residuals */
 #define RESIDUAL_GAP_MS 500u         /* a longer gap between hitch samples restarts them */
 
 /* Step 2a: the hitch residuals with the newest hitch sample (marv_controller.h). */
@@ -306,20 +329,21 @@ static void update_residuals(marv_controller *c, const marv_est_state *st, int i
         c->res_have = 1;
         return;
     }
-    dt = (marv_real)el * MARV_R(0.001);
+    dt = ms_to_s(el); /* el <= RESIDUAL_GAP_MS */
     gm[0] = MARV_R(0.0);
     dg[0] = MARV_R(0.0);
     for (i = 1; i <= n; ++i) {
-        dg[i] = marv_wrap_angle(st->gamma[i] - c->res_gamma[i]);
-        gm[i] = c->res_gamma[i] + MARV_R(0.5) * dg[i];
+        dg[i] = marv_wrap_angle(marv_sub(st->gamma[i], c->res_gamma[i]));
+        gm[i] = marv_add(c->res_gamma[i], marv_mul(MARV_R(0.5), dg[i]));
     }
-    keep = MARV_R(1.0) - dt / RESIDUAL_TAU_S;
-    if (keep < MARV_R(0.0)) {
+    keep = marv_sub(MARV_R(1.0), marv_mul(dt, RESIDUAL_RATE)); /* 1 - dt / tau */
+    if (marv_lt(keep, MARV_R(0.0))) {
         keep = MARV_R(0.0);
     }
     if (marv_chain_vel_forward_trusted(&c->cfg.chain, gm, st->u0, st->omega0, &v) == MARV_OK) {
         for (i = 1; i <= n; ++i) {
-            c->res[i] = keep * c->res[i] + dg[i] - (v.w[i - 1] - v.w[i]) * dt;
+            c->res[i] = marv_sub(marv_add(marv_mul(keep, c->res[i]), dg[i]),
+                                 marv_mul(marv_sub(v.w[i - 1], v.w[i]), dt));
         }
     }
     for (i = 1; i <= n; ++i) {
@@ -381,7 +405,7 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
     si.hitch_residual[0] = MARV_R(0.0);
     for (i = 1; i <= n; ++i) {
         si.gamma[i] = st->gamma[i];
-        si.gamma_dot[i] = st->psi_dot[i - 1] - st->psi_dot[i];
+        si.gamma_dot[i] = marv_sub(st->psi_dot[i - 1], st->psi_dot[i]);
         si.hitch_residual[i] = c->res[i];
     }
     for (i = n + 1; i <= MARV_MAX_TRAILERS; ++i) {
@@ -457,15 +481,16 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
     ki.psi_N = poses.elem[n].psi;
     ki.xd = pr.pt.x;
     ki.yd = pr.pt.y;
-    ki.xd_dot = speed * pr.pt.tx;
-    ki.yd_dot = speed * pr.pt.ty;
-    if ((pr.end < 0 && speed < MARV_R(0.0)) || (pr.end > 0 && speed > MARV_R(0.0))) {
+    ki.xd_dot = marv_mul(speed, pr.pt.tx);
+    ki.yd_dot = marv_mul(speed, pr.pt.ty);
+    if ((pr.end < 0 && marv_lt(speed, MARV_R(0.0))) ||
+        (pr.end > 0 && marv_gt(speed, MARV_R(0.0)))) {
         /* at the end of an open path that the motion leads to: hold the end point (at the
          * other end, e.g. starting on the first waypoint with a positive speed, keep going) */
         ki.xd_dot = MARV_R(0.0);
         ki.yd_dot = MARV_R(0.0);
     }
-    if (c->cfg.law == MARV_LAW_BEST && c->kin.alpha > MARV_R(0.0)) {
+    if (c->cfg.law == MARV_LAW_BEST && marv_gt(c->kin.alpha, MARV_R(0.0))) {
         /* the method `best` (reversing): path following with the margin schedule, or the
          * forward recovery; it gives the tractor's kinematic references itself */
         marv_best_input bi;
@@ -485,8 +510,8 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
         bi.u_max = c->cfg.sup.u_max_mps;
         bi.w_max = c->cfg.sup.w_max_rps;
         bi.jackknife_limit = c->cfg.sup.jackknife_limit_rad;
-        bi.dt = (marv_real)c->cfg.period_ms * MARV_R(0.001);
-        bi.hold = (ki.xd_dot == MARV_R(0.0) && ki.yd_dot == MARV_R(0.0));
+        bi.dt = ms_to_s(c->cfg.period_ms);
+        bi.hold = (marv_eq(ki.xd_dot, MARV_R(0.0)) && marv_eq(ki.yd_dot, MARV_R(0.0)));
         rc = marv_best_step(&c->best, &bi, &bo);
         u0k = bo.u0;
         w0k = bo.w0;
@@ -527,15 +552,15 @@ int marv_controller_step(marv_controller *c, uint32_t now_ms, const marv_control
         /* best keeps the curvature when the drive's limits bind (a drive that clips u and w
          * apart turns the chain tighter or wider than asked) */
         marv_real k = MARV_R(1.0);
-        if (marv_fabs(u_cmd) > c->cfg.sup.u_max_mps) {
+        if (marv_gt(marv_fabs(u_cmd), c->cfg.sup.u_max_mps)) {
             k = marv_min(k, marv_div(c->cfg.sup.u_max_mps, marv_fabs(u_cmd), MARV_R(1.0)));
         }
-        if (marv_fabs(w_cmd) > c->cfg.sup.w_max_rps) {
+        if (marv_gt(marv_fabs(w_cmd), c->cfg.sup.w_max_rps)) {
             k = marv_min(k, marv_div(c->cfg.sup.w_max_rps, marv_fabs(w_cmd), MARV_R(1.0)));
         }
-        if (k < MARV_R(1.0)) {
-            u_cmd *= k;
-            w_cmd *= k;
+        if (marv_lt(k, MARV_R(1.0))) {
+            u_cmd = marv_mul(u_cmd, k);
+            w_cmd = marv_mul(w_cmd, k);
             out->saturated = 1;
         }
     }

@@ -7,8 +7,13 @@
 
 /* The fastest wheel the tick plausibility limit allows for (the controller's speed limit). */
 #define WHEEL_SPEED_MAX_MPS MARV_R(2.0)
+#if MARV_FIXED
+#define TICK_STEP_MIN 1000u
+#define TICK_STEP_MAX 1000000000u
+#else
 #define TICK_STEP_MIN MARV_R(1000.0)
 #define TICK_STEP_MAX MARV_R(1.0e9)
+#endif
 
 static int n_of(const marv_mission_params *m)
 {
@@ -20,8 +25,8 @@ static int n_of(const marv_mission_params *m)
 static int start_xy_ok(const marv_mission_params *m)
 {
     return marv_isfinite(m->start.x_m) && marv_isfinite(m->start.y_m) &&
-           !(marv_fabs(m->start.x_m) > MARV_PATH_MAX_EXTENT) &&
-           !(marv_fabs(m->start.y_m) > MARV_PATH_MAX_EXTENT);
+           !marv_gt(marv_fabs(m->start.x_m), MARV_PATH_MAX_EXTENT) &&
+           !marv_gt(marv_fabs(m->start.y_m), MARV_PATH_MAX_EXTENT);
 }
 
 int marv_mission_validate(const marv_mission_params *m)
@@ -45,15 +50,15 @@ int marv_mission_validate(const marv_mission_params *m)
     default:
         return MARV_MISSION_E_PATH_TYPE;
     }
-    if (!marv_isfinite(m->speed_mps) || m->speed_mps == MARV_R(0.0) ||
-        marv_fabs(m->speed_mps) > MARV_MISSION_SPEED_MAX) {
+    if (!marv_isfinite(m->speed_mps) || marv_eq(m->speed_mps, MARV_R(0.0)) ||
+        marv_gt(marv_fabs(m->speed_mps), MARV_MISSION_SPEED_MAX)) {
         return MARV_MISSION_E_SPEED;
     }
     if (m->drive != MARV_DRIVE_AUTO && m->drive != MARV_DRIVE_REVERSE &&
         m->drive != MARV_DRIVE_FORWARD) {
         return MARV_MISSION_E_DRIVE;
     }
-    if (!marv_isfinite(m->duration_s) || !(m->duration_s > MARV_R(0.0))) {
+    if (!marv_isfinite(m->duration_s) || !marv_gt(m->duration_s, MARV_R(0.0))) {
         return MARV_MISSION_E_DURATION;
     }
     if (m->period_ms == 0u || m->period_ms > MARV_MISSION_PERIOD_MAX_MS) {
@@ -113,41 +118,120 @@ static int path_from_mission(const marv_mission_path *p, marv_path *path)
     }
 }
 
+/* The period in seconds (period_ms <= MARV_MISSION_PERIOD_MAX_MS, validated). */
+static marv_real period_s(uint32_t period_ms)
+{
+#if MARV_FIXED
+    /* MARV_R(0.001) is 66 LSB (0.7 % off): the ratio ms / 1000, rounded once (0.5 LSB), as the
+     * controller's check of dyn.dt computes it */
+    return marv_div(marv_from_int((int32_t)period_ms), MARV_R(1000.0), MARV_R(0.0));
+#else
+    return marv_mul(marv_from_int((int32_t)period_ms), MARV_R(0.001));
+#endif
+}
+
+#if MARV_FIXED
+/* The count a hitch encoder with this mounting offset reads at gamma = 0:
+ * floor(offset / (2 pi) * counts + 0.5) modulo counts (counts in 2..2^24, offset finite).
+ * Q16.16 holds neither counts nor offset * counts: the offset wrapped to [0, 2 pi) times
+ * counts = hi * 4096 + lo (hi <= 4096, lo < 4096) in two parts below 4096 counts each, the
+ * integer part of the first added as an integer (error below 0.1 count, plus 2 pi's rounding
+ * in Q16.16: 4.6e-7 relative, 8 counts at 2^24; an offset beyond +-pi is reduced with that
+ * 2 pi, 0.19 LSB short per turn). */
+#define ZERO_SPLIT 4096u
+static uint32_t hitch_zero_count(marv_real offset_rad, uint32_t counts)
+{
+    const uint32_t hi = counts / ZERO_SPLIT;
+    const uint32_t lo = counts % ZERO_SPLIT;
+    marv_real w = marv_wrap_angle(offset_rad); /* (-pi, pi] */
+    marv_real a;
+    marv_real a_int;
+    marv_real rest;
+    uint32_t z;
+    if (marv_lt(w, MARV_R(0.0))) {
+        w = marv_add(w, MARV_TWO_PI); /* [0, 2 pi) */
+    }
+    /* w * hi < 25736 and w * lo < 25736: in range */
+    a = marv_div(marv_mul(w, marv_from_int((int32_t)hi)), MARV_TWO_PI, MARV_R(0.0)); /* < 4096 */
+    a_int = marv_floor(a);
+    rest = marv_add(marv_mul(marv_sub(a, a_int), marv_from_int((int32_t)ZERO_SPLIT)),
+                    marv_div(marv_mul(w, marv_from_int((int32_t)lo)), MARV_TWO_PI, MARV_R(0.0)));
+    z = ((uint32_t)marv_trunc_i32(a_int) * ZERO_SPLIT) +
+        (uint32_t)marv_trunc_i32(marv_floor(marv_add(rest, MARV_R(0.5)))); /* <= counts */
+    return z % counts;
+}
+
+/* Twice the ticks of the fastest wheel over one period, within [1000, 1e9]. Q16.16 holds
+ * neither ticks_per_rev (default 76600) nor the result, and 1 ms is 66 LSB: the wheel's
+ * revolutions per second at twice the fastest speed, k = 2 * 2 m/s / (2 pi r) in [0.0064, 637]
+ * (r in 1 mm..100 m), as floor(k) + round(frac(k) * 2^14) / 2^14, times ticks * period_ms / 1000
+ * (period_ms <= 10000, validated) in 64-bit integers (marv_u64_div: no C library 64-bit
+ * division on the microcontroller). Relative error: 1.2e-5 for r in
+ * 0.1..1 m, 3e-3 at r = 100 m (k near 420 LSB), 8e-4 at 1 mm (2 pi r near 410 LSB); the limit
+ * has a margin of 2. */
+static uint32_t max_tick_step(uint32_t period_ms, marv_real wheel_radius_m, uint32_t ticks_per_rev)
+{
+    const marv_real wheel_rev_m = marv_mul(MARV_TWO_PI, wheel_radius_m);
+    const marv_real k = marv_div(marv_mul(MARV_R(2.0), WHEEL_SPEED_MAX_MPS), wheel_rev_m,
+                                 MARV_R(32767.0));
+    const marv_real whole = marv_floor(k);
+    const uint64_t frac14 = (uint64_t)marv_round_sat_i32(
+        marv_mul(marv_sub(k, whole), MARV_R(16384.0)), 0, 16384);
+    const uint64_t tm = (uint64_t)ticks_per_rev * (uint64_t)period_ms; /* < 4.3e13 */
+    uint64_t per_period =
+        marv_u64_div(((uint64_t)marv_trunc_i32(whole) * tm) + ((frac14 * tm) >> 14), 1000u);
+    if (per_period < (uint64_t)TICK_STEP_MIN) {
+        per_period = (uint64_t)TICK_STEP_MIN;
+    }
+    if (per_period > (uint64_t)TICK_STEP_MAX) {
+        per_period = (uint64_t)TICK_STEP_MAX;
+    }
+    return (uint32_t)per_period;
+}
+#else
+/* Float only, so that this mapping's code stays that of C's operators (the M4F image is 44 B
+ * within its flash budget): a / b unguarded (the divisors here are 2 pi and counts >= 2), and
+ * C's conversion of a uint32_t (ticks_per_rev may exceed INT32_MAX; marv_from_int takes an
+ * int32_t). */
+static marv_real quot(marv_real a, marv_real b) { return a / b; }
+static marv_real from_u32(uint32_t n) { return (marv_real)n; }
+
 /* The count a hitch encoder with this mounting offset reads at gamma = 0:
  * floor(offset / (2 pi) * counts + 0.5) modulo counts (counts in 2..2^24, offset finite). */
 static uint32_t hitch_zero_count(marv_real offset_rad, uint32_t counts)
 {
-    const marv_real res = (marv_real)counts;
-    marv_real z = offset_rad / MARV_TWO_PI * res;
+    const marv_real res = marv_from_int((int32_t)counts);
+    marv_real z = marv_mul(quot(offset_rad, MARV_TWO_PI), res);
     marv_real r;
-    z -= res * marv_floor(z / res); /* [0, counts], whatever the offset */
-    r = marv_floor(z + MARV_R(0.5));
-    if (r < MARV_R(0.0)) {
+    z = marv_sub(z, marv_mul(res, marv_floor(quot(z, res)))); /* [0, counts], whatever the offset */
+    r = marv_floor(marv_add(z, MARV_R(0.5)));
+    if (marv_lt(r, MARV_R(0.0))) {
         r = MARV_R(0.0);
     }
-    if (r >= res) {
-        r -= res;
+    if (marv_ge(r, res)) {
+        r = marv_sub(r, res);
     }
-    if (r >= res) {
+    if (marv_ge(r, res)) {
         r = MARV_R(0.0); /* float rounding at the top of the range */
     }
-    return (uint32_t)r;
+    return (uint32_t)marv_trunc_i32(r);
 }
 
 /* Twice the ticks of the fastest wheel over one period, within [1000, 1e9]. */
 static uint32_t max_tick_step(uint32_t period_ms, marv_real wheel_radius_m, uint32_t ticks_per_rev)
 {
-    const marv_real period_s = (marv_real)period_ms * MARV_R(0.001);
-    const marv_real wheel_rev_m = MARV_TWO_PI * wheel_radius_m;
-    marv_real per_period = marv_div(MARV_R(2.0) * WHEEL_SPEED_MAX_MPS * period_s, wheel_rev_m,
-                                    TICK_STEP_MAX) *
-                           (marv_real)ticks_per_rev;
+    const marv_real wheel_rev_m = marv_mul(MARV_TWO_PI, wheel_radius_m);
+    marv_real per_period = marv_mul(marv_div(marv_mul(marv_mul(MARV_R(2.0), WHEEL_SPEED_MAX_MPS),
+                                                      period_s(period_ms)),
+                                             wheel_rev_m, TICK_STEP_MAX),
+                                    from_u32(ticks_per_rev));
     if (!marv_isfinite(per_period)) {
         per_period = TICK_STEP_MAX;
     }
     per_period = marv_clamp(per_period, TICK_STEP_MIN, TICK_STEP_MAX);
-    return (uint32_t)per_period;
+    return (uint32_t)marv_trunc_i32(per_period);
 }
+#endif
 
 int marv_mission_controller_config(const marv_mission_params *m, marv_controller_config *cfg)
 {
@@ -194,7 +278,7 @@ int marv_mission_controller_config(const marv_mission_params *m, marv_controller
     cfg->dyn.theta6 = m->theta[5];
     cfg->dyn.ku = m->gains.ku;
     cfg->dyn.kw = m->gains.kw;
-    cfg->dyn.dt = (marv_real)m->period_ms * MARV_R(0.001);
+    cfg->dyn.dt = period_s(m->period_ms);
     rc = marv_dyn_validate(&cfg->dyn);
     if (rc != MARV_OK) {
         return rc;

@@ -277,32 +277,36 @@ static inline marv_real marv_clamp(marv_real x, marv_real lo, marv_real hi)
     return (x.q > hi.q) ? hi : x;
 }
 
-/** x rounded to the nearest integer (halves away from zero), saturated to [lo, hi]. */
+/** x rounded to the nearest integer (halves away from zero), saturated to [lo, hi]. 32-bit
+ *  operations only (no 64-bit division on a Cortex-M0+). */
 static inline int32_t marv_round_sat_i32(marv_real x, int32_t lo, int32_t hi)
 {
-    const int64_t h = (int64_t)MARV_Q16_ONE / 2;
-    const int64_t v = (int64_t)x.q;
-    const int64_t r = (v >= 0) ? ((v + h) / (int64_t)MARV_Q16_ONE) : ((v - h) / (int64_t)MARV_Q16_ONE);
-    return (r < (int64_t)lo) ? lo : ((r > (int64_t)hi) ? hi : (int32_t)r);
+    const uint32_t m = (x.q < 0) ? (0u - (uint32_t)x.q) : (uint32_t)x.q; /* |x.q| */
+    const int32_t a = (int32_t)((m >> 16) + (((m & 0xFFFFu) >= 0x8000u) ? 1u : 0u)); /* <= 32768 */
+    const int32_t r = (x.q < 0) ? -a : a;
+    return (r < lo) ? lo : ((r > hi) ? hi : r);
 }
 
-/** Wrap an angle to (-pi, pi] (pi as the Q16.16 integer 205887, 2 pi as 411775). */
+/** Wrap an angle to (-pi, pi] (pi as the Q16.16 integer 205887, 2 pi as 411775 = 2 pi.q + 1;
+ *  32-bit operations only). */
 static inline marv_real marv_wrap_angle(marv_real a)
 {
-    int64_t w = (int64_t)a.q;
-    const int64_t pi = (int64_t)MARV_Q16_PI;
-    const int64_t two_pi = (int64_t)MARV_Q16_TWO_PI;
+    const int32_t pi = MARV_Q16_PI;
+    const int32_t two_pi = MARV_Q16_TWO_PI;
+    int32_t w = a.q;
     if (w > pi || w <= -pi) {
-        w = (w + pi) % two_pi; /* in (-2 pi, 2 pi) */
-        if (w <= 0) {
-            w += two_pi;
+        w %= two_pi; /* (-2 pi, 2 pi) */
+        if (w > pi) {
+            w -= two_pi;
         }
-        w -= pi; /* in (-pi, pi + 1 LSB]: 2 pi rounds to 2 pi.q + 1 */
+        if (w <= -pi) {
+            w += two_pi; /* (-pi, pi + 1 LSB] */
+        }
         if (w > pi) {
             w = pi; /* pi + 1 LSB is pi within the rounding of pi itself */
         }
     }
-    return marv_rq((int32_t)w);
+    return marv_rq(w);
 }
 
 #endif /* MARV_FIXED */

@@ -37,8 +37,9 @@ typedef struct {
     int32_t q; /**< value * 65536 */
 } marv_real;
 
-/** The Q16.16 integer of a numeric literal, rounded to nearest (a constant expression). A
- *  literal outside the range does not compile (-Werror=overflow). */
+/** The Q16.16 integer of a numeric literal, rounded to nearest (a constant expression). Keep
+ *  literals within +-32767.99998: GCC folds one beyond the range to INT32_MAX/MIN without a
+ *  warning (the core's out-of-range constants have their own fixed-point values). */
 #define MARV_RQ(x) ((int32_t)(((x) * 65536.0) + (((x) >= 0.0) ? 0.5 : -0.5)))
 /** Literal of the scalar type: MARV_R(0.5) is the Q16.16 value 32768. */
 #define MARV_R(x) ((marv_real){MARV_RQ(x)})
