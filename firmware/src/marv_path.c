@@ -11,15 +11,23 @@
 /* Lemniscate local window half-width limits [rad of t]. The upper bound keeps the reach of
  * the window plus its shifts, (1 + MARV_PATH_MAX_SHIFTS) * pi/8 = pi/2, below the pi that
  * separates the two branches through the crossing. */
-#define LEM_H_MIN (MARV_PI / MARV_R(64.0))
-#define LEM_H_MAX (MARV_PI / MARV_R(8.0))
-/* Simpson sub-interval of the lemniscate arc length [rad of t]. */
-#define LEM_ARC_STEP (MARV_PI / MARV_R(64.0))
+#define LEM_H_MIN MARV_R(0.049087385212340519) /* pi/64 (the float quotient MARV_PI / 64) */
+#define LEM_H_MAX MARV_R(0.39269908169872415)  /* pi/8 (the float quotient MARV_PI / 8) */
+/* Simpson sub-interval of the lemniscate arc length [rad of t]: pi/64. */
+#define LEM_ARC_STEP MARV_R(0.049087385212340519)
 /* Trapezoid points of the lemniscate lap length (spectrally accurate for periodic f). */
 #define LEM_LAP_POINTS 128u
 /* Golden-section iterations of the fallback refinement. */
 #define GOLDEN_ITERS 20
 #define GOLDEN_R MARV_R(0.61803398874989484820)
+/* Newton's convergence tolerance on the step, relative to 1 + |t|: float32's resolution for
+ * |t| <= pi; in fixed point 1 LSB (1e-7 is 0 in Q16.16), so that a step of rounding noise
+ * ends the loop. */
+#if MARV_FIXED
+#define NEWTON_TOL MARV_EPS
+#else
+#define NEWTON_TOL MARV_R(1e-7)
+#endif
 
 /* ----------------------------------------------------------------------------------------- */
 /* Evaluation                                                                                */
@@ -33,11 +41,40 @@ static int type_valid(marv_path_type type)
                : 0;
 }
 
+/* sqrt(x^2 + y^2): a segment's length, a direction's norm, a query's distance. */
+static marv_real path_hypot(marv_real x, marv_real y)
+{
+#if MARV_FIXED
+    /* Scaled by the larger magnitude m: in Q16.16 x^2 + y^2 would lose lengths below 4 mm (a
+     * square's LSB is 1.5e-5 m^2) and saturate beyond 181 m; m sqrt(1 + r^2) is within
+     * 1.5 LSB x m + 0.5 LSB (relative 2.3e-5) over the whole range. */
+    const marv_real ax = marv_fabs(x);
+    const marv_real ay = marv_fabs(y);
+    const marv_real m = marv_max(ax, ay);
+    const marv_real r = marv_div(marv_min(ax, ay), m, MARV_R(0.0)); /* in [0, 1]; 0 for m = 0 */
+    return marv_mul(m, marv_sqrt(marv_add(MARV_R(1.0), marv_mul(r, r))));
+#else
+    return marv_sqrt(marv_add(marv_mul(x, x), marv_mul(y, y)));
+#endif
+}
+
+/* a / b for a divisor that is a non-zero constant or bounded away from 0 by construction:
+ * in float the bare quotient, exactly the former code (marv_div's guards, never taken here,
+ * would cost the M4F image 96 bytes of flash); in fixed point marv_div (rounded, saturated). */
+static marv_real path_quot(marv_real a, marv_real b)
+{
+#if MARV_FIXED
+    return marv_div(a, b, MARV_R(0.0));
+#else
+    return a / b;
+#endif
+}
+
 /* ds/dt of the lemniscate: a / sqrt(1 + sin^2 t). */
 static marv_real lem_speed(marv_real a, marv_real t)
 {
     const marv_real st = marv_sin(t);
-    return marv_div(a, marv_sqrt(MARV_R(1.0) + st * st), a);
+    return marv_div(a, marv_sqrt(marv_add(MARV_R(1.0), marv_mul(st, st))), a);
 }
 
 /* The lemniscate's point and, with `what` >= LEM_TANGENT / LEM_ALL, its tangent and ds/dt,
@@ -56,22 +93,22 @@ static void lem_eval_part(marv_real a, marv_real t, int what, marv_path_point *o
     marv_real sq;
     marv_real d32;
     marv_sincos(t, &st, &ct);
-    s2 = st * st;
-    d = MARV_R(1.0) + s2;  /* >= 1 */
-    o->x = marv_div(a * ct, d, MARV_R(0.0));
-    o->y = marv_div(a * st * ct, d, MARV_R(0.0));
+    s2 = marv_mul(st, st);
+    d = marv_add(MARV_R(1.0), s2);  /* >= 1 */
+    o->x = marv_div(marv_mul(a, ct), d, MARV_R(0.0));
+    o->y = marv_div(marv_mul(marv_mul(a, st), ct), d, MARV_R(0.0));
     if (what == LEM_POINT) {
         return;
     }
     sq = marv_sqrt(d);     /* >= 1 */
-    d32 = d * sq;          /* >= 1 */
-    o->tx = marv_div(-st * (MARV_R(3.0) - s2), d32, MARV_R(0.0));
-    o->ty = marv_div(MARV_R(1.0) - MARV_R(3.0) * s2, d32, MARV_R(1.0));
+    d32 = marv_mul(d, sq);          /* >= 1 */
+    o->tx = marv_div(marv_mul(marv_neg(st), marv_sub(MARV_R(3.0), s2)), d32, MARV_R(0.0));
+    o->ty = marv_div(marv_sub(MARV_R(1.0), marv_mul(MARV_R(3.0), s2)), d32, MARV_R(1.0));
     if (what == LEM_TANGENT) {
         return;
     }
     o->ds_dt = marv_div(a, sq, a);
-    o->kappa = marv_div(MARV_R(3.0) * ct, a * sq, MARV_R(0.0));
+    o->kappa = marv_div(marv_mul(MARV_R(3.0), ct), marv_mul(a, sq), MARV_R(0.0));
 }
 
 static void lem_eval(marv_real a, marv_real t, marv_path_point *o)
@@ -84,9 +121,9 @@ static void circle_eval(marv_real r, marv_real t, marv_path_point *o)
     marv_real st;
     marv_real ct;
     marv_sincos(t, &st, &ct);
-    o->x = r * ct;
-    o->y = r * st;
-    o->tx = -st;
+    o->x = marv_mul(r, ct);
+    o->y = marv_mul(r, st);
+    o->tx = marv_neg(st);
     o->ty = ct;
     o->ds_dt = r;
     o->kappa = marv_div(MARV_R(1.0), r, MARV_R(0.0));
@@ -96,9 +133,9 @@ static void circle_eval(marv_real r, marv_real t, marv_path_point *o)
 static void poly_dir(const marv_path *p, uint32_t k, marv_real *ux, marv_real *uy,
                      marv_real *len)
 {
-    const marv_real ex = p->px[k + 1u] - p->px[k];
-    const marv_real ey = p->py[k + 1u] - p->py[k];
-    const marv_real l = marv_sqrt(ex * ex + ey * ey);
+    const marv_real ex = marv_sub(p->px[k + 1u], p->px[k]);
+    const marv_real ey = marv_sub(p->py[k + 1u], p->py[k]);
+    const marv_real l = path_hypot(ex, ey);
     *ux = marv_div(ex, l, MARV_R(1.0));
     *uy = marv_div(ey, l, MARV_R(0.0));
     *len = l;
@@ -113,13 +150,13 @@ static void poly_eval(const marv_path *p, marv_real s, marv_path_point *o)
     marv_real len;
     marv_real tau;
     sc = marv_clamp(sc, MARV_R(0.0), p->length);
-    while (k + 2u < p->n && p->s[k + 1u] <= sc) {
+    while (k + 2u < p->n && marv_le(p->s[k + 1u], sc)) {
         ++k;
     }
     poly_dir(p, k, &ux, &uy, &len);
-    tau = marv_clamp(sc - p->s[k], MARV_R(0.0), len);
-    o->x = p->px[k] + tau * ux;
-    o->y = p->py[k] + tau * uy;
+    tau = marv_clamp(marv_sub(sc, p->s[k]), MARV_R(0.0), len);
+    o->x = marv_add(p->px[k], marv_mul(tau, ux));
+    o->y = marv_add(p->py[k], marv_mul(tau, uy));
     o->tx = ux;
     o->ty = uy;
     o->ds_dt = MARV_R(1.0);
@@ -139,8 +176,8 @@ static void eval_geom(const marv_path *p, marv_real t, marv_path_point *o)
         circle_eval(p->r, t, o);
         break;
     case MARV_PATH_LINE:
-        o->x = p->x0 + t * p->dx;
-        o->y = p->y0 + t * p->dy;
+        o->x = marv_add(p->x0, marv_mul(t, p->dx));
+        o->y = marv_add(p->y0, marv_mul(t, p->dy));
         o->tx = p->dx;
         o->ty = p->dy;
         o->ds_dt = MARV_R(1.0);
@@ -201,14 +238,17 @@ static void path_clear(marv_path *p)
     p->type = MARV_PATH_NONE;
 }
 
-/* A size or coordinate the float32 path code can hold (MARV_PATH_MAX_EXTENT). */
-static int beyond_extent(marv_real v) { return marv_fabs(v) > MARV_PATH_MAX_EXTENT; }
+/* A size or coordinate the path code can hold (MARV_PATH_MAX_EXTENT). */
+static int beyond_extent(marv_real v)
+{
+    return marv_gt(marv_fabs(v), MARV_PATH_MAX_EXTENT) ? 1 : 0;
+}
 
 int marv_path_init_lemniscate(marv_path *path, marv_real a)
 {
     uint32_t k;
     marv_real sum = MARV_R(0.0);
-    const marv_real step = MARV_TWO_PI / (marv_real)LEM_LAP_POINTS;
+    const marv_real step = path_quot(MARV_TWO_PI, marv_from_int((int32_t)LEM_LAP_POINTS));
     if (path == NULL) {
         return MARV_E_NULL;
     }
@@ -216,7 +256,7 @@ int marv_path_init_lemniscate(marv_path *path, marv_real a)
     if (!marv_isfinite(a)) {
         return MARV_PATH_E_NONFINITE;
     }
-    if (!(a > MARV_R(0.0))) {
+    if (!marv_gt(a, MARV_R(0.0))) {
         return MARV_PATH_E_A;
     }
     if (beyond_extent(a) != 0) {
@@ -224,10 +264,10 @@ int marv_path_init_lemniscate(marv_path *path, marv_real a)
     }
     /* Lap length: trapezoid rule on the periodic integrand (exponentially convergent). */
     for (k = 0u; k < LEM_LAP_POINTS; ++k) {
-        sum += lem_speed(a, (marv_real)k * step);
+        sum = marv_add(sum, lem_speed(a, marv_mul(marv_from_int((int32_t)k), step)));
     }
     path->a = a;
-    path->length = sum * step;
+    path->length = marv_mul(sum, step);
     path->type = MARV_PATH_LEMNISCATE;
     return MARV_OK;
 }
@@ -241,14 +281,14 @@ int marv_path_init_circle(marv_path *path, marv_real r)
     if (!marv_isfinite(r)) {
         return MARV_PATH_E_NONFINITE;
     }
-    if (!(r > MARV_R(0.0))) {
+    if (!marv_gt(r, MARV_R(0.0))) {
         return MARV_PATH_E_R;
     }
     if (beyond_extent(r) != 0) {
         return MARV_PATH_E_EXTENT;
     }
     path->r = r;
-    path->length = MARV_TWO_PI * r;
+    path->length = marv_mul(MARV_TWO_PI, r);
     path->type = MARV_PATH_CIRCLE;
     return MARV_OK;
 }
@@ -266,8 +306,8 @@ int marv_path_init_line(marv_path *path, marv_real x0, marv_real y0, marv_real d
     if (beyond_extent(x0) || beyond_extent(y0)) {
         return MARV_PATH_E_EXTENT;
     }
-    norm = marv_sqrt(dx * dx + dy * dy);
-    if (!(norm >= MARV_EPS)) {
+    norm = path_hypot(dx, dy);
+    if (!marv_ge(norm, MARV_EPS)) {
         return MARV_PATH_E_ZERO_DIRECTION;
     }
     path->x0 = x0;
@@ -322,13 +362,13 @@ int marv_path_init_polyline(marv_path *path, const marv_real *x, const marv_real
         }
     }
     for (k = 0u; k + 1u < n; ++k) {
-        const marv_real ex = x[k + 1u] - x[k];
-        const marv_real ey = y[k + 1u] - y[k];
-        const marv_real l = marv_sqrt(ex * ex + ey * ey);
+        const marv_real ex = marv_sub(x[k + 1u], x[k]);
+        const marv_real ey = marv_sub(y[k + 1u], y[k]);
+        const marv_real l = path_hypot(ex, ey);
         if (!marv_isfinite(l)) {
             return MARV_PATH_E_NONFINITE;
         }
-        if (!(l >= MARV_PATH_MIN_SEGMENT)) {
+        if (!marv_ge(l, MARV_PATH_MIN_SEGMENT)) {
             return MARV_PATH_E_ZERO_SEGMENT;
         }
     }
@@ -336,9 +376,9 @@ int marv_path_init_polyline(marv_path *path, const marv_real *x, const marv_real
         path->px[k] = x[k];
         path->py[k] = y[k];
         if (k > 0u) {
-            const marv_real ex = x[k] - x[k - 1u];
-            const marv_real ey = y[k] - y[k - 1u];
-            s += marv_sqrt(ex * ex + ey * ey);
+            const marv_real ex = marv_sub(x[k], x[k - 1u]);
+            const marv_real ey = marv_sub(y[k], y[k - 1u]);
+            s = marv_add(s, path_hypot(ex, ey));
         }
         path->s[k] = s;
     }
@@ -362,9 +402,9 @@ static marv_real dist2_at(const marv_path *p, marv_real t, marv_real qx, marv_re
     } else {
         eval_geom(p, t, &e);
     }
-    ex = qx - e.x;
-    ey = qy - e.y;
-    return ex * ex + ey * ey;
+    ex = marv_sub(qx, e.x);
+    ey = marv_sub(qy, e.y);
+    return marv_add(marv_mul(ex, ex), marv_mul(ey, ey));
 }
 
 /* f(t) = (P(t) - q) . T(t): zero at a foot point, - before and + after a local minimum. */
@@ -376,7 +416,7 @@ static marv_real proj_at(const marv_path *p, marv_real t, marv_real qx, marv_rea
     } else {
         eval_geom(p, t, &e);
     }
-    return (e.x - qx) * e.tx + (e.y - qy) * e.ty;
+    return marv_add(marv_mul(marv_sub(e.x, qx), e.tx), marv_mul(marv_sub(e.y, qy), e.ty));
 }
 
 /* Golden-section minimisation of the squared distance on [lo, hi]. */
@@ -386,26 +426,26 @@ static marv_real golden(const marv_path *p, marv_real lo, marv_real hi, marv_rea
     marv_real hi_v = hi;
     marv_real lo_v = lo;
     int i;
-    marv_real c = hi_v - GOLDEN_R * (hi_v - lo_v);
-    marv_real d = lo_v + GOLDEN_R * (hi_v - lo_v);
+    marv_real c = marv_sub(hi_v, marv_mul(GOLDEN_R, marv_sub(hi_v, lo_v)));
+    marv_real d = marv_add(lo_v, marv_mul(GOLDEN_R, marv_sub(hi_v, lo_v)));
     marv_real fc = dist2_at(p, c, qx, qy);
     marv_real fd = dist2_at(p, d, qx, qy);
     for (i = 0; i < GOLDEN_ITERS; ++i) {
-        if (fc < fd) {
+        if (marv_lt(fc, fd)) {
             hi_v = d;
             d = c;
             fd = fc;
-            c = hi_v - GOLDEN_R * (hi_v - lo_v);
+            c = marv_sub(hi_v, marv_mul(GOLDEN_R, marv_sub(hi_v, lo_v)));
             fc = dist2_at(p, c, qx, qy);
         } else {
             lo_v = c;
             c = d;
             fc = fd;
-            d = lo_v + GOLDEN_R * (hi_v - lo_v);
+            d = marv_add(lo_v, marv_mul(GOLDEN_R, marv_sub(hi_v, lo_v)));
             fd = dist2_at(p, d, qx, qy);
         }
     }
-    return (fc < fd) ? c : d;
+    return marv_lt(fc, fd) ? c : d;
 }
 
 /* Safeguarded Newton on f(t) = (P - q) . T inside [lo, hi] with f(lo) <= 0 <= f(hi).
@@ -425,31 +465,32 @@ static marv_real newton(const marv_path *p, marv_real lo, marv_real hi, marv_rea
         marv_real fp;
         marv_real cte;
         marv_real tn;
-        const marv_real mid = MARV_R(0.5) * (lo_v + hi_v);
+        const marv_real mid = marv_mul(MARV_R(0.5), marv_add(lo_v, hi_v));
         eval_geom(p, t_v, &e);
-        f = (e.x - qx) * e.tx + (e.y - qy) * e.ty;
-        if (f == MARV_R(0.0)) {
+        f = marv_add(marv_mul(marv_sub(e.x, qx), e.tx), marv_mul(marv_sub(e.y, qy), e.ty));
+        if (marv_eq(f, MARV_R(0.0))) {
             break;
         }
-        if (f < MARV_R(0.0)) {
+        if (marv_lt(f, MARV_R(0.0))) {
             lo_v = t_v;
         } else {
             hi_v = t_v;
         }
-        cte = (qy - e.y) * e.tx - (qx - e.x) * e.ty;
-        fp = e.ds_dt * (MARV_R(1.0) - e.kappa * cte);
-        tn = (fp > MARV_EPS) ? (t_v - marv_div(f, fp, MARV_R(0.0))) : mid;
+        cte = marv_sub(marv_mul(marv_sub(qy, e.y), e.tx), marv_mul(marv_sub(qx, e.x), e.ty));
+        fp = marv_mul(e.ds_dt, marv_sub(MARV_R(1.0), marv_mul(e.kappa, cte)));
+        tn = marv_gt(fp, MARV_EPS) ? marv_sub(t_v, marv_div(f, fp, MARV_R(0.0))) : mid;
         /* Converged first: once the Newton step is below float resolution it rounds back to
          * t itself (== lo or hi), which the bracket test below would turn into a needless
          * bisection of the whole bracket. */
-        if (marv_fabs(tn - t_v) <= MARV_R(1e-7) * (MARV_R(1.0) + marv_fabs(t_v))) {
-            if (tn >= lo_v && tn <= hi_v) {
+        if (marv_le(marv_fabs(marv_sub(tn, t_v)),
+                    marv_mul(NEWTON_TOL, marv_add(MARV_R(1.0), marv_fabs(t_v))))) {
+            if (marv_ge(tn, lo_v) && marv_le(tn, hi_v)) {
                 t_v = tn;
             }
             break;
         }
-        if (!(tn > lo_v && tn < hi_v)) {
-            tn = MARV_R(0.5) * (lo_v + hi_v);
+        if (!(marv_gt(tn, lo_v) && marv_lt(tn, hi_v))) {
+            tn = marv_mul(MARV_R(0.5), marv_add(lo_v, hi_v));
         }
         t_v = tn;
     }
@@ -462,14 +503,24 @@ static marv_real refine(const marv_path *p, marv_real lo, marv_real hi, marv_rea
                         marv_real d2_best, marv_real qx, marv_real qy)
 {
     marv_real t;
+    marv_real d2_lim;
     const marv_real flo = proj_at(p, lo, qx, qy);
     const marv_real fhi = proj_at(p, hi, qx, qy);
-    if (flo <= MARV_R(0.0) && fhi >= MARV_R(0.0)) {
+    if (marv_le(flo, MARV_R(0.0)) && marv_ge(fhi, MARV_R(0.0))) {
         t = newton(p, lo, hi, t_best, qx, qy);
     } else {
         t = golden(p, lo, hi, qx, qy);
     }
-    return (dist2_at(p, t, qx, qy) <= d2_best) ? t : t_best;
+#if MARV_FIXED
+    /* Q16.16 squared distances carry +-1 LSB of rounding plus 2 d x the points' error: without
+     * a slack (1/1024 of d2 + 2 LSB) a lost toss of the last bits returns the sample, up to
+     * sqrt(2 LSB) / (ds/dt) in t from the minimum (5e-3 rad on a 0.5 m lemniscate) */
+    d2_lim = marv_add(marv_add(d2_best, marv_mul(d2_best, MARV_R(0.0009765625))),
+                      MARV_R(3.0517578125e-5));
+#else
+    d2_lim = d2_best;
+#endif
+    return marv_le(dist2_at(p, t, qx, qy), d2_lim) ? t : t_best;
 }
 
 /* Lemniscate local window [c - h, c + h]. Returns -1 / +1 when the minimum is on the lower /
@@ -483,27 +534,28 @@ static int lem_window(const marv_path *p, marv_real c, marv_real h, marv_real qx
     marv_real d2_best = MARV_R(0.0);
     const int n = MARV_PATH_LOCAL_SAMPLES;
     const int n_gaps = n - 1;
-    const marv_real step = MARV_R(2.0) * h / (marv_real)n_gaps;
-    const marv_real t0 = c - h;
+    const marv_real step = path_quot(marv_mul(MARV_R(2.0), h), marv_from_int((int32_t)n_gaps));
+    const marv_real t0 = marv_sub(c, h);
     marv_real tb;
     for (j = 0; j < n; ++j) {
-        const marv_real d2 = dist2_at(p, t0 + (marv_real)j * step, qx, qy);
-        if (j == 0 || d2 < d2_best) {
+        const marv_real d2 =
+            dist2_at(p, marv_add(t0, marv_mul(marv_from_int((int32_t)j), step)), qx, qy);
+        if (j == 0 || marv_lt(d2, d2_best)) {
             d2_best = d2;
             best = j;
         }
     }
-    tb = t0 + (marv_real)best * step;
-    if (best == 0 && proj_at(p, tb, qx, qy) > MARV_R(0.0)) {
+    tb = marv_add(t0, marv_mul(marv_from_int((int32_t)best), step));
+    if (best == 0 && marv_gt(proj_at(p, tb, qx, qy), MARV_R(0.0))) {
         *t_out = tb;
         return -1;
     }
-    if (best == n - 1 && proj_at(p, tb, qx, qy) < MARV_R(0.0)) {
+    if (best == n - 1 && marv_lt(proj_at(p, tb, qx, qy), MARV_R(0.0))) {
         *t_out = tb;
         return 1;
     }
-    *t_out = refine(p, (best > 0) ? (tb - step) : tb, (best < n - 1) ? (tb + step) : tb, tb,
-                    d2_best, qx, qy);
+    *t_out = refine(p, (best > 0) ? marv_sub(tb, step) : tb,
+                    (best < n - 1) ? marv_add(tb, step) : tb, tb, d2_best, qx, qy);
     return 0;
 }
 
@@ -512,17 +564,19 @@ static marv_real lem_global(const marv_path *p, marv_real qx, marv_real qy)
     uint32_t k;
     uint32_t best = 0u;
     marv_real d2_best = MARV_R(0.0);
-    const marv_real step = MARV_TWO_PI / (marv_real)MARV_PATH_GLOBAL_SAMPLES;
+    const marv_real step =
+        path_quot(MARV_TWO_PI, marv_from_int((int32_t)MARV_PATH_GLOBAL_SAMPLES));
     marv_real tb;
     for (k = 0u; k < (uint32_t)MARV_PATH_GLOBAL_SAMPLES; ++k) {
-        const marv_real d2 = dist2_at(p, -MARV_PI + (marv_real)k * step, qx, qy);
-        if (k == 0u || d2 < d2_best) {
+        const marv_real tk = marv_add(marv_neg(MARV_PI), marv_mul(marv_from_int((int32_t)k), step));
+        const marv_real d2 = dist2_at(p, tk, qx, qy);
+        if (k == 0u || marv_lt(d2, d2_best)) {
             d2_best = d2;
             best = k;
         }
     }
-    tb = -MARV_PI + (marv_real)best * step;
-    return marv_wrap_angle(refine(p, tb - step, tb + step, tb, d2_best, qx, qy));
+    tb = marv_add(marv_neg(MARV_PI), marv_mul(marv_from_int((int32_t)best), step));
+    return marv_wrap_angle(refine(p, marv_sub(tb, step), marv_add(tb, step), tb, d2_best, qx, qy));
 }
 
 static marv_real lem_half_window(const marv_path *p, const marv_path_tracker_config *cfg,
@@ -556,35 +610,35 @@ static int poly_search(const marv_path *p, marv_real lo, marv_real hi, marv_real
         marv_real ey;
         marv_real d2;
         int clip = 0;
-        if (p->s[k + 1u] < lo || s0 > hi) {
+        if (marv_lt(p->s[k + 1u], lo) || marv_gt(s0, hi)) {
             continue;
         }
         poly_dir(p, k, &ux, &uy, &len);
-        a = marv_max(MARV_R(0.0), lo - s0);
-        b = marv_min(len, hi - s0);
-        if (b < a) {
+        a = marv_max(MARV_R(0.0), marv_sub(lo, s0));
+        b = marv_min(len, marv_sub(hi, s0));
+        if (marv_lt(b, a)) {
             continue;
         }
-        raw = (qx - p->px[k]) * ux + (qy - p->py[k]) * uy;
+        raw = marv_add(marv_mul(marv_sub(qx, p->px[k]), ux), marv_mul(marv_sub(qy, p->py[k]), uy));
         tau = raw;
-        if (raw < a) {
+        if (marv_lt(raw, a)) {
             tau = a;
             /* cppcheck-suppress misra-c2012-10.6 ; the operands are the int constants -1 and 0 (cppcheck types them signed char); the int clip gets exactly -1 or 0 */
-            clip = (a > MARV_R(0.0)) ? -1 : 0;
-        } else if (raw > b) {
+            clip = marv_gt(a, MARV_R(0.0)) ? -1 : 0;
+        } else if (marv_gt(raw, b)) {
             tau = b;
             /* cppcheck-suppress misra-c2012-10.6 ; the operands are the int constants 1 and 0 (cppcheck types them signed char); the int clip gets exactly 1 or 0 */
-            clip = (b < len) ? 1 : 0;
+            clip = marv_lt(b, len) ? 1 : 0;
         } else {
             /* the projection lies on the segment: tau = raw, no clip */
         }
-        ex = qx - (p->px[k] + tau * ux);
-        ey = qy - (p->py[k] + tau * uy);
-        d2 = ex * ex + ey * ey;
-        if (!have || d2 < d2_best) {
+        ex = marv_sub(qx, marv_add(p->px[k], marv_mul(tau, ux)));
+        ey = marv_sub(qy, marv_add(p->py[k], marv_mul(tau, uy)));
+        d2 = marv_add(marv_mul(ex, ex), marv_mul(ey, ey));
+        if (!have || marv_lt(d2, d2_best)) {
             have = 1;
             d2_best = d2;
-            s_best = s0 + tau;
+            s_best = marv_add(s0, tau);
             edge = clip;
         }
     }
@@ -595,8 +649,16 @@ static int poly_search(const marv_path *p, marv_real lo, marv_real hi, marv_real
 static marv_real circle_closest(const marv_path *p, marv_real t_prev, marv_real qx,
                                 marv_real qy)
 {
+    bool centre;
     (void)p;
-    if (qx * qx + qy * qy < MARV_EPS * MARV_EPS) {
+#if MARV_FIXED
+    /* |q| < MARV_EPS (1 LSB) is q = 0 in Q16.16; the squared test would never hold there
+     * (MARV_EPS^2 rounds to 0) */
+    centre = marv_eq(qx, MARV_R(0.0)) && marv_eq(qy, MARV_R(0.0));
+#else
+    centre = marv_lt(marv_add(marv_mul(qx, qx), marv_mul(qy, qy)), marv_mul(MARV_EPS, MARV_EPS));
+#endif
+    if (centre) {
         return t_prev; /* every point of the circle is equidistant from the centre */
     }
     return marv_atan2(qy, qx);
@@ -612,7 +674,8 @@ static marv_real global_search(const marv_path *p, marv_real t_prev, marv_real q
     case MARV_PATH_CIRCLE:
         return circle_closest(p, t_prev, qx, qy);
     case MARV_PATH_LINE:
-        return (qx - p->x0) * p->dx + (qy - p->y0) * p->dy;
+        return marv_add(marv_mul(marv_sub(qx, p->x0), p->dx),
+                        marv_mul(marv_sub(qy, p->y0), p->dy));
     case MARV_PATH_POLYLINE:
     default:
         (void)poly_search(p, MARV_R(0.0), p->length, qx, qy, &s);
@@ -633,7 +696,8 @@ static int local_search(const marv_path *p, const marv_path_tracker_config *cfg,
         *t_out = circle_closest(p, t_prev, qx, qy);
         return 0;
     case MARV_PATH_LINE:
-        *t_out = (qx - p->x0) * p->dx + (qy - p->y0) * p->dy;
+        *t_out = marv_add(marv_mul(marv_sub(qx, p->x0), p->dx),
+                          marv_mul(marv_sub(qy, p->y0), p->dy));
         return 0;
     case MARV_PATH_LEMNISCATE:
         for (pass = 0; pass <= MARV_PATH_MAX_SHIFTS; ++pass) {
@@ -648,7 +712,8 @@ static int local_search(const marv_path *p, const marv_path_tracker_config *cfg,
     case MARV_PATH_POLYLINE:
     default:
         for (pass = 0; pass <= MARV_PATH_MAX_SHIFTS; ++pass) {
-            edge = poly_search(p, c - cfg->window_s, c + cfg->window_s, qx, qy, &t);
+            edge = poly_search(p, marv_sub(c, cfg->window_s), marv_add(c, cfg->window_s), qx, qy,
+                               &t);
             if (edge == 0) {
                 break;
             }
@@ -663,8 +728,8 @@ static int local_search(const marv_path *p, const marv_path_tracker_config *cfg,
 static marv_real lem_arc(marv_real a, marv_real t0, marv_real dt)
 {
     uint32_t i;
-    const marv_real arcs = marv_fabs(dt) / LEM_ARC_STEP;
-    uint32_t m = (uint32_t)arcs + 1u; /* pairs of sub-intervals */
+    const marv_real arcs = path_quot(marv_fabs(dt), LEM_ARC_STEP); /* in [0, 64] */
+    uint32_t m = (uint32_t)marv_trunc_i32(arcs) + 1u; /* pairs of sub-intervals */
     uint32_t n;
     marv_real h;
     marv_real sum;
@@ -672,13 +737,21 @@ static marv_real lem_arc(marv_real a, marv_real t0, marv_real dt)
         m = 64u;
     }
     n = 2u * m;
-    h = dt / (marv_real)n;
-    sum = lem_speed(a, t0) + lem_speed(a, t0 + dt);
+    h = path_quot(dt, marv_from_int((int32_t)n));
+    sum = marv_add(lem_speed(a, t0), lem_speed(a, marv_add(t0, dt)));
     for (i = 1u; i < n; ++i) {
         const marv_real w = ((i & 1u) != 0u) ? MARV_R(4.0) : MARV_R(2.0);
-        sum += w * lem_speed(a, t0 + (marv_real)i * h);
+        const marv_real ti = marv_add(t0, marv_mul(marv_from_int((int32_t)i), h));
+        sum = marv_add(sum, marv_mul(w, lem_speed(a, ti)));
     }
-    return sum * h / MARV_R(3.0);
+#if MARV_FIXED
+    /* (mean of the weighted speeds) x dt: sum h / 3 would carry the rounding of h = dt / n
+     * (0.5 LSB, 1 % of a 100 LSB step: a 0.5 % drift of progress), and sum dt may exceed
+     * the range (sum <= 384 a) */
+    return marv_mul(marv_div(sum, marv_from_int((int32_t)(3u * n)), MARV_R(0.0)), dt);
+#else
+    return path_quot(marv_mul(sum, h), MARV_R(3.0));
+#endif
 }
 
 /* Signed arc length from t0 to t1 (the short way on closed curves). */
@@ -686,22 +759,22 @@ static marv_real arc_between(const marv_path *p, marv_real t0, marv_real t1)
 {
     switch (p->type) {
     case MARV_PATH_LEMNISCATE:
-        return lem_arc(p->a, t0, marv_wrap_angle(t1 - t0));
+        return lem_arc(p->a, t0, marv_wrap_angle(marv_sub(t1, t0)));
     case MARV_PATH_CIRCLE:
-        return p->r * marv_wrap_angle(t1 - t0);
+        return marv_mul(p->r, marv_wrap_angle(marv_sub(t1, t0)));
     case MARV_PATH_LINE:
     case MARV_PATH_POLYLINE:
     default:
-        return t1 - t0;
+        return marv_sub(t1, t0);
     }
 }
 
 static void progress_add(marv_path_tracker *tr, marv_real ds)
 {
     /* Kahan-compensated summation. */
-    const marv_real y = ds - tr->progress_c;
-    const marv_real sum = tr->progress + y;
-    tr->progress_c = (sum - tr->progress) - y;
+    const marv_real y = marv_sub(ds, tr->progress_c);
+    const marv_real sum = marv_add(tr->progress, y);
+    tr->progress_c = marv_sub(marv_sub(sum, tr->progress), y);
     tr->progress = sum;
 }
 
@@ -715,17 +788,17 @@ static void fill_result(const marv_path *p, const marv_path_tracker *tr, marv_re
     }
     out->t = tr->t;
     eval_raw(p, tr->t, &out->pt);
-    ex = qx - out->pt.x;
-    ey = qy - out->pt.y;
-    out->distance = marv_sqrt(ex * ex + ey * ey);
-    out->cross_track = ey * out->pt.tx - ex * out->pt.ty;
+    ex = marv_sub(qx, out->pt.x);
+    ey = marv_sub(qy, out->pt.y);
+    out->distance = path_hypot(ex, ey);
+    out->cross_track = marv_sub(marv_mul(ey, out->pt.tx), marv_mul(ex, out->pt.ty));
     out->progress = tr->progress;
     out->relocated = relocated;
     out->end = 0;
     if (p->type == MARV_PATH_POLYLINE) {
-        if (tr->t <= MARV_R(0.0)) {
+        if (marv_le(tr->t, MARV_R(0.0))) {
             out->end = -1;
-        } else if (tr->t >= p->length) {
+        } else if (marv_ge(tr->t, p->length)) {
             out->end = 1;
         } else {
             /* inside the polyline: out->end stays 0 */
@@ -735,10 +808,10 @@ static void fill_result(const marv_path *p, const marv_path_tracker *tr, marv_re
 
 static int cfg_check(const marv_path_tracker_config *cfg)
 {
-    if (!marv_isfinite(cfg->window_s) || !(cfg->window_s > MARV_R(0.0))) {
+    if (!marv_isfinite(cfg->window_s) || !marv_gt(cfg->window_s, MARV_R(0.0))) {
         return MARV_PATH_E_WINDOW;
     }
-    if (!marv_isfinite(cfg->lost_distance) || !(cfg->lost_distance > MARV_R(0.0))) {
+    if (!marv_isfinite(cfg->lost_distance) || !marv_gt(cfg->lost_distance, MARV_R(0.0))) {
         return MARV_PATH_E_LOST_DISTANCE;
     }
     return MARV_OK;
@@ -843,11 +916,11 @@ int marv_path_track(marv_path_tracker *tracker, const marv_path *path, marv_real
         /* (b) rare global check while far from the path. */
         const marv_real d2_local = dist2_at(path, t, qx, qy);
         const marv_real lost = tracker->cfg.lost_distance;
-        if (d2_local > lost * lost) {
+        if (marv_gt(d2_local, marv_mul(lost, lost))) {
             const marv_real tg = global_search(path, tracker->t, qx, qy);
-            const marv_real ratio2 = MARV_PATH_RELOCATE_RATIO * MARV_PATH_RELOCATE_RATIO;
+            const marv_real ratio2 = marv_mul(MARV_PATH_RELOCATE_RATIO, MARV_PATH_RELOCATE_RATIO);
             note_global(tracker);
-            if (dist2_at(path, tg, qx, qy) < ratio2 * d2_local) {
+            if (marv_lt(dist2_at(path, tg, qx, qy), marv_mul(ratio2, d2_local))) {
                 t = tg;
                 relocated = 1;
             }

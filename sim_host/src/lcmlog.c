@@ -1,6 +1,8 @@
 /* LCM log writer for batch runs. See marv_sim/lcmlog.h. */
 #include "marv_sim/lcmlog.h"
 
+#include "marv/marv_math.h"
+
 #include <lcm/eventlog.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -129,8 +131,8 @@ static void on_control(void *ctx, const marv_sim_step_info *si)
     l->w_drive = si->w_drive;
     w.utime = ut;
     w.t_s = si->t_s;
-    w.left_mps = c->v_left_mps;
-    w.right_mps = c->v_right_mps;
+    w.left_mps = marv_to_double(c->v_left_mps);
+    w.right_mps = marv_to_double(c->v_right_mps);
     w.enable = c->enable ? 1 : 0;
     w.counter = l->counter;
     l->counter = (int16_t)((l->counter + 1) & 0x0F);
@@ -141,16 +143,16 @@ static void on_control(void *ctx, const marv_sim_step_info *si)
     st.t_s = si->t_s;
     st.mode = (int8_t)c->mode;
     st.fault = (int16_t)(c->faults & 0x7FFF);
-    st.K1 = c->gains.K1;
-    st.K2 = c->gains.K2;
-    st.ku = c->gains.ku;
-    st.kw = c->gains.kw;
-    st.cross_track_m = c->cross_track_m;
-    st.u0ref = c->u0_cmd;
-    st.w0ref = c->w0_cmd;
-    st.path_param = c->path_t;
-    st.xd = c->xd;
-    st.yd = c->yd;
+    st.K1 = marv_to_double(c->gains.K1);
+    st.K2 = marv_to_double(c->gains.K2);
+    st.ku = marv_to_double(c->gains.ku);
+    st.kw = marv_to_double(c->gains.kw);
+    st.cross_track_m = marv_to_double(c->cross_track_m);
+    st.u0ref = marv_to_double(c->u0_cmd);
+    st.w0ref = marv_to_double(c->w0_cmd);
+    st.path_param = marv_to_double(c->path_t);
+    st.xd = marv_to_double(c->xd);
+    st.yd = marv_to_double(c->yd);
     len = marv_ctrl_status_t_encode(l->buf, 0, (int)sizeof(l->buf), &st);
     write_event(l, MARV_CHANNEL_CTRL_STATUS, ut, len);
 }

@@ -622,7 +622,8 @@ int marv_sim_live_run(const marv_sim_scenario *sc, const marv_sim_live_options *
                         st.w0ref = (double)s2.w0ref_mrad_s * 1e-3;
                         marv_ctrl_status_t_publish(io.lcm, MARV_CHANNEL_CTRL_STATUS, &st);
                         marv_sim_metrics_controller(&met, pl.t, (int)s1.mode, s1.faults, 0,
-                                                    st.K1 < cfg.gains.K1 - 1e-3, st.K1, st.ku, st.kw);
+                                                    st.K1 < marv_to_double(cfg.gains.K1) - 1e-3, st.K1, st.ku,
+                                                    st.kw);
                         have_s1 = 0;
                     }
                 }

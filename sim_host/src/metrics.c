@@ -47,10 +47,10 @@ void marv_sim_metrics_path(marv_sim_metrics *m, const marv_sim_plant *pl, int fi
     if (marv_path_track(&m->trk, &m->path, marv_from_double(po.xc), marv_from_double(po.yc), &pr) != MARV_OK) {
         return;
     }
-    res->final_cross_track_m = pr.distance;
-    res->progress_m = pr.progress;
-    if (pr.distance > res->max_cross_track_m) {
-        res->max_cross_track_m = pr.distance;
+    res->final_cross_track_m = marv_to_double(pr.distance);
+    res->progress_m = marv_to_double(pr.progress);
+    if (marv_to_double(pr.distance) > res->max_cross_track_m) {
+        res->max_cross_track_m = marv_to_double(pr.distance);
     }
     if (!final && pl->t - m->t0 >= 0.5 * m->duration_s - 1e-9) {
         m->sum_sq += marv_to_double(pr.distance) * marv_to_double(pr.distance);

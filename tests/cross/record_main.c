@@ -241,14 +241,14 @@ int main(int argc, char **argv)
     fprintf(f, "#include \"marv_replay_data.h\"\n\n");
     fprintf(f, "const marv_replay_header marv_replay_hdr = {%du, %du, 0u, ", steps,
             MARV_MAX_TRAILERS);
-    put_float(f, tractor.x);
+    put_float(f, marv_to_float(tractor.x));
     fputs(", ", f);
-    put_float(f, tractor.y);
+    put_float(f, marv_to_float(tractor.y));
     fputs(", ", f);
-    put_float(f, tractor.psi);
+    put_float(f, marv_to_float(tractor.psi));
     fputs(", {", f);
     for (i = 0; i <= MARV_MAX_TRAILERS; ++i) {
-        put_float(f, g0[i]);
+        put_float(f, marv_to_float(g0[i]));
         fputs(i < MARV_MAX_TRAILERS ? ", " : "}", f);
     }
     fprintf(f, ", %uu};\n\n", (unsigned)sizeof(marv_controller));

@@ -65,6 +65,8 @@
  * curves; so on open paths progress = s - s_init exactly and on closed curves
  * progress = arc(t_init -> t) modulo one lap. The lemniscate arc length is integrated with
  * composite Simpson on ds/dt; the sum is Kahan-compensated so that many laps keep float accuracy.
+ * In the fixed-point build (MARV_FIXED=1) progress saturates at +-32,767 m (the Q16.16 range:
+ * 3,124 laps of the paper's a = 2 m lemniscate).
  *
  * Error codes: -200..-299 (below), plus MARV_E_NULL for a NULL required pointer. A failed
  * marv_path_init_*() leaves the path with type MARV_PATH_NONE (unusable); a failed call of the
@@ -81,13 +83,28 @@
 /** Maximum number of waypoints of a polyline. */
 #define MARV_PATH_MAX_POINTS 32
 
-/** Consecutive polyline waypoints closer than this [m] are a zero-length segment. */
+/** Consecutive polyline waypoints closer than this [m] are a zero-length segment. Fixed point
+ *  (MARV_FIXED=1): 1 cm = 655 LSB, so that a segment's unit direction is resolved to 1.1 mrad
+ *  and 0.1 % in norm (at 1e-4 m, 7 LSB, it would be off by up to 0.1 rad and 7 %). */
+#if MARV_FIXED
+#define MARV_PATH_MIN_SEGMENT MARV_R(0.01)
+#else
 #define MARV_PATH_MIN_SEGMENT MARV_R(1e-4)
+#endif
 
 /** Largest size (lemniscate a, circle r) and |coordinate| (line point, waypoints) of a path
  *  [m]. Beyond it float32 positions are coarser than 6 cm, and far beyond it squared distances
- *  overflow (a = 1e28 m gave an infinite cross-track error: tests/fuzz, docs/fuzzing.md). */
+ *  overflow (a = 1e28 m gave an infinite cross-track error: tests/fuzz, docs/fuzzing.md).
+ *  Fixed point (MARV_FIXED=1, Q16.16 range +-32768): 60 m, so that the squared distance of two
+ *  points of the extent square, at most 8 x 60^2 = 28,800 m^2, stays in range: the searches'
+ *  squared-distance comparisons are unsaturated while the query is within 181 m of the path
+ *  (hence everywhere in that square); the lemniscate's Simpson sum (<= 384 a) and lap sum
+ *  (<= 128 a) stay in range as well. */
+#if MARV_FIXED
+#define MARV_PATH_MAX_EXTENT MARV_R(60.0)
+#else
 #define MARV_PATH_MAX_EXTENT MARV_R(1e6)
+#endif
 
 /** Samples of the global lemniscate search over one period. */
 #define MARV_PATH_GLOBAL_SAMPLES 256
@@ -200,7 +217,9 @@ int marv_path_init_circle(marv_path *path, marv_real r);
 
 /**
  * Infinite line through (x0, y0) with direction (dx, dy) (any non-zero length; normalised).
- * The parameter is the signed arc length from (x0, y0).
+ * The parameter is the signed arc length from (x0, y0). Fixed point: the normalised direction's
+ * norm is within 0.5 LSB / |(dx, dy)| of 1, so give a direction of norm >= 1 (as
+ * marv_path_init_line_heading() does).
  * @return MARV_OK; MARV_E_NULL; MARV_PATH_E_NONFINITE; MARV_PATH_E_ZERO_DIRECTION;
  *         MARV_PATH_E_EXTENT (|x0| or |y0| > MARV_PATH_MAX_EXTENT).
  */

@@ -61,15 +61,20 @@ static int __attribute__((noinline)) setup(void)
 {
     marv_controller_config cfg;
     marv_pose tractor;
+    marv_real gamma[MARV_MAX_TRAILERS + 1];
+    int i;
     int rc = marv_controller_default_config(&cfg);
     if (rc != MARV_OK) {
         return rc;
     }
-    tractor.x = marv_replay_hdr.tractor_x;
-    tractor.y = marv_replay_hdr.tractor_y;
-    tractor.psi = marv_replay_hdr.tractor_psi;
-    rc = marv_controller_init(&g_ctrl, &cfg, marv_replay_hdr.init_ms, &tractor,
-                              marv_replay_hdr.gamma, NULL, NULL);
+    tractor.x = marv_from_float(marv_replay_hdr.tractor_x);
+    tractor.y = marv_from_float(marv_replay_hdr.tractor_y);
+    tractor.psi = marv_from_float(marv_replay_hdr.tractor_psi);
+    for (i = 0; i <= MARV_MAX_TRAILERS; ++i) {
+        gamma[i] = marv_from_float(marv_replay_hdr.gamma[i]);
+    }
+    rc = marv_controller_init(&g_ctrl, &cfg, marv_replay_hdr.init_ms, &tractor, gamma, NULL,
+                              NULL);
     if (rc != MARV_OK) {
         return rc;
     }
