@@ -19,7 +19,7 @@
 
 typedef struct {
     uint64_t next_us;
-    marv_real ticks_per_m;
+    marv_real ticks_per_m;     /* (fixed point: ticks per mm) */
     marv_real v_left;          /* m/s commanded (0 when disabled) */
     marv_real v_right;         /* m/s commanded (0 when disabled) */
     marv_real rem_left;
@@ -60,6 +60,17 @@ static marv_real turns(marv_real a)
 #endif
 }
 
+/* x times the 4-ms step (in fixed point a rounded division: 0.004 as Q16.16 is 262 LSB, 0.05 %
+ * off, a bias that the hitch residual check of the node sees grow). */
+static marv_real times_dt(marv_real x)
+{
+#if MARV_FIXED
+    return marv_div(x, MARV_R(250.0), MARV_R(0.0));
+#else
+    return x * MARV_R(0.004);
+#endif
+}
+
 /* mm/s on the bus -> m/s (in fixed point a rounded ratio: 0.001 has 66 LSB of Q16.16). */
 static marv_real mm_to_m(int32_t mm)
 {
@@ -77,8 +88,21 @@ void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
     const marv_real res = marv_from_int((int32_t)m->calib.hitch_counts_per_rev);
     (void)memset(&g_p, 0, sizeof(g_p));
     g_p.next_us = now_us + SENSOR_PERIOD_US;
+#if MARV_FIXED
+    /* ticks per millimetre: the Pioneer's 125,000 ticks per metre are beyond Q16.16 */
+    {
+        /* ticks per revolution / 1000, split: the Pioneer's 76,600 are beyond Q16.16 too */
+        const int32_t tpr = (int32_t)(m->calib.wheel_ticks_per_rev & 0x7FFFFFFFu);
+        const marv_real per_mm_rev = marv_add(
+            marv_from_int(tpr / 1000), marv_div(marv_from_int(tpr % 1000), MARV_R(1000.0),
+                                                MARV_R(0.0)));
+        g_p.ticks_per_m = marv_div(per_mm_rev, marv_mul(MARV_TWO_PI, m->chain.wheel_radius_m),
+                                   MARV_R(0.0));
+    }
+#else
     g_p.ticks_per_m = marv_div(marv_from_int((int32_t)m->calib.wheel_ticks_per_rev),
                                marv_mul(MARV_TWO_PI, m->chain.wheel_radius_m), MARV_R(0.0));
+#endif
     g_p.track = m->chain.track_m;
     g_p.u_max = m->limits.u_enabled ? m->limits.u_max_mps : MARV_R(0.0);
     g_p.w_max = m->limits.w_enabled ? m->limits.w_max_rps : MARV_R(0.0);
@@ -110,7 +134,7 @@ void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
  * axle of the element ahead (velocity u_{i-1} along it, -w_{i-1} Lh_{i-1} across):
  * u_i = u_{i-1} cos g_i + w_{i-1} Lh_{i-1} sin g_i, w_i = (u_{i-1} sin g_i -
  * w_{i-1} Lh_{i-1} cos g_i) / L_i, g_i' = w_{i-1} - w_i. */
-static void chain_step(marv_real dt)
+static void chain_step(void)
 {
     marv_real u;
     marv_real w;
@@ -126,8 +150,8 @@ static void chain_step(marv_real dt)
                                    marv_mul(g_p.th[5], g_p.w)),
                           g_p.w_ref),
                  g_p.th[1], MARV_R(0.0));
-    g_p.u = marv_add(g_p.u, marv_mul(du, dt));
-    g_p.w = marv_add(g_p.w, marv_mul(dw, dt));
+    g_p.u = marv_add(g_p.u, times_dt(du));
+    g_p.w = marv_add(g_p.w, times_dt(dw));
     g_p.v_left = marv_sub(g_p.u, marv_mul(marv_mul(MARV_R(0.5), g_p.w), g_p.track));
     g_p.v_right = marv_add(g_p.u, marv_mul(marv_mul(MARV_R(0.5), g_p.w), g_p.track));
     u = g_p.u;
@@ -141,7 +165,7 @@ static void chain_step(marv_real dt)
         ui = marv_add(marv_mul(u, c), marv_mul(marv_mul(w, g_p.Lh[i - 1]), s));
         wi = marv_div(marv_sub(marv_mul(u, s), marv_mul(marv_mul(w, g_p.Lh[i - 1]), c)), g_p.L[i],
                       MARV_R(0.0));
-        g_p.gamma[i] = marv_wrap_angle(marv_add(g_p.gamma[i], marv_mul(marv_sub(w, wi), dt)));
+        g_p.gamma[i] = marv_wrap_angle(marv_add(g_p.gamma[i], times_dt(marv_sub(w, wi))));
         u = ui;
         w = wi;
     }
@@ -162,7 +186,13 @@ static uint32_t hitch_count(int i)
 
 static uint32_t partner_advance(uint32_t ticks, marv_real v, marv_real *rem)
 {
-    const marv_real d = marv_add(marv_mul(marv_mul(v, MARV_R(0.004)), g_p.ticks_per_m), *rem);
+#if MARV_FIXED
+    /* in millimetres (ticks_per_m holds ticks per mm in fixed point) */
+    const marv_real d =
+        marv_add(marv_mul(times_dt(marv_mul(v, MARV_R(1000.0))), g_p.ticks_per_m), *rem);
+#else
+    const marv_real d = marv_add(marv_mul(times_dt(v), g_p.ticks_per_m), *rem);
+#endif
     const int32_t whole = marv_round_sat_i32(d, -1000000, 1000000);
     *rem = marv_sub(d, marv_from_int(whole));
     return (ticks + (uint32_t)whole) & MARV_PROTO_TICKS_MASK;
@@ -191,7 +221,7 @@ void marv_fw_partner_poll(uint64_t now_us)
         int i;
         int sub;
         for (sub = 0; sub < 5; ++sub) {
-            chain_step(MARV_R(0.004));
+            chain_step();
             g_p.ticks_left = partner_advance(g_p.ticks_left, g_p.v_left, &g_p.rem_left);
             g_p.ticks_right = partner_advance(g_p.ticks_right, g_p.v_right, &g_p.rem_right);
         }
