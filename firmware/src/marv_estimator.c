@@ -19,10 +19,11 @@
 static marv_real mul_ratio(int32_t n, marv_real x, uint32_t d)
 {
     const int64_t num = (int64_t)n * (int64_t)x.q;
-    const int64_t den = (int64_t)d;
-    const int64_t half = den / 2;
-    const int64_t q = (num >= 0) ? ((num + half) / den) : ((num - half) / den);
-    return marv_rq(marv_q16_sat(q));
+    const uint64_t mag = (uint64_t)((num >= 0) ? num : -num); /* < 2^62 */
+    uint32_t rem;
+    const int64_t q = (int64_t)marv_q16_udivmod(mag + (uint64_t)(d / 2u), d, &rem);
+    (void)rem;
+    return marv_rq(marv_q16_sat((num >= 0) ? q : -q));
 }
 
 /* The scalar floor((num + *carry) / den) (den > 0, |num| < 2^62); *carry, in [0, den), takes
@@ -30,15 +31,20 @@ static marv_real mul_ratio(int32_t n, marv_real x, uint32_t d)
  * the summed numerators, rounded to nearest when *carry started at den / 2. */
 static marv_real ratio_carry(int64_t num, uint32_t den, uint32_t *carry)
 {
-    const int64_t d = (int64_t)den;
     const int64_t n = num + (int64_t)*carry;
-    int64_t q = n / d;
-    int64_t r = n - (q * d);
-    if (r < 0) {
-        q -= 1;
-        r += d;
+    uint32_t r;
+    int64_t q;
+    if (n >= 0) {
+        q = (int64_t)marv_q16_udivmod((uint64_t)n, den, &r);
+    } else {
+        /* floor of a negative quotient: -(ceil(|n| / den)), remainder den - (|n| mod den) */
+        q = -(int64_t)marv_q16_udivmod((uint64_t)(-n), den, &r);
+        if (r != 0u) {
+            q -= 1;
+            r = den - r;
+        }
     }
-    *carry = (uint32_t)r;
+    *carry = r;
     return marv_rq(marv_q16_sat(q));
 }
 #endif

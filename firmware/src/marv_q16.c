@@ -15,6 +15,7 @@
 #define Q30_LOG2E ((int64_t)1549082005)   /* log2(e) */
 #define Q30_LN2 ((int64_t)744261118)      /* ln 2 */
 #define Q32_TWO_PI ((int64_t)26986075409) /* 2 pi * 2^32: the reduction's constant */
+#define Q32_INV_TWO_PI ((int64_t)683565276) /* 2^32 / (2 pi), rounded */
 #define Q16_TANH_ONE ((int64_t)589824)    /* 9.0: tanh(9) = 1 - 3.0e-8, below half an LSB */
 
 /* n / d rounded to nearest, ties away from zero; d > 0 (0 for d <= 0, which no caller
@@ -32,44 +33,34 @@ static int64_t div_round(int64_t n, int64_t d)
     return q;
 }
 
-/* a * b in Q30, rounded; |a|, |b| < 2^32. */
+/* v / 2^k rounded to nearest, ties away from zero (the same as div_round(v, 2^k)), by shifts
+ * of non-negative values only; 1 <= k <= 62, |v| < 2^62. */
+static int64_t shr_round(int64_t v, uint32_t k)
+{
+    const int64_t h = (int64_t)1 << (k - 1u);
+    return (v >= 0) ? ((v + h) >> k) : -((-v + h) >> k);
+}
+
+/* a * b in Q30, rounded; |a|, |b| < 2^32 (u^2 of sin/cos reaches 2.47 in Q30, beyond 2^31). */
 static int64_t mul30(int64_t a, int64_t b)
 {
-    return div_round(a * b, Q30_ONE);
+    return shr_round(a * b, 30u);
+}
+
+/* 1/d in Q30, rounded: the series' divisions by small integers become products (their
+ * relative error, below 2^-23 for d <= 182, is below 1e-9 of each term). */
+#define RQ30(d) ((int64_t)((1073741824 + ((d) / 2)) / (d)))
+
+/* x / d for the series' small integers d, as a product with the rounded reciprocal */
+static int64_t div_small(int64_t x, int64_t rq)
+{
+    return mul30(x, rq);
 }
 
 /* Q30 to Q16, rounded. */
 static marv_q16 q30_to_q16(int64_t v)
 {
-    return marv_q16_sat(div_round(v, (int64_t)16384));
-}
-
-marv_q16 marv_q16_sat(int64_t v)
-{
-    marv_q16 r;
-    if (v > (int64_t)MARV_Q16_MAX) {
-        r = MARV_Q16_MAX;
-    } else if (v < (int64_t)MARV_Q16_MIN) {
-        r = MARV_Q16_MIN;
-    } else {
-        r = (marv_q16)v;
-    }
-    return r;
-}
-
-marv_q16 marv_q16_add(marv_q16 a, marv_q16 b)
-{
-    return marv_q16_sat((int64_t)a + (int64_t)b);
-}
-
-marv_q16 marv_q16_sub(marv_q16 a, marv_q16 b)
-{
-    return marv_q16_sat((int64_t)a - (int64_t)b);
-}
-
-marv_q16 marv_q16_mul(marv_q16 a, marv_q16 b)
-{
-    return marv_q16_sat(div_round((int64_t)a * (int64_t)b, (int64_t)MARV_Q16_ONE));
+    return marv_q16_sat(shr_round(v, 14u));
 }
 
 marv_q16 marv_q16_div(marv_q16 a, marv_q16 b, marv_q16 fallback)
@@ -80,23 +71,24 @@ marv_q16 marv_q16_div(marv_q16 a, marv_q16 b, marv_q16 fallback)
     if (b == 0) {
         return fallback;
     }
-    if (d > 0) {
-        q = div_round(n, d);
-    } else {
-        q = -div_round(n, -d);
+    {
+        /* |n| / |d| rounded; in 32 bits when it fits (|a| < 2^15: the common case), one
+         * 64-bit division otherwise */
+        const uint64_t un = (uint64_t)((n >= 0) ? n : -n);
+        const uint64_t ud = (uint64_t)((d >= 0) ? d : -d);
+        const uint64_t num = un + (ud / 2u);
+        uint64_t uq;
+        if (num <= 0xFFFFFFFFu) {
+            uq = (uint64_t)((uint32_t)num / (uint32_t)ud);
+        } else {
+            uq = num / ud;
+        }
+        q = (int64_t)uq; /* <= 2^47 */
+        if ((n < 0) != (d < 0)) {
+            q = -q;
+        }
     }
     return marv_q16_sat(q);
-}
-
-marv_q16 marv_q16_neg(marv_q16 a)
-{
-    return marv_q16_sat(-(int64_t)a);
-}
-
-marv_q16 marv_q16_abs(marv_q16 a)
-{
-    const int64_t v = (int64_t)a;
-    return marv_q16_sat((v < 0) ? -v : v);
 }
 
 marv_q16 marv_q16_sqrt(marv_q16 a)
@@ -130,20 +122,20 @@ marv_q16 marv_q16_sqrt(marv_q16 a)
 static void sincos_q30(int64_t u, int64_t *s, int64_t *c)
 {
     const int64_t u2 = mul30(u, u);
-    int64_t t = Q30_ONE - div_round(u2, 156);
-    t = Q30_ONE - div_round(mul30(u2, t), 110);
-    t = Q30_ONE - div_round(mul30(u2, t), 72);
-    t = Q30_ONE - div_round(mul30(u2, t), 42);
-    t = Q30_ONE - div_round(mul30(u2, t), 20);
-    t = Q30_ONE - div_round(mul30(u2, t), 6);
+    int64_t t = Q30_ONE - div_small(u2, RQ30(156));
+    t = Q30_ONE - div_small(mul30(u2, t), RQ30(110));
+    t = Q30_ONE - div_small(mul30(u2, t), RQ30(72));
+    t = Q30_ONE - div_small(mul30(u2, t), RQ30(42));
+    t = Q30_ONE - div_small(mul30(u2, t), RQ30(20));
+    t = Q30_ONE - div_small(mul30(u2, t), RQ30(6));
     *s = mul30(u, t);
-    t = Q30_ONE - div_round(u2, 182);
-    t = Q30_ONE - div_round(mul30(u2, t), 132);
-    t = Q30_ONE - div_round(mul30(u2, t), 90);
-    t = Q30_ONE - div_round(mul30(u2, t), 56);
-    t = Q30_ONE - div_round(mul30(u2, t), 30);
-    t = Q30_ONE - div_round(mul30(u2, t), 12);
-    t = Q30_ONE - div_round(mul30(u2, t), 2);
+    t = Q30_ONE - div_small(u2, RQ30(182));
+    t = Q30_ONE - div_small(mul30(u2, t), RQ30(132));
+    t = Q30_ONE - div_small(mul30(u2, t), RQ30(90));
+    t = Q30_ONE - div_small(mul30(u2, t), RQ30(56));
+    t = Q30_ONE - div_small(mul30(u2, t), RQ30(30));
+    t = Q30_ONE - div_small(mul30(u2, t), RQ30(12));
+    t = Q30_ONE - div_small(mul30(u2, t), RQ30(2));
     *c = t;
 }
 
@@ -152,9 +144,12 @@ void marv_q16_sincos(marv_q16 a, marv_q16 *s, marv_q16 *c)
     /* r = a - k 2 pi in Q32 with k the nearest integer to a / (2 pi): |r| <= pi; 2 pi in Q32
      * keeps the reduction's error below 2^-20 rad for every |a| < 32768 */
     const int64_t a32 = (int64_t)a * (int64_t)MARV_Q16_ONE;
-    const int64_t k = div_round((a32 >= 0) ? a32 : -a32, Q32_TWO_PI);
+    /* k, the nearest integer to |a| / (2 pi), as |a| * (2^32 / 2 pi) / 2^48 (a product, not a
+     * 64-bit division; off by one at most next to a half-integer, which leaves |r| a few
+     * ulps beyond pi: folded below like any r beyond pi/2) */
+    const int64_t k = shr_round(((a32 >= 0) ? (int64_t)a : -(int64_t)a) * Q32_INV_TWO_PI, 48u);
     const int64_t r32 = (a32 >= 0) ? (a32 - (k * Q32_TWO_PI)) : (a32 + (k * Q32_TWO_PI));
-    const int64_t r = div_round(r32, (int64_t)4);
+    const int64_t r = shr_round(r32, 2u);
     int64_t sv;
     int64_t cv;
     if (r > Q30_HALF_PI) {
@@ -203,13 +198,13 @@ static int64_t atan_q30(int64_t t)
         x = -div_round((Q30_ONE - t) * Q30_ONE, Q30_ONE + t);
     }
     x2 = mul30(x, x);
-    q = div_round(Q30_ONE, 15);
-    q = div_round(Q30_ONE, 13) - mul30(x2, q);
-    q = div_round(Q30_ONE, 11) - mul30(x2, q);
-    q = div_round(Q30_ONE, 9) - mul30(x2, q);
-    q = div_round(Q30_ONE, 7) - mul30(x2, q);
-    q = div_round(Q30_ONE, 5) - mul30(x2, q);
-    q = div_round(Q30_ONE, 3) - mul30(x2, q);
+    q = RQ30(15);
+    q = RQ30(13) - mul30(x2, q);
+    q = RQ30(11) - mul30(x2, q);
+    q = RQ30(9) - mul30(x2, q);
+    q = RQ30(7) - mul30(x2, q);
+    q = RQ30(5) - mul30(x2, q);
+    q = RQ30(3) - mul30(x2, q);
     q = Q30_ONE - mul30(x2, q);
     return base + mul30(x, q);
 }
@@ -240,20 +235,18 @@ marv_q16 marv_q16_atan2(marv_q16 y, marv_q16 x)
  * series of e^-z for 0 <= z < ln 2 to z^8 (truncation below 1.1e-7). */
 static int64_t exp_neg_q30(int64_t y16)
 {
-    const int64_t w = div_round(y16 * Q30_LOG2E, (int64_t)MARV_Q16_ONE); /* < 2^52 / 2^16 */
-    const int64_t n = w / Q30_ONE;
+    const int64_t w = shr_round(y16 * Q30_LOG2E, 16u); /* < 2^52 / 2^16 */
+    const int64_t n = w >> 30; /* w >= 0 */
     const int64_t z = mul30(w - (n * Q30_ONE), Q30_LN2);
-    uint64_t scale;
-    int64_t p = Q30_ONE - div_round(z, 8);
-    p = Q30_ONE - div_round(mul30(z, p), 7);
-    p = Q30_ONE - div_round(mul30(z, p), 6);
-    p = Q30_ONE - div_round(mul30(z, p), 5);
-    p = Q30_ONE - div_round(mul30(z, p), 4);
-    p = Q30_ONE - div_round(mul30(z, p), 3);
-    p = Q30_ONE - div_round(mul30(z, p), 2);
+    int64_t p = Q30_ONE - div_small(z, RQ30(8));
+    p = Q30_ONE - div_small(mul30(z, p), RQ30(7));
+    p = Q30_ONE - div_small(mul30(z, p), RQ30(6));
+    p = Q30_ONE - div_small(mul30(z, p), RQ30(5));
+    p = Q30_ONE - div_small(mul30(z, p), RQ30(4));
+    p = Q30_ONE - div_small(mul30(z, p), RQ30(3));
+    p = Q30_ONE - div_small(mul30(z, p), RQ30(2));
     p = Q30_ONE - mul30(z, p);
-    scale = (uint64_t)1u << (uint64_t)n; /* n <= 26 */
-    return div_round(p, (int64_t)scale);
+    return (n > 0) ? shr_round(p, (uint32_t)n) : p; /* p / 2^n, n <= 26 */
 }
 
 marv_q16 marv_q16_tanh(marv_q16 a)
