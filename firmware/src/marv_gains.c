@@ -152,6 +152,7 @@ marv_real marv_gains_divisor(const marv_gains_params *p, marv_real lambda, marv_
         return MARV_R(1.0);
     }
     /* reading (b): sign */
+    /* cppcheck-suppress nullPointerRedundantCheck ; p == NULL returned above: in the fixed-point configuration marv_isfinite is the constant 1, and cppcheck then misreads the || chain of the guard */
     w = (p->sign == MARV_GAINS_SIGN_POSITIVE) ? marv_max(MARV_R(0.0), w0ref) : marv_fabs(w0ref);
     /* reading (a): unit */
     if (p->unit == MARV_GAINS_UNIT_DEG) {

@@ -217,6 +217,7 @@ marv_real marv_path_length(const marv_path *path)
     if (path == NULL || !type_valid(path->type)) {
         return MARV_R(0.0);
     }
+    /* cppcheck-suppress nullPointerRedundantCheck ; path == NULL returned above (cppcheck misreads the guard's || chain in the fixed-point configuration, where type_valid's checks fold) */
     return path->length;
 }
 

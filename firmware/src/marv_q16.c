@@ -37,8 +37,12 @@ static int64_t div_round(int64_t n, int64_t d)
  * of non-negative values only; 1 <= k <= 62, |v| < 2^62. */
 static int64_t shr_round(int64_t v, uint32_t k)
 {
-    const int64_t h = (int64_t)1 << (k - 1u);
-    return (v >= 0) ? ((v + h) >> k) : -((-v + h) >> k);
+    const uint32_t sh = k - 1u;
+    const uint64_t h = (uint64_t)1u << sh;
+    const uint64_t m = (v >= 0) ? (uint64_t)v : (uint64_t)(-v);
+    const uint64_t mq = (m + h) >> k;
+    const int64_t q = (int64_t)mq;
+    return (v >= 0) ? q : -q;
 }
 
 /* a * b in Q30, rounded; |a|, |b| < 2^32 (u^2 of sin/cos reaches 2.47 in Q30, beyond 2^31). */
@@ -49,7 +53,7 @@ static int64_t mul30(int64_t a, int64_t b)
 
 /* 1/d in Q30, rounded: the series' divisions by small integers become products (their
  * relative error, below 2^-23 for d <= 182, is below 1e-9 of each term). */
-#define RQ30(d) ((int64_t)((1073741824 + ((d) / 2)) / (d)))
+#define RQ30(d) ((Q30_ONE + ((int64_t)(d) / 2)) / (int64_t)(d))
 
 /* x / d for the series' small integers d, as a product with the rounded reciprocal */
 static int64_t div_small(int64_t x, int64_t rq)
@@ -79,7 +83,10 @@ marv_q16 marv_q16_div(marv_q16 a, marv_q16 b, marv_q16 fallback)
         const uint64_t num = un + (ud / 2u);
         uint64_t uq;
         if (num <= 0xFFFFFFFFu) {
-            uq = (uint64_t)((uint32_t)num / (uint32_t)ud);
+            const uint32_t n32 = (uint32_t)num;
+            const uint32_t d32 = (uint32_t)ud;
+            const uint32_t q32 = n32 / d32;
+            uq = (uint64_t)q32;
         } else {
             uq = num / ud;
         }
@@ -236,7 +243,9 @@ marv_q16 marv_q16_atan2(marv_q16 y, marv_q16 x)
 static int64_t exp_neg_q30(int64_t y16)
 {
     const int64_t w = shr_round(y16 * Q30_LOG2E, 16u); /* < 2^52 / 2^16 */
-    const int64_t n = w >> 30; /* w >= 0 */
+    const uint64_t uw = (uint64_t)w; /* w >= 0 */
+    const uint64_t un = uw >> 30u;
+    const int64_t n = (int64_t)un;
     const int64_t z = mul30(w - (n * Q30_ONE), Q30_LN2);
     int64_t p = Q30_ONE - div_small(z, RQ30(8));
     p = Q30_ONE - div_small(mul30(z, p), RQ30(7));

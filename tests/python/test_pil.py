@@ -144,6 +144,7 @@ def test_pil_cortex_m4_paper_a_perp_matches_batch(tmp_path: Path) -> None:
     # stepped at 10 Hz on every sensor pair, no frame lost or damaged on the line
     fw = live["firmware"]
     assert fw["board"] == "mps2-an386" and fw["steps"] >= 240, fw
+    assert fw["core"] == "float", fw
     assert fw["odom_bad_crc"] == fw["hitch_bad_crc"] == fw["rx_overruns"] == 0, fw
     assert fw["odom_missed"] == fw["hitch_missed"] == 0, fw
     assert fw["faults"] == 0 and fw["skipped_periods"] == 0, fw
@@ -156,13 +157,14 @@ def test_pil_cortex_m4_paper_a_perp_matches_batch(tmp_path: Path) -> None:
 
 
 def test_pil_cortex_m0_keeps_real_time(tmp_path: Path) -> None:
-    """The M0+ image (soft float, ~236k instructions a step) under qemu: it keeps the 10 Hz
-    schedule (no period skipped, a command every step, the loop delay bounded) and gives the
-    batch outcome. Its step takes 0.5-16 ms of host time under qemu (16 measured on a loaded
-    machine), a longer loop delay than the M4F's, hence 5 deg on max |gamma| (measured: 0.1
-    to 3.1 deg)."""
+    """The M0+ image (the fixed-point core, issue 13: ~112k instructions a step) under qemu: it
+    keeps the 10 Hz schedule (no period skipped, a command every step, the loop delay bounded)
+    and gives the batch outcome. Its step takes 0.5-16 ms of host time under qemu (16 measured
+    on a loaded machine with the soft-float image), a longer loop delay than the M4F's, hence
+    5 deg on max |gamma| (measured: 0.1 to 3.1 deg)."""
     live, batch = pil(tmp_path, "qemu-m0", 20.0)
     check_matches_batch(live, batch, 20.0, gamma_tol_deg=5.0)
+    assert live["firmware"]["core"] == "fixed", live["firmware"]
     assert live["bus_stats"]["wheel_cmd"]["accepted"] >= 190
     lat = latency_ms(Path(live["log"]))
     assert lat["n"] >= 190 and lat["max"] < 50.0, lat

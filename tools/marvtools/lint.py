@@ -33,6 +33,8 @@ from marvtools import ROOT, build_dir
 
 FIRMWARE = ROOT / "firmware"
 MISRA_DEVIATIONS = FIRMWARE / "misra-deviations.txt"
+#: Deviations of the fixed-point configuration only (a board whose defines have MARV_FIXED=1).
+MISRA_DEVIATIONS_FIXED = FIRMWARE / "misra-deviations-fixed.txt"
 CLANG_TIDY_CONFIG = FIRMWARE / ".clang-tidy"
 TEMPLATE = "{file}:{line}:{severity}:{id}:{message}"
 
@@ -139,7 +141,8 @@ def _parse_cppcheck(text: str, checker: str) -> list[Finding]:
 
 
 def _cppcheck(files: Sequence[Path], includes: Sequence[Path], std: str, misra: bool,
-              cache: Path | None, defines: Sequence[str] = ()) -> list[Finding]:
+              cache: Path | None, defines: Sequence[str] = (),
+              extra_deviations: Sequence[str] = ()) -> list[Finding]:
     exe = _tool("cppcheck")
     cmd = [exe, f"--std={std}", "--enable=warning,style,performance,portability,information",
            "--inline-suppr", "--suppress=missingIncludeSystem", "--quiet",
@@ -154,7 +157,7 @@ def _cppcheck(files: Sequence[Path], includes: Sequence[Path], std: str, misra: 
         cache.mkdir(parents=True, exist_ok=True)
     if misra:
         cmd += [f"--addon={misra_addon()}"]
-        cmd += [f"--suppress={rule}" for rule in deviations()]
+        cmd += [f"--suppress={rule}" for rule in [*deviations(), *extra_deviations]]
     cmd += [_rel(f) for f in files]   # relative: a deviation names its file as rule:path
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
     if r.returncode != 0:
@@ -175,8 +178,9 @@ def cppcheck_embedded(files: Sequence[Path] | None = None,
     for board, (defines, other_uart) in BOARD_CONFIGS.items():
         todo = [f for f in (files if files is not None else embedded_sources())
                 if Path(f).name != other_uart or files is not None]
+        extra = deviations(MISRA_DEVIATIONS_FIXED) if "MARV_FIXED=1" in defines else []
         for f in _cppcheck(todo, includes, "c99", True,
-                           None if cache is None else cache / board, defines):
+                           None if cache is None else cache / board, defines, extra):
             if (f.file, f.line, f.rule) not in seen:
                 seen.add((f.file, f.line, f.rule))
                 out.append(f)

@@ -104,7 +104,7 @@ static inline marv_real marv_clamp(marv_real x, marv_real lo, marv_real hi)
 static inline int32_t marv_round_sat_i32(marv_real x, int32_t lo, int32_t hi)
 {
     marv_real v = x;
-    int32_t r;
+    int32_t ri;
     if (!(v == v)) {
         v = MARV_R(0.0);
     }
@@ -114,8 +114,8 @@ static inline int32_t marv_round_sat_i32(marv_real x, int32_t lo, int32_t hi)
     if (v >= (marv_real)hi) {
         return hi;
     }
-    r = (int32_t)(v < MARV_R(0.0) ? v - MARV_R(0.5) : v + MARV_R(0.5));
-    return (r < lo) ? lo : ((r > hi) ? hi : r);
+    ri = (int32_t)(v < MARV_R(0.0) ? v - MARV_R(0.5) : v + MARV_R(0.5));
+    return (ri < lo) ? lo : ((ri > hi) ? hi : ri);
 }
 
 /** Wrap an angle to (-pi, pi]. Non-finite input gives 0. */

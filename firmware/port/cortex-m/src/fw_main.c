@@ -158,7 +158,11 @@ FW_COLD static void report(const char *kind)
     marv_line_clear(&l);
     marv_line_str(&l, "marv_fw: ");
     marv_line_str(&l, kind);
-    marv_line_str(&l, ": board=" MARV_BOARD_NAME " cpu=" MARV_CPU_NAME " steps=");
+#if MARV_FIXED
+    marv_line_str(&l, ": board=" MARV_BOARD_NAME " cpu=" MARV_CPU_NAME " core=fixed steps=");
+#else
+    marv_line_str(&l, ": board=" MARV_BOARD_NAME " cpu=" MARV_CPU_NAME " core=float steps=");
+#endif
     marv_line_u32(&l, st->steps);
     marv_line_str(&l, " state=");
     marv_line_u32(&l, (uint32_t)st->state);

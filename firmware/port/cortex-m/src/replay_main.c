@@ -46,6 +46,11 @@
 #ifndef MARV_REPLAY_MAX_STEPS
 #define MARV_REPLAY_MAX_STEPS 1200u
 #endif
+#if MARV_FIXED
+#define MARV_REPLAY_CORE_TEXT ", fixed-point core (Q16.16)"
+#else
+#define MARV_REPLAY_CORE_TEXT ", soft float"
+#endif
 #ifndef MARV_CPU_NAME
 #define MARV_CPU_NAME "?"
 #endif
@@ -137,8 +142,8 @@ static int can_roundtrip(const marv_controller_outputs *out)
 {
     marv_can_hal_frame tx;
     marv_can_hal_frame rx;
-    const int16_t l = to_mm(out->v_left_mps);
-    const int16_t r = to_mm(out->v_right_mps);
+    const int16_t l = to_mm(marv_to_float(out->v_left_mps));
+    const int16_t r = to_mm(marv_to_float(out->v_right_mps));
     int rc;
     (void)memset(&tx, 0, sizeof(tx));
     tx.id = CAN_ID_WHEEL_CMD;
@@ -236,7 +241,7 @@ int main(void)
 #if defined(__ARM_FP)
                        ", hard float (FPv4-SP)"
 #else
-                       ", soft float"
+                       MARV_REPLAY_CORE_TEXT
 #endif
                        ", clock ");
     marv_line_u32(&ln, (uint32_t)MARV_BOARD_CPU_HZ);
