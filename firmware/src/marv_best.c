@@ -177,7 +177,7 @@ static int predict_max_gamma(const marv_chain_params *chain, const marv_real *ga
     marv_real g[MARV_MAX_TRAILERS + 1];
     marv_chain_vel v;
     /* horizon_s is validated finite and > 0: marv_div is horizon / 4 exactly in float */
-    const marv_real h = marv_div(horizon, marv_from_int(PREDICT_STEPS), MARV_R(0.0));
+    const marv_real h = marv_quot(horizon, marv_from_int(PREDICT_STEPS));
     int i;
     int k;
     const int n = chain->n_trailers;

@@ -63,7 +63,7 @@ static marv_real sinc(marv_real h)
     }
 #else
     if (marv_lt(marv_fabs(h), MARV_R(1e-3))) {
-        return marv_sub(MARV_R(1.0), marv_div(marv_mul(h, h), MARV_R(6.0), MARV_R(0.0)));
+        return marv_sub(MARV_R(1.0), marv_quot(marv_mul(h, h), MARV_R(6.0)));
     }
 #endif
     return marv_div(marv_sin(h), h, MARV_R(1.0));
@@ -145,8 +145,7 @@ static marv_real hitch_angle(const marv_estimator_params *p, uint32_t k, uint32_
     return marv_wrap_angle(mul_ratio(signed_diff, MARV_TWO_PI, p->hitch_resolution));
 #else
     /* resolution in 2..2^24: exact as int32 and float, a divisor >= 2 */
-    const marv_real per_count =
-        marv_div(MARV_TWO_PI, marv_from_int((int32_t)p->hitch_resolution), MARV_R(0.0));
+    const marv_real per_count = marv_quot(MARV_TWO_PI, marv_from_int((int32_t)p->hitch_resolution));
     return marv_wrap_angle(marv_mul(marv_from_int(signed_diff), per_count));
 #endif
 }
@@ -230,8 +229,8 @@ static void common_set(marv_estimator *est, const marv_estimator_params *prm, ui
     est->carry[4] = (uint32_t)MARV_Q16_ONE;
 #else
     /* ticks_per_rev in 1..2^31-1 (checked): a divisor >= 1 */
-    est->m_per_tick = marv_div(marv_mul(MARV_TWO_PI, prm->wheel_radius_m),
-                               marv_from_int((int32_t)prm->ticks_per_rev), MARV_R(0.0));
+    est->m_per_tick = marv_quot(marv_mul(MARV_TWO_PI, prm->wheel_radius_m),
+                                marv_from_int((int32_t)prm->ticks_per_rev));
 #endif
     est->st.n = prm->n_hitches;
     est->st.x = x;

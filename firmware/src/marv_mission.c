@@ -193,7 +193,6 @@ static uint32_t max_tick_step(uint32_t period_ms, marv_real wheel_radius_m, uint
  * within its flash budget): a / b unguarded (the divisors here are 2 pi and counts >= 2), and
  * C's conversion of a uint32_t (ticks_per_rev may exceed INT32_MAX; marv_from_int takes an
  * int32_t). */
-static marv_real quot(marv_real a, marv_real b) { return a / b; }
 static marv_real from_u32(uint32_t n) { return (marv_real)n; }
 
 /* The count a hitch encoder with this mounting offset reads at gamma = 0:
@@ -201,9 +200,9 @@ static marv_real from_u32(uint32_t n) { return (marv_real)n; }
 static uint32_t hitch_zero_count(marv_real offset_rad, uint32_t counts)
 {
     const marv_real res = marv_from_int((int32_t)counts);
-    marv_real z = marv_mul(quot(offset_rad, MARV_TWO_PI), res);
+    marv_real z = marv_mul(marv_quot(offset_rad, MARV_TWO_PI), res);
     marv_real r;
-    z = marv_sub(z, marv_mul(res, marv_floor(quot(z, res)))); /* [0, counts], whatever the offset */
+    z = marv_sub(z, marv_mul(res, marv_floor(marv_quot(z, res)))); /* [0, counts], whatever the offset */
     r = marv_floor(marv_add(z, MARV_R(0.5)));
     if (marv_lt(r, MARV_R(0.0))) {
         r = MARV_R(0.0);

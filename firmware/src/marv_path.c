@@ -58,17 +58,8 @@ static marv_real path_hypot(marv_real x, marv_real y)
 #endif
 }
 
-/* a / b for a divisor that is a non-zero constant or bounded away from 0 by construction:
- * in float the bare quotient, exactly the former code (marv_div's guards, never taken here,
- * would cost the M4F image 96 bytes of flash); in fixed point marv_div (rounded, saturated). */
-static marv_real path_quot(marv_real a, marv_real b)
-{
-#if MARV_FIXED
-    return marv_div(a, b, MARV_R(0.0));
-#else
-    return a / b;
-#endif
-}
+/* (marv_quot, marv_math.h: a / b for a divisor that is a non-zero constant or bounded away
+ * from 0 by construction) */
 
 /* ds/dt of the lemniscate: a / sqrt(1 + sin^2 t). */
 static marv_real lem_speed(marv_real a, marv_real t)
@@ -249,7 +240,7 @@ int marv_path_init_lemniscate(marv_path *path, marv_real a)
 {
     uint32_t k;
     marv_real sum = MARV_R(0.0);
-    const marv_real step = path_quot(MARV_TWO_PI, marv_from_int((int32_t)LEM_LAP_POINTS));
+    const marv_real step = marv_quot(MARV_TWO_PI, marv_from_int((int32_t)LEM_LAP_POINTS));
     if (path == NULL) {
         return MARV_E_NULL;
     }
@@ -535,7 +526,7 @@ static int lem_window(const marv_path *p, marv_real c, marv_real h, marv_real qx
     marv_real d2_best = MARV_R(0.0);
     const int n = MARV_PATH_LOCAL_SAMPLES;
     const int n_gaps = n - 1;
-    const marv_real step = path_quot(marv_mul(MARV_R(2.0), h), marv_from_int((int32_t)n_gaps));
+    const marv_real step = marv_quot(marv_mul(MARV_R(2.0), h), marv_from_int((int32_t)n_gaps));
     const marv_real t0 = marv_sub(c, h);
     marv_real tb;
     for (j = 0; j < n; ++j) {
@@ -566,7 +557,7 @@ static marv_real lem_global(const marv_path *p, marv_real qx, marv_real qy)
     uint32_t best = 0u;
     marv_real d2_best = MARV_R(0.0);
     const marv_real step =
-        path_quot(MARV_TWO_PI, marv_from_int((int32_t)MARV_PATH_GLOBAL_SAMPLES));
+        marv_quot(MARV_TWO_PI, marv_from_int((int32_t)MARV_PATH_GLOBAL_SAMPLES));
     marv_real tb;
     for (k = 0u; k < (uint32_t)MARV_PATH_GLOBAL_SAMPLES; ++k) {
         const marv_real tk = marv_add(marv_neg(MARV_PI), marv_mul(marv_from_int((int32_t)k), step));
@@ -729,7 +720,7 @@ static int local_search(const marv_path *p, const marv_path_tracker_config *cfg,
 static marv_real lem_arc(marv_real a, marv_real t0, marv_real dt)
 {
     uint32_t i;
-    const marv_real arcs = path_quot(marv_fabs(dt), LEM_ARC_STEP); /* in [0, 64] */
+    const marv_real arcs = marv_quot(marv_fabs(dt), LEM_ARC_STEP); /* in [0, 64] */
     uint32_t m = (uint32_t)marv_trunc_i32(arcs) + 1u; /* pairs of sub-intervals */
     uint32_t n;
     marv_real h;
@@ -738,7 +729,7 @@ static marv_real lem_arc(marv_real a, marv_real t0, marv_real dt)
         m = 64u;
     }
     n = 2u * m;
-    h = path_quot(dt, marv_from_int((int32_t)n));
+    h = marv_quot(dt, marv_from_int((int32_t)n));
     sum = marv_add(lem_speed(a, t0), lem_speed(a, marv_add(t0, dt)));
     for (i = 1u; i < n; ++i) {
         const marv_real w = ((i & 1u) != 0u) ? MARV_R(4.0) : MARV_R(2.0);
@@ -751,7 +742,7 @@ static marv_real lem_arc(marv_real a, marv_real t0, marv_real dt)
      * the range (sum <= 384 a) */
     return marv_mul(marv_div(sum, marv_from_int((int32_t)(3u * n)), MARV_R(0.0)), dt);
 #else
-    return path_quot(marv_mul(sum, h), MARV_R(3.0));
+    return marv_quot(marv_mul(sum, h), MARV_R(3.0));
 #endif
 }
 

@@ -215,14 +215,11 @@ int marv_supervisor_saturate(const marv_supervisor *s, marv_real *u0, marv_real 
         return limited;
     }
     /* One common factor <= 1 keeps the ratio w0/u0 (the curvature of the tractor's path).
-     * The divisor |u0| > u_max > 0 (|w0| > w_max > 0): the quotient is in (0, 1), and exact
-     * in float unless the limit itself is below MARV_EPS (1e-6), where 0 stops the command. */
-    su = marv_gt(marv_fabs(*u0), s->p.u_max_mps)
-             ? marv_div(s->p.u_max_mps, marv_fabs(*u0), MARV_R(0.0))
-             : MARV_R(1.0);
-    sw = marv_gt(marv_fabs(*w0), s->p.w_max_rps)
-             ? marv_div(s->p.w_max_rps, marv_fabs(*w0), MARV_R(0.0))
-             : MARV_R(1.0);
+     * The divisor |u0| > u_max > 0 (|w0| > w_max > 0): the quotient is in (0, 1). */
+    su = marv_gt(marv_fabs(*u0), s->p.u_max_mps) ? marv_quot(s->p.u_max_mps, marv_fabs(*u0))
+                                                 : MARV_R(1.0);
+    sw = marv_gt(marv_fabs(*w0), s->p.w_max_rps) ? marv_quot(s->p.w_max_rps, marv_fabs(*w0))
+                                                 : MARV_R(1.0);
     scale = marv_min(su, sw);
     if (marv_ge(scale, MARV_R(1.0))) {
         return 0;

@@ -158,6 +158,9 @@ static inline bool marv_ge(marv_real a, marv_real b) { return a >= b; }
 static inline bool marv_eq(marv_real a, marv_real b) { return a == b; }
 /** a != b (true if either is NaN) */
 static inline bool marv_ne(marv_real a, marv_real b) { return a != b; }
+/** a / b for a divisor the caller has validated (nonzero, the quotient in range): C's division
+ *  in float (no guard: the code the float core had), marv_div(a, b, 0) in fixed point. */
+static inline marv_real marv_quot(marv_real a, marv_real b) { return a / b; }
 /** The integer n as a scalar (rounded to float; saturated to the range in fixed point). */
 static inline marv_real marv_from_int(int32_t n) { return (marv_real)n; }
 /** The scalar truncated toward zero to an integer, like a C cast; the caller keeps x within
@@ -266,6 +269,8 @@ static inline marv_real marv_div(marv_real num, marv_real den, marv_real fallbac
 {
     return marv_rq(marv_q16_div(num.q, den.q, fallback.q));
 }
+
+static inline marv_real marv_quot(marv_real a, marv_real b) { return marv_div(a, b, marv_rq(0)); }
 
 static inline marv_real marv_min(marv_real a, marv_real b) { return (a.q < b.q) ? a : b; }
 static inline marv_real marv_max(marv_real a, marv_real b) { return (a.q > b.q) ? a : b; }
