@@ -45,11 +45,56 @@ static int64_t shr_round(int64_t v, uint32_t k)
     return (v >= 0) ? q : -q;
 }
 
-/* a * b in Q30, rounded; |a|, |b| < 2^32 (u^2 of sin/cos reaches 2.47 in Q30, beyond 2^31). */
-static int64_t mul30(int64_t a, int64_t b)
+/* round(a b / 2^30) of a, b < 2^31 by 16-bit halves: four 16 x 16 -> 32-bit products and a
+ * 64-bit sum kept in two 32-bit words (a Cortex-M0+ has no 32 x 32 -> 64-bit multiply; the
+ * library's 64-bit multiply costs several times this). The result is < 2^32. */
+static inline uint32_t mul30_u(uint32_t a, uint32_t b)
 {
-    return shr_round(a * b, 30u);
+    const uint32_t ah = a >> 16;
+    const uint32_t al = a & 0xFFFFu;
+    const uint32_t bh = b >> 16;
+    const uint32_t bl = b & 0xFFFFu;
+    const uint32_t m1 = ah * bl; /* < 2^31 */
+    const uint32_t m2 = al * bh; /* < 2^31 */
+    uint32_t lo = al * bl;
+    uint32_t hi = ah * bh; /* < 2^30 */
+    uint32_t t = m1 << 16;
+    lo += t;
+    hi += ((lo < t) ? 1u : 0u) + (m1 >> 16);
+    t = m2 << 16;
+    lo += t;
+    hi += ((lo < t) ? 1u : 0u) + (m2 >> 16);
+    lo += 0x20000000u; /* + 2^29: rounds to nearest, ties up (of the magnitude) */
+    hi += (lo < 0x20000000u) ? 1u : 0u;
+    return (hi << 2) | (lo >> 30);
 }
+
+/* a * b in Q30, rounded (ties away from zero), for |a|, |b| < 2^31 and |a b| < 2^61 (every
+ * caller: the series run on reduced arguments, |values| <= 2 in Q30), in 32-bit operations. */
+static inline int64_t mul30(int64_t a, int64_t b)
+{
+    const int32_t a32 = (int32_t)a;
+    const int32_t b32 = (int32_t)b;
+    const uint32_t ua = (a32 < 0) ? (0u - (uint32_t)a32) : (uint32_t)a32;
+    const uint32_t ub = (b32 < 0) ? (0u - (uint32_t)b32) : (uint32_t)b32;
+    const uint32_t m = mul30_u(ua, ub); /* < 2^31 for the callers' ranges */
+    const int32_t r = (int32_t)m;
+    return (int64_t)(((a32 < 0) != (b32 < 0)) ? -r : r);
+}
+
+/* 1/n! in Q30, rounded: the sin and cos series (sin: 1/3!, 1/5!, ..., 1/11!; cos: 1/2!, ...,
+ * 1/12!; the smallest carry their 0.5 LSB of Q30, below 1e-9 of the result) */
+#define SIN_C3 ((int64_t)178956971)
+#define SIN_C5 ((int64_t)8947849)
+#define SIN_C7 ((int64_t)213044)
+#define SIN_C9 ((int64_t)2959)
+#define SIN_C11 ((int64_t)27)
+#define COS_C2 ((int64_t)536870912)
+#define COS_C4 ((int64_t)44739243)
+#define COS_C6 ((int64_t)1491308)
+#define COS_C8 ((int64_t)26631)
+#define COS_C10 ((int64_t)296)
+#define COS_C12 ((int64_t)2)
 
 /* 1/d in Q30, rounded: the series' divisions by small integers become products (their
  * relative error, below 2^-23 for d <= 182, is below 1e-9 of each term). */
@@ -69,33 +114,54 @@ static marv_q16 q30_to_q16(int64_t v)
 
 marv_q16 marv_q16_div(marv_q16 a, marv_q16 b, marv_q16 fallback)
 {
-    const int64_t n = (int64_t)a * (int64_t)MARV_Q16_ONE;
-    const int64_t d = (int64_t)b;
-    int64_t q;
+    /* round(|a| 2^16 / |b|) in 32-bit operations: the whole part of |a| / |b| by one 32-bit
+     * division, then the 16 fraction bits by restoring division (the remainder stays below
+     * |b| < 2^31, so doubling it never overflows), then the rounding bit from the remainder */
+    const uint32_t ua = (a < 0) ? (0u - (uint32_t)a) : (uint32_t)a;
+    const uint32_t ub = (b < 0) ? (0u - (uint32_t)b) : (uint32_t)b;
+    const uint32_t max = (uint32_t)MARV_Q16_MAX;
+    uint32_t q;
+    uint32_t r;
+    uint32_t i;
     if (b == 0) {
         return fallback;
     }
-    {
-        /* |n| / |d| rounded; in 32 bits when it fits (|a| < 2^15: the common case), one
-         * 64-bit division otherwise */
-        const uint64_t un = (uint64_t)((n >= 0) ? n : -n);
-        const uint64_t ud = (uint64_t)((d >= 0) ? d : -d);
-        const uint64_t num = un + (ud / 2u);
-        uint64_t uq;
-        if (num <= 0xFFFFFFFFu) {
-            const uint32_t n32 = (uint32_t)num;
-            const uint32_t d32 = (uint32_t)ud;
-            const uint32_t q32 = n32 / d32;
-            uq = (uint64_t)q32;
+    q = ua / ub;
+    if (q >= 0x8000u) {
+        q = max; /* |a / b| >= 32768: saturated */
+    } else {
+        r = ua - (q * ub);
+        if (ub <= 0xFFFFu) {
+            /* |b| < 1: r 2^16 < 2^32, the 16 fraction bits by one more 32-bit division */
+            const uint32_t rs = r << 16;
+            const uint32_t f = rs / ub;
+            q = (q << 16) | f;
+            r = rs - (f * ub);
+        } else if (ub <= 0xFFFFFFu) {
+            /* |b| < 256: r 2^8 < 2^32, the fraction bits by two 32-bit divisions of 8 each */
+            uint32_t rs = r << 8;
+            const uint32_t f1 = rs / ub;
+            uint32_t f2;
+            r = rs - (f1 * ub);
+            rs = r << 8;
+            f2 = rs / ub;
+            r = rs - (f2 * ub);
+            q = (q << 16) | (f1 << 8) | f2;
         } else {
-            uq = num / ud;
+            for (i = 0u; i < 16u; ++i) {
+                q <<= 1;
+                r <<= 1; /* r < ub <= 2^31: 2 r < 2^32 */
+                if (r >= ub) {
+                    r -= ub;
+                    q |= 1u;
+                }
+            }
         }
-        q = (int64_t)uq; /* <= 2^47 */
-        if ((n < 0) != (d < 0)) {
-            q = -q;
+        if ((r >= (ub - r)) && (q < max)) {
+            q += 1u; /* the remainder is at least half of |b|: rounds up (ties away from 0) */
         }
     }
-    return marv_q16_sat(q);
+    return ((a < 0) != (b < 0)) ? -(marv_q16)q : (marv_q16)q;
 }
 
 marv_q16 marv_q16_sqrt(marv_q16 a)
@@ -125,25 +191,24 @@ marv_q16 marv_q16_sqrt(marv_q16 a)
     return (marv_q16)res; /* <= sqrt(2^47) < 2^24 */
 }
 
-/* sin u and cos u for |u| <= pi/2 (Q30), Taylor series to u^13 / u^14. */
+/* sin u and cos u for |u| <= pi/4 (Q30), Taylor series to u^11 / u^12 (truncation below
+ * (pi/4)^13 / 13! = 7e-13). */
 static void sincos_q30(int64_t u, int64_t *s, int64_t *c)
 {
     const int64_t u2 = mul30(u, u);
-    int64_t t = Q30_ONE - div_small(u2, RQ30(156));
-    t = Q30_ONE - div_small(mul30(u2, t), RQ30(110));
-    t = Q30_ONE - div_small(mul30(u2, t), RQ30(72));
-    t = Q30_ONE - div_small(mul30(u2, t), RQ30(42));
-    t = Q30_ONE - div_small(mul30(u2, t), RQ30(20));
-    t = Q30_ONE - div_small(mul30(u2, t), RQ30(6));
+    /* Horner's rule on the coefficients +-1/n! in Q30: one product a term */
+    int64_t t = SIN_C9 - mul30(u2, SIN_C11);
+    t = SIN_C7 - mul30(u2, t);
+    t = SIN_C5 - mul30(u2, t);
+    t = SIN_C3 - mul30(u2, t);
+    t = Q30_ONE - mul30(u2, t);
     *s = mul30(u, t);
-    t = Q30_ONE - div_small(u2, RQ30(182));
-    t = Q30_ONE - div_small(mul30(u2, t), RQ30(132));
-    t = Q30_ONE - div_small(mul30(u2, t), RQ30(90));
-    t = Q30_ONE - div_small(mul30(u2, t), RQ30(56));
-    t = Q30_ONE - div_small(mul30(u2, t), RQ30(30));
-    t = Q30_ONE - div_small(mul30(u2, t), RQ30(12));
-    t = Q30_ONE - div_small(mul30(u2, t), RQ30(2));
-    *c = t;
+    t = COS_C10 - mul30(u2, COS_C12);
+    t = COS_C8 - mul30(u2, t);
+    t = COS_C6 - mul30(u2, t);
+    t = COS_C4 - mul30(u2, t);
+    t = COS_C2 - mul30(u2, t);
+    *c = Q30_ONE - mul30(u2, t);
 }
 
 void marv_q16_sincos(marv_q16 a, marv_q16 *s, marv_q16 *c)
@@ -154,17 +219,34 @@ void marv_q16_sincos(marv_q16 a, marv_q16 *s, marv_q16 *c)
     /* k, the nearest integer to |a| / (2 pi), as |a| * (2^32 / 2 pi) / 2^48 (a product, not a
      * 64-bit division; off by one at most next to a half-integer, which leaves |r| a few
      * ulps beyond pi: folded below like any r beyond pi/2) */
-    const int64_t k = shr_round(((a32 >= 0) ? (int64_t)a : -(int64_t)a) * Q32_INV_TWO_PI, 48u);
-    const int64_t r32 = (a32 >= 0) ? (a32 - (k * Q32_TWO_PI)) : (a32 + (k * Q32_TWO_PI));
+    const int64_t k = ((a <= MARV_Q16_PI) && (a >= -MARV_Q16_PI))
+                          ? 0 /* already in [-pi, pi]: the common case, no product */
+                          : shr_round(((a32 >= 0) ? (int64_t)a : -(int64_t)a) * Q32_INV_TWO_PI,
+                                      48u);
+    const int64_t r32 = (k == 0) ? a32
+                                 : ((a32 >= 0) ? (a32 - (k * Q32_TWO_PI)) : (a32 + (k * Q32_TWO_PI)));
     const int64_t r = shr_round(r32, 2u);
     int64_t sv;
     int64_t cv;
-    if (r > Q30_HALF_PI) {
-        sincos_q30(Q30_PI - r, &sv, &cv); /* sin(pi - r) = sin r, cos(pi - r) = -cos r */
-        cv = -cv;
-    } else if (r < -Q30_HALF_PI) {
-        sincos_q30(-Q30_PI - r, &sv, &cv); /* sin(-pi - r) = sin r, cos(-pi - r) = -cos r */
-        cv = -cv;
+    /* r = x + n pi/2 with |x| <= pi/4 (the series' products then stay in 32 bits) */
+    if (r > Q30_QUARTER_PI) {
+        if (r > (3 * Q30_QUARTER_PI)) {
+            sincos_q30(r - Q30_PI, &sv, &cv); /* r = x + pi: sin r = -sin x, cos r = -cos x */
+            sv = -sv;
+            cv = -cv;
+        } else {
+            sincos_q30(r - Q30_HALF_PI, &cv, &sv); /* r = x + pi/2: sin r = cos x, cos r = -sin x */
+            cv = -cv;
+        }
+    } else if (r < -Q30_QUARTER_PI) {
+        if (r < (-3 * Q30_QUARTER_PI)) {
+            sincos_q30(r + Q30_PI, &sv, &cv); /* r = x - pi */
+            sv = -sv;
+            cv = -cv;
+        } else {
+            sincos_q30(r + Q30_HALF_PI, &cv, &sv); /* r = x - pi/2: sin r = -cos x, cos r = sin x */
+            sv = -sv;
+        }
     } else {
         sincos_q30(r, &sv, &cv);
     }

@@ -90,7 +90,9 @@ for line in open(sys.argv[1]):
     if typ == 0:
         for i, v in enumerate(data):
             mem[base + addr + i] = v
-    elif typ == 4:
+    elif typ == 2:   # extended segment address (objcopy's choice below 1 MiB): segment * 16
+        base = ((data[0] << 8) | data[1]) << 4
+    elif typ == 4:   # extended linear address: the upper 16 bits
         base = ((data[0] << 8) | data[1]) << 16
 binary = open(sys.argv[2], "rb").read()
 lo = min(mem)

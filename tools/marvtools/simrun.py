@@ -115,6 +115,8 @@ def check_file(path: str | os.PathLike[str], exe: Path | None = None) -> None:
     """Validates the whole file with the C parser; raises SimError with its message."""
     exe = exe or sim_binary()
     checker = exe.parent / "marv_scenario_check"
+    if not checker.exists():
+        raise SimError(f"{checker} is not built (it checks scenario files next to {exe.name})", 2)
     r = subprocess.run([str(checker), str(path)], capture_output=True, text=True)
     if r.returncode != 0:
         raise SimError((r.stderr or r.stdout).strip() or f"{path}: invalid scenario", 2)
