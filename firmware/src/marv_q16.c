@@ -121,8 +121,6 @@ marv_q16 marv_q16_div(marv_q16 a, marv_q16 b, marv_q16 fallback)
     const uint32_t ub = (b < 0) ? (0u - (uint32_t)b) : (uint32_t)b;
     const uint32_t max = (uint32_t)MARV_Q16_MAX;
     uint32_t q;
-    uint32_t r;
-    uint32_t i;
     if (b == 0) {
         return fallback;
     }
@@ -130,7 +128,7 @@ marv_q16 marv_q16_div(marv_q16 a, marv_q16 b, marv_q16 fallback)
     if (q >= 0x8000u) {
         q = max; /* |a / b| >= 32768: saturated */
     } else {
-        r = ua - (q * ub);
+        uint32_t r = ua - (q * ub);
         if (ub <= 0xFFFFu) {
             /* |b| < 1: r 2^16 < 2^32, the 16 fraction bits by one more 32-bit division */
             const uint32_t rs = r << 16;
@@ -148,6 +146,7 @@ marv_q16 marv_q16_div(marv_q16 a, marv_q16 b, marv_q16 fallback)
             r = rs - (f2 * ub);
             q = (q << 16) | (f1 << 8) | f2;
         } else {
+            uint32_t i;
             for (i = 0u; i < 16u; ++i) {
                 q <<= 1;
                 r <<= 1; /* r < ub <= 2^31: 2 r < 2^32 */

@@ -49,7 +49,8 @@ def test_paper_scenarios_same_outcome_and_control_point_within_1_cm(fixed_exe):
         print(f"{r['scenario']} {r['method']}: float {r['float']} fixed {r['fixed']} "
               f"gap {r['control_point_max_gap_m'] * 1000:.2f} mm over {r['samples']} samples")
     assert all(r["fixed_core"] == "fixed" and r["float_core"] == "float" for r in rows)
-    assert all(r["samples"] >= 50 for r in rows)      # at least 1 s of both runs compared
+    # every run compared sample by sample while both last (the shortest: a jackknife at 0.9 s)
+    assert all(r["samples"] >= 40 for r in rows)
     same = sum(r["same_outcome"] for r in rows)
     assert same / len(rows) >= corecmp.GOAL_SAME_OUTCOME, rows
     # the goal (1 cm) holds for the paper's methods (measured: 0.67 mm at most); with best the
