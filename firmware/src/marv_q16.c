@@ -1,7 +1,9 @@
 /* Q16.16 fixed-point arithmetic and math shim. See marv_q16.h.
  *
- * Internally the functions work in Q30 (value * 2^30) in int64_t, so that a Q30 product of two
- * values below 4 in magnitude stays below 2^62. Series (sin, cos, atan, exp) are evaluated by
+ * Internally the transcendental functions work in Q30 (value * 2^30), held in int64_t; their
+ * series run on reduced arguments, where every Q30 operand and product of mul30 stays below
+ * 2^31 in magnitude (|x| <= pi/4 for sin/cos, <= 1 for atan, < ln 2 for exp), so mul30 works
+ * in 32-bit operations (16-bit halves). Series (sin, cos, atan, exp) are evaluated by
  * Horner's rule on arguments reduced to where their truncation error is below 1e-7. */
 #include "marv/marv_q16.h"
 

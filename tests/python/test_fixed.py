@@ -98,3 +98,26 @@ def test_an_unknown_core_is_a_usage_error():
                        capture_output=True, text=True)
     assert r.returncode == 2
     assert "--core" in r.stderr and "invalid choice" in r.stderr
+
+
+def test_the_encoder_path_gives_the_same_outcome(fixed_exe, tmp_path, monkeypatch):
+    """The estimator's fixed-point odometry (ratios with carried remainders) and hitch angles
+    from counts, closed loop under UBSan: cases fed by the simulated encoders."""
+    monkeypatch.setenv("MARV_FIXED_BUILD_DIR", str(fixed_exe.parent.parent))
+    f = tmp_path / "enc.json"
+    f.write_text(cases.dumps(cases.case_set("near", 100, 4, sensors="encoders", hitch_noise=1.0)))
+    res = corecmp.compare_sweep(str(f), ["paper", "best"])
+    print(f"encoders: same outcome {res['same']}/{res['runs']}: {res['per_method']}")
+    assert res["runs"] == 200
+    assert res["same_share"] >= corecmp.GOAL_SAME_OUTCOME
+
+
+def test_a_merge_of_shards_of_both_cores_is_refused(tmp_path):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    rec = {"name": "x", "method": "paper", "jackknife": False, "completed": True}
+    a.write_text(json.dumps({"cases": [dict(rec, index=0, core="float")]}))
+    b.write_text(json.dumps({"cases": [dict(rec, index=1, core="fixed")]}))
+    r = subprocess.run([sys.executable, "-m", "marvtools", "sweep", "--merge", str(a), str(b),
+                        "--json", str(tmp_path / "m.json")], capture_output=True, text=True)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "different controller cores (fixed, float)" in r.stderr

@@ -157,7 +157,7 @@ def test_pil_cortex_m4_paper_a_perp_matches_batch(tmp_path: Path) -> None:
 
 
 def test_pil_cortex_m0_keeps_real_time(tmp_path: Path) -> None:
-    """The M0+ image (the fixed-point core, issue 13: ~112k instructions a step) under qemu: it
+    """The M0+ image (the fixed-point core, issue 13: ~78k instructions a step) under qemu: it
     keeps the 10 Hz schedule (no period skipped, a command every step, the loop delay bounded)
     and gives the batch outcome. Its step takes 0.5-16 ms of host time under qemu (16 measured
     on a loaded machine with the soft-float image), a longer loop delay than the M4F's, hence

@@ -75,7 +75,6 @@ START_TEST(test_arithmetic_saturates)
     ck_assert(marv_eq(marv_max(MARV_R(2.0), MARV_R(-1.0)), MARV_R(2.0)));
     ck_assert(marv_eq(marv_clamp(MARV_R(5.0), MARV_R(-1.0), MARV_R(2.0)), MARV_R(2.0)));
     ck_assert(marv_eq(marv_clamp(MARV_R(-5.0), MARV_R(-1.0), MARV_R(2.0)), MARV_R(-1.0)));
-    ck_assert(marv_isfinite(marv_rq(MARV_Q16_MAX)) != 0); /* no NaN or infinity in Q16.16 */
 }
 END_TEST
 

@@ -42,7 +42,17 @@ def run_logged(exe: Path, scenario: Path, method: str, log: Path) -> dict[str, A
         raise simrun.SimError(f"{exe} batch {scenario.name} --method {method}: "
                               f"{r.stderr.strip() or f'exit {r.returncode}'}", 2)
     line = r.stdout.strip().splitlines()[-1]
-    return json.loads(line)
+    res = json.loads(line)
+    check_core(res, "fixed" if exe == simrun.core_binary("fixed") else "float", exe)
+    return res
+
+
+def check_core(res: dict[str, Any], core: str, where: Any) -> None:
+    """A run of the other core than asked for (a build folder of the other preset, e.g. a wrong
+    $MARV_FIXED_BUILD_DIR) would compare a core with itself: an error."""
+    if res.get("core") != core:
+        raise simrun.SimError(f"{where}: its result says core {res.get('core')!r}, expected "
+                              f"{core!r} (a build folder of the other preset?)", 2)
 
 
 def control_point_gap(log_a: Path, log_b: Path) -> tuple[float, int]:
@@ -89,6 +99,9 @@ def compare_sweep(cases: str, methods: Sequence[str],
                   workers: int | None = None) -> dict[str, Any]:
     fl = simrun.run_sweep(cases, methods, workers=workers, progress=False, core="float")
     fx = simrun.run_sweep(cases, methods, workers=workers, progress=False, core="fixed")
+    for rs, core in ((fl, "float"), (fx, "fixed")):
+        for r in rs:
+            check_core(r, core, f"{cases} case {r.get('index')}")
     by = {(r["index"], r["method"]): r for r in fl}
     per: dict[str, dict[str, int]] = {m: {"runs": 0, "same": 0} for m in methods}
     differ: list[dict[str, Any]] = []

@@ -461,6 +461,11 @@ def run_sweep(file: str, methods: Sequence[str], *, speed: float | None = None,
                                  dask_runs, core)
     else:
         results = _sweep_here(file, jobs, len(cases), speed, exe, new_bar, workers)
+    other = {str(r.get("core")) for r in results if r.get("core") not in (None, core)}
+    if other:
+        raise SimError(f"the runs were made by the {', '.join(sorted(other))} core, not the "
+                       f"{core} one asked for (a build folder of the other preset in "
+                       "$MARV_BUILD_DIR / $MARV_FIXED_BUILD_DIR?)", 2)
     order = {m: k for k, m in enumerate(methods)}
     results.sort(key=lambda r: (r["index"], order.get(r["method"], 99)))
     return results
@@ -796,6 +801,10 @@ def merge_outputs(files: Sequence[str]) -> list[dict[str, Any]]:
                 raise SimError(f"--merge: case {key[0]} under {key[1]} appears twice ({f})", 2)
             seen.add(key)
             results.append(r)
+    cores = sorted({str(r["core"]) for r in results if r.get("core") is not None})
+    if len(cores) > 1:
+        raise SimError(f"--merge: the shards ran different controller cores ({', '.join(cores)})",
+                       2)
     results.sort(key=lambda r: (r.get("index", -1), r.get("method", "")))
     return results
 

@@ -432,7 +432,10 @@ def run_pytest(preset: str, xml: Path, k: str | None) -> int:
            "--tb=short"]
     if k:
         cmd += ["-k", k]
-    env = dict(os.environ, MARV_BUILD_DIR=str(build_dir(preset)))
+    # the Python tests run the float core's programs; with --preset fixed too (the fixed
+    # tree is then their $MARV_FIXED_BUILD_DIR, test_fixed.py's other side)
+    float_tree = build_dir("default") if preset == FIXED_PRESET else build_dir(preset)
+    env = dict(os.environ, MARV_BUILD_DIR=str(float_tree))
     if (build_dir(FIXED_PRESET) / "sim_host" / "marv_sim").exists():
         env.setdefault("MARV_FIXED_BUILD_DIR", str(build_dir(FIXED_PRESET)))
     tools = str(ROOT / "tools")
@@ -448,6 +451,8 @@ def main(args: argparse.Namespace) -> int:
     preset = args.preset
     try:
         setup_env.build_if_needed(preset)
+        if preset == FIXED_PRESET and not args.no_pytest:
+            setup_env.build_if_needed("default")   # the float side of the Python tests
     except setup_env.SetupError as err:
         setup_env.report(err)
         print("0 passed, 1 failed")

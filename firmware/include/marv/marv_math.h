@@ -217,7 +217,21 @@ static inline marv_real marv_from_float(float f)
     if (v <= -2147483647.0f) {
         return marv_rq(MARV_Q16_MIN);
     }
-    return marv_rq((int32_t)((v >= 0.0f) ? (v + 0.5f) : (v - 0.5f)));
+    {
+        /* v rounded to nearest, ties away from zero: the truncation, then its exact remainder
+         * (v + 0.5f itself could round up for v just below a half) */
+        const int32_t i = (int32_t)v;
+        const float rem = v - (float)i;
+        int32_t q = i;
+        if (rem >= 0.5f) {
+            q = i + 1;
+        } else if (rem <= -0.5f) {
+            q = i - 1;
+        } else {
+            /* nearer to the truncation */
+        }
+        return marv_rq(q);
+    }
 }
 static inline double marv_to_double(marv_real x) { return (double)x.q / 65536.0; }
 static inline marv_real marv_from_double(double d)

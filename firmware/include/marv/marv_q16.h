@@ -8,8 +8,9 @@
  *  - saturates: a result beyond the range is MARV_Q16_MAX or MARV_Q16_MIN (= -MARV_Q16_MAX, so
  *    that negation and abs never overflow), never wraps;
  *  - is defined C99 for every input: no signed overflow, no shift of a negative value, no
- *    division by zero (intermediates are int64_t; right shifts of signed values are written as
- *    divisions); the host build runs its tests under UBSan with overflow checks aborting;
+ *    division by zero (products and quotients of magnitudes in unsigned 32-bit halves, 64-bit
+ *    intermediates where a value needs them; shifts of magnitudes only); the host build runs
+ *    its tests under UBSan with overflow checks aborting;
  *  - rounds to nearest (ties away from zero) where a result is shortened;
  *  - uses integers only (no float, no libm): the M0+ has no FPU.
  *

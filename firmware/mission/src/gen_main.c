@@ -44,11 +44,16 @@ static int is_identifier(const char *s)
     return i < 128;
 }
 
-/* A scalar initialiser that reads back as exactly v: MARV_RI(%.9g) (9 significant digits are
- * enough for any float; a ".0" when the text would be an integer): the float build pastes "f"
- * onto it, the fixed-point build rounds it to Q16.16 (marv_types.h). */
+/* A scalar initialiser that reads back as exactly v. Float: MARV_RI(%.9g) (9 significant
+ * digits are enough for any float; a ".0" when the text would be an integer; MARV_RI pastes
+ * the "f"). Fixed point (a generator built with MARV_FIXED, as the image): {q}, the Q16.16
+ * integer itself. */
 static void put_real(FILE *f, marv_real v)
 {
+#if MARV_FIXED
+    /* the Q16.16 integer itself: exact (a decimal text would round again) */
+    fprintf(f, "{%ld}", (long)v.q);
+#else
     char b[48];
     (void)snprintf(b, sizeof(b), "%.9g", marv_to_double(v));
     if (strpbrk(b, ".eEn") == NULL) {
@@ -58,6 +63,7 @@ static void put_real(FILE *f, marv_real v)
         }
     }
     fprintf(f, "MARV_RI(%s)", b);
+#endif
 }
 
 /* {a, b, ...}, eight to a line */

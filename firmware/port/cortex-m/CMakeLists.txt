@@ -175,7 +175,9 @@ set(_gen ${_host_tools}/marv_mission_gen)
 ExternalProject_Add(marv_host_tools
   SOURCE_DIR ${PROJECT_SOURCE_DIR}/firmware/mission
   BINARY_DIR ${_host_tools}
-  CMAKE_ARGS -DCMAKE_C_COMPILER=${MARV_HOST_CC} -DCMAKE_BUILD_TYPE=Release
+  # the generator checks and converts the mission with the image's scalar (MARV_FIXED: the
+  # fixed-point limits, e.g. the 60 m path extent, and Q16.16 values written as integers)
+  CMAKE_ARGS -DCMAKE_C_COMPILER=${MARV_HOST_CC} -DCMAKE_BUILD_TYPE=Release -DMARV_FIXED=${MARV_FIXED}
   BUILD_ALWAYS ON
   INSTALL_COMMAND ""
   BUILD_BYPRODUCTS ${_gen})

@@ -50,15 +50,10 @@ typedef struct {
 
 static partner g_p;
 
-/* An angle in turns (a / 2 pi: the float build's operations, a division in fixed point). */
-static marv_real turns(marv_real a)
-{
-#if MARV_FIXED
-    return marv_div(a, MARV_TWO_PI, MARV_R(0.0));
-#else
-    return a / MARV_TWO_PI;
+#if !MARV_FIXED
+/* An angle in turns (a / 2 pi: the float build's operations). */
+static marv_real turns(marv_real a) { return a / MARV_TWO_PI; }
 #endif
-}
 
 /* x times the 4-ms step (in fixed point a rounded division: 0.004 as Q16.16 is 262 LSB, 0.05 %
  * off, a bias that the hitch residual check of the node sees grow). */
@@ -81,11 +76,24 @@ static marv_real mm_to_m(int32_t mm)
 #endif
 }
 
+/* An angle in encoder counts, rounded: a / 2 pi * res (res up to 2^24; in fixed point one
+ * 64-bit ratio, as res beyond 32767 counts is beyond Q16.16). */
+static int32_t angle_counts(marv_real a, int32_t res)
+{
+#if MARV_FIXED
+    const int64_t num = (int64_t)a.q * (int64_t)res; /* |a| <= 32768 rad: < 2^55 */
+    const int64_t den = (int64_t)MARV_Q16_TWO_PI;
+    const int64_t q = (num >= 0) ? ((num + (den / 2)) / den) : -((-num + (den / 2)) / den);
+    return (q > 16777216) ? 16777216 : ((q < -16777216) ? -16777216 : (int32_t)q);
+#else
+    return marv_round_sat_i32(marv_mul(turns(a), marv_from_int(res)), -16777216, 16777216);
+#endif
+}
+
 void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
 {
     int i;
     const int n = m->chain.n_trailers;
-    const marv_real res = marv_from_int((int32_t)m->calib.hitch_counts_per_rev);
     (void)memset(&g_p, 0, sizeof(g_p));
     g_p.next_us = now_us + SENSOR_PERIOD_US;
 #if MARV_FIXED
@@ -115,8 +123,7 @@ void marv_fw_partner_init(const marv_mission_params *m, uint64_t now_us)
     g_p.res = (int32_t)m->calib.hitch_counts_per_rev;
     for (i = 1; i <= n && i <= (int)MARV_PROTO_HITCH_MAX; ++i) {
         /* the count at gamma = 0: the calibrated offset, in counts, modulo one revolution */
-        int32_t z = marv_round_sat_i32(marv_mul(turns(m->calib.hitch_offset_rad[i]), res),
-                                       -16777216, 16777216) % g_p.res;
+        int32_t z = angle_counts(m->calib.hitch_offset_rad[i], g_p.res) % g_p.res;
         if (z < 0) {
             z += g_p.res;
         }
@@ -173,10 +180,7 @@ static void chain_step(void)
 
 static uint32_t hitch_count(int i)
 {
-    const marv_real res = marv_from_int(g_p.res);
-    int32_t c = g_p.zero[i] +
-                g_p.sign[i] * marv_round_sat_i32(marv_mul(turns(g_p.gamma[i]), res), -16777216,
-                                                 16777216);
+    int32_t c = g_p.zero[i] + g_p.sign[i] * angle_counts(g_p.gamma[i], g_p.res);
     c %= g_p.res;
     if (c < 0) {
         c += g_p.res;
