@@ -16,7 +16,6 @@ import pytest
 
 from marvtools import ROOT, cases, corecmp, simrun
 
-pytestmark = pytest.mark.timeout(1200)
 
 
 @pytest.fixture(scope="module")
