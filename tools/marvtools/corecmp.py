@@ -32,8 +32,8 @@ def outcome(res: dict[str, Any]) -> tuple[bool, bool]:
     return bool(res.get("jackknife")), bool(res.get("completed"))
 
 
-def run_logged(exe: Path, scenario: Path, method: str, log: Path) -> dict[str, Any]:
-    """One batch run with its LCM log; the result record."""
+def run_logged(exe: Path, scenario: Path, method: str, log: Path, core: str) -> dict[str, Any]:
+    """One batch run of `core`'s marv_sim with its LCM log; the result record."""
     import subprocess
 
     r = subprocess.run([str(exe), "batch", str(scenario), "--method", method, "--jsonl",
@@ -43,7 +43,7 @@ def run_logged(exe: Path, scenario: Path, method: str, log: Path) -> dict[str, A
                               f"{r.stderr.strip() or f'exit {r.returncode}'}", 2)
     line = r.stdout.strip().splitlines()[-1]
     res = json.loads(line)
-    check_core(res, "fixed" if exe == simrun.core_binary("fixed") else "float", exe)
+    check_core(res, core, exe)
     return res
 
 
@@ -83,8 +83,8 @@ def compare_paper(methods: Sequence[str], scenarios: Sequence[str] = PAPER_SCENA
             sc = ROOT / "scenarios" / f"{name}.json"
             for m in methods:
                 la, lb = Path(d) / f"{name}-{m}-float.lcmlog", Path(d) / f"{name}-{m}-fixed.lcmlog"
-                ra = run_logged(float_exe, sc, m, la)
-                rb = run_logged(fixed_exe, sc, m, lb)
+                ra = run_logged(float_exe, sc, m, la, "float")
+                rb = run_logged(fixed_exe, sc, m, lb, "fixed")
                 gap, n = control_point_gap(la, lb)
                 rows.append({"scenario": name, "method": m, "float": outcome(ra),
                              "fixed": outcome(rb), "same_outcome": outcome(ra) == outcome(rb),

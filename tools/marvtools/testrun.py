@@ -362,24 +362,37 @@ ASAN_SUITE_CASE = "asan (the C suite under ASan + UBSan, build/asan)"
 
 def run_asan(xml: Path, regex: str | None, jobs: int) -> list[Case]:
     """The C suite under the asan preset (build/asan), its cases as suite asan."""
-    from marvtools import setup_env
-
     if os.environ.get("MARV_NO_ASAN", "") not in ("", "0"):
         reason = "MARV_NO_ASAN is set"
         print(f"== asan: SKIP: {reason}", flush=True)
         return [Case("ctest", "asan", ASAN_SUITE_CASE, SKIPPED, reason)]
+    return _preset_ctest(ASAN_PRESET, ASAN_SUITE_CASE, "ASan + UBSan", xml, regex, jobs)
+
+
+def _preset_ctest(preset: str, suite_case: str, label: str, xml: Path, regex: str | None,
+                  jobs: int, none_selected_ok: bool = False) -> list[Case]:
+    """Builds a preset's tree and runs its ctest; its cases as suite <preset> (names
+    "<preset>:<test>"), or one failed case when the tree does not build. none_selected_ok:
+    a -R that selects none of its tests gives no case instead of ctest's error."""
+    from marvtools import setup_env
+
     try:
-        setup_env.build(ASAN_PRESET)
+        setup_env.build(preset)
     except setup_env.SetupError as err:
         setup_env.report(err)
-        return [Case("ctest", "asan", ASAN_SUITE_CASE, FAILED,
-                     f"the asan tree did not build: {err.message}")]
-    cmd = ["ctest", "--preset", ASAN_PRESET, "--output-junit", str(xml), "-j", str(jobs)]
+        return [Case("ctest", preset, suite_case, FAILED,
+                     f"the {preset} tree did not build: {err.message}")]
+    cmd = ["ctest", "--preset", preset, "--output-junit", str(xml), "-j", str(jobs)]
     if regex:
         cmd += ["-R", regex]
-    print(f"== ctest --preset {ASAN_PRESET} (ASan + UBSan)", flush=True)
+        if none_selected_ok:
+            listed = subprocess.run(["ctest", "--test-dir", str(build_dir(preset)), "-N",
+                                     "-R", regex], cwd=ROOT, capture_output=True, text=True)
+            if "Total Tests: 0" in listed.stdout:
+                return []
+    print(f"== ctest --preset {preset} ({label})", flush=True)
     rc = subprocess.call(cmd, cwd=ROOT)
-    return [Case(c.runner, "asan", f"asan:{c.name}", c.outcome, c.reason, c.time_s)
+    return [Case(c.runner, preset, f"{preset}:{c.name}", c.outcome, c.reason, c.time_s)
             for c in read_report(xml, "ctest", rc)]
 
 
@@ -392,25 +405,8 @@ def run_fixed(xml: Path, regex: str | None, jobs: int) -> list[Case]:
     aborting; build/fixed): built, then its ctest (the Q16.16 shim's and the fixed core's unit
     tests, the Cortex-M0+ replay of its recording); cases as suite fixed. pytest's
     tests/python/test_fixed.py then compares its marv_sim with the float one."""
-    from marvtools import setup_env
-
-    try:
-        setup_env.build(FIXED_PRESET)
-    except setup_env.SetupError as err:
-        setup_env.report(err)
-        return [Case("ctest", "fixed", FIXED_SUITE_CASE, FAILED,
-                     f"the fixed tree did not build: {err.message}")]
-    cmd = ["ctest", "--preset", FIXED_PRESET, "--output-junit", str(xml), "-j", str(jobs)]
-    if regex:
-        cmd += ["-R", regex]
-        listed = subprocess.run(["ctest", "--test-dir", str(build_dir(FIXED_PRESET)), "-N",
-                                 "-R", regex], cwd=ROOT, capture_output=True, text=True)
-        if "Total Tests: 0" in listed.stdout:
-            return []   # -R selects none of the fixed tree's tests
-    print(f"== ctest --preset {FIXED_PRESET} (the fixed-point core, UBSan)", flush=True)
-    rc = subprocess.call(cmd, cwd=ROOT)
-    return [Case(c.runner, "fixed", f"fixed:{c.name}", c.outcome, c.reason, c.time_s)
-            for c in read_report(xml, "ctest", rc)]
+    return _preset_ctest(FIXED_PRESET, FIXED_SUITE_CASE, "the fixed-point core, UBSan", xml,
+                         regex, jobs, none_selected_ok=True)
 
 
 def _fuzz_summaries(xml: Path) -> list[str]:
